@@ -1,0 +1,69 @@
+//! The command-line front end: flag parsing, printing and exit codes only. Every piece of
+//! logic a library user would need lives in the library modules.
+
+mod inspect;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+/// Exit status for a usage or input error (bad flags, unreadable or malformed files, bad goal).
+pub const EXIT_INPUT: i32 = 2;
+/// Exit status when planning ran but no candidate passed every check.
+pub const EXIT_INFEASIBLE: i32 = 3;
+/// Exit status for an internal failure (a bug or a failing dependency).
+pub const EXIT_INTERNAL: i32 = 4;
+
+/// Plans where to put objects on a shelf from a segmented point cloud and an English goal.
+#[derive(Parser, Debug)]
+#[command(name = "rearrange", version, about, args_conflicts_with_subcommands = true)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// Subcommands besides planning.
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Print a scene's segments (id, label, env/object, points, extents) and camera.
+    Inspect {
+        /// Scene PLY file.
+        file: PathBuf,
+    },
+}
+
+/// An error already phrased for the user, with the exit status it maps to.
+#[derive(Debug)]
+pub struct CliError {
+    pub code: i32,
+    pub message: String,
+}
+
+impl CliError {
+    /// An input error (exit 2).
+    pub fn input(e: impl std::fmt::Display) -> CliError {
+        CliError { code: EXIT_INPUT, message: e.to_string() }
+    }
+}
+
+/// Parses `std::env::args`, runs the command and returns the process exit status.
+pub fn run() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { EXIT_INPUT } else { 0 };
+            let _ = e.print();
+            return code;
+        }
+    };
+    let result = match cli.command {
+        Some(Command::Inspect { file }) => inspect::run(&file),
+        None => Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)")),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            e.code
+        }
+    }
+}

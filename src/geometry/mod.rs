@@ -1,0 +1,17 @@
+//! Project pose math (nalgebra, f32): 9-D pose vectors, rigid transforms, axis-aligned
+//! bounds. Conversions to parry/rapier's glam types live at the physics boundary.
+
+pub mod pose;
+pub mod bounds;
+pub mod support;
+
+pub use bounds::Aabb;
+pub use support::Board;
+pub use pose::{gram_schmidt, Pose9};
+
+/// A 3-D point in the world frame (REP-103, metres).
+pub type Point = nalgebra::Point3<f32>;
+/// A 3-D vector in the world frame.
+pub type Vec3 = nalgebra::Vector3<f32>;
+/// A rigid transform (rotation + translation).
+pub type Iso = nalgebra::Isometry3<f32>;

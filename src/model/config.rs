@@ -1,0 +1,121 @@
+//! Architecture and input-size configuration of the pose model (saved as JSON next to weights).
+
+use super::ModelError;
+use crate::diffusion::Objective;
+use serde::{Deserialize, Serialize};
+
+/// Default DDPM number of steps T.
+pub const DEFAULT_TRAIN_STEPS: usize = 100;
+
+/// Architecture, input sizes and training objective of a [`super::PoseModel`].
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct ModelConfig {
+    /// What the network predicts (DDPM noise or flow velocity).
+    pub objective: Objective,
+    /// DDPM's number of steps T (levels `1..=T`); unused by flow.
+    pub train_steps: usize,
+    /// Token width of the object-set transformer.
+    pub d_model: usize,
+    /// Number of transformer blocks (self-attention + cross-attention + FFN each).
+    pub layers: usize,
+    /// Attention heads (must divide `d_model`).
+    pub heads: usize,
+    /// Hidden width of each block's feed-forward network.
+    pub ffn_hidden: usize,
+    /// Widths of the object PointNet's shared MLP (last entry = shape feature size).
+    pub shape_widths: Vec<usize>,
+    /// Points per object cloud after farthest-point subsampling.
+    pub points_per_object: usize,
+    /// Environment points kept (random subset) before patching.
+    pub env_points: usize,
+    /// Number of environment patch tokens (FPS centres).
+    pub env_patches: usize,
+    /// Neighbours per environment patch.
+    pub patch_size: usize,
+    /// Widths of the patch mini-PointNet (last entry = local feature size).
+    pub patch_widths: Vec<usize>,
+    /// Sinusoidal frequencies of the time embedding (embedding size is twice this).
+    pub time_frequencies: usize,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            objective: Objective::Ddpm,
+            train_steps: DEFAULT_TRAIN_STEPS,
+            d_model: 128,
+            layers: 4,
+            heads: 4,
+            ffn_hidden: 256,
+            shape_widths: vec![64, 128, 256],
+            points_per_object: 256,
+            env_points: 2048,
+            env_patches: 32,
+            patch_size: 32,
+            patch_widths: vec![64, 128],
+            time_frequencies: 32,
+        }
+    }
+}
+
+impl ModelConfig {
+    /// A very small configuration for unit tests (runs in milliseconds).
+    pub fn tiny() -> ModelConfig {
+        ModelConfig {
+            d_model: 32,
+            layers: 2,
+            heads: 2,
+            ffn_hidden: 64,
+            shape_widths: vec![16, 32],
+            points_per_object: 32,
+            env_points: 256,
+            env_patches: 8,
+            patch_size: 8,
+            patch_widths: vec![16, 32],
+            time_frequencies: 8,
+            ..ModelConfig::default()
+        }
+    }
+
+    /// Checks that every size is usable; names the offending field.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let positive = [
+            ("d_model", self.d_model),
+            ("layers", self.layers),
+            ("heads", self.heads),
+            ("ffn_hidden", self.ffn_hidden),
+            ("points_per_object", self.points_per_object),
+            ("env_points", self.env_points),
+            ("env_patches", self.env_patches),
+            ("patch_size", self.patch_size),
+            ("time_frequencies", self.time_frequencies),
+        ];
+        for (name, v) in positive {
+            if v == 0 {
+                return Err(ModelError::Config(format!("`{name}` must be positive")));
+            }
+        }
+        if self.d_model % self.heads != 0 {
+            return Err(ModelError::Config(format!("`heads` ({}) must divide `d_model` ({})", self.heads, self.d_model)));
+        }
+        if self.shape_widths.is_empty() || self.shape_widths.contains(&0) {
+            return Err(ModelError::Config("`shape_widths` must be non-empty and positive".into()));
+        }
+        if self.patch_widths.is_empty() || self.patch_widths.contains(&0) {
+            return Err(ModelError::Config("`patch_widths` must be non-empty and positive".into()));
+        }
+        if self.objective == Objective::Ddpm && self.train_steps == 0 {
+            return Err(ModelError::Config("`train_steps` must be positive for DDPM".into()));
+        }
+        Ok(())
+    }
+
+    /// Network time input in `[0, 1]` from a denoiser level: DDPM `t / T`, flow `t` itself.
+    pub fn level_to_unit(&self, level: f64) -> f64 {
+        match self.objective {
+            Objective::Ddpm => level / self.train_steps.max(1) as f64,
+            Objective::Flow => level,
+        }
+    }
+}

@@ -1,0 +1,306 @@
+//! The pose network: PointNet object encoder, environment patch encoder and the object-set
+//! transformer with cross-attention to environment tokens.
+//!
+//! Object token (one per object, no positional encoding):
+//! `h0 = W_s·shape + W_f·[moved] + MLP_p(x_t) + MLP_τ(sin/cos(τ))`,
+//! then per block (pre-norm):
+//! `h += SelfAttn(LN h)` (padding masked), `h += CrossAttn(LN h, env)`, `h += FFN(LN h)`,
+//! and the output `y = W_o·LN(h)` (9 per object: noise for DDPM, velocity for flow).
+//! Environment tokens are only keys/values of the cross-attention; their per-block key and
+//! value projections are computed once per scene ([`SceneEncoding`]).
+
+use super::scene::SceneBatch;
+use super::ModelConfig;
+use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
+use burn::prelude::*;
+use burn::tensor::activation::{gelu, relu, softmax};
+
+/// Base of the sinusoidal time-embedding frequencies: `ω_i = BASE^(-i/F)`.
+pub const TIME_EMBEDDING_BASE: f64 = 10_000.0;
+/// The unit time `τ ∈ [0, 1]` is multiplied by this before the sinusoids (DDPM convention).
+pub const TIME_EMBEDDING_SCALE: f64 = 1_000.0;
+
+/// Shared per-point MLP followed by max-pooling over points (PointNet).
+#[derive(Module, Debug)]
+pub struct PointNet {
+    layers: Vec<Linear>,
+}
+
+impl PointNet {
+    /// MLP `3 -> widths[0] -> ... -> widths[last]`.
+    pub fn new(widths: &[usize], device: &Device) -> PointNet {
+        let mut layers = Vec::with_capacity(widths.len());
+        let mut d_in = 3;
+        for &w in widths {
+            layers.push(LinearConfig::new(d_in, w).init(device));
+            d_in = w;
+        }
+        PointNet { layers }
+    }
+
+    /// `[..., P, 3] -> [..., F]`: ReLU between layers (not after the last), max over points.
+    pub fn forward<const D: usize>(&self, points: Tensor<D>) -> Tensor<D> {
+        let last = self.layers.len().saturating_sub(1);
+        let mut x = points;
+        for (i, layer) in self.layers.iter().enumerate() {
+            x = layer.forward(x);
+            if i < last {
+                x = relu(x);
+            }
+        }
+        x.max_dim(D - 2)
+    }
+}
+
+/// Two-layer perceptron with GELU.
+#[derive(Module, Debug)]
+pub struct Mlp {
+    fc1: Linear,
+    fc2: Linear,
+}
+
+impl Mlp {
+    /// `d_in -> d_hidden -> d_out`.
+    pub fn new(d_in: usize, d_hidden: usize, d_out: usize, device: &Device) -> Mlp {
+        Mlp { fc1: LinearConfig::new(d_in, d_hidden).init(device), fc2: LinearConfig::new(d_hidden, d_out).init(device) }
+    }
+
+    /// `fc2(gelu(fc1(x)))`.
+    pub fn forward<const D: usize>(&self, x: Tensor<D>) -> Tensor<D> {
+        self.fc2.forward(gelu(self.fc1.forward(x)))
+    }
+}
+
+/// Multi-head attention with separate projections; supports keys shared by a group of queries.
+#[derive(Module, Debug)]
+pub struct Attention {
+    query: Linear,
+    key: Linear,
+    value: Linear,
+    output: Linear,
+    heads: usize,
+}
+
+impl Attention {
+    /// Attention of width `d_model` with `heads` heads.
+    pub fn new(d_model: usize, heads: usize, device: &Device) -> Attention {
+        let lin = || LinearConfig::new(d_model, d_model).init(device);
+        Attention { query: lin(), key: lin(), value: lin(), output: lin(), heads }
+    }
+
+    /// `[B, L, d] -> [B, H, L, d/H]`.
+    fn split(&self, x: Tensor<3>) -> Tensor<4> {
+        let [b, l, d] = x.dims();
+        x.reshape([b, l, self.heads, d / self.heads]).swap_dims(1, 2)
+    }
+
+    /// Self-attention over `x` `[B, N, d]`: `softmax(QKᵀ/√d_k + bias) V`, `bias` `[B, N]` on keys.
+    pub fn self_attention(&self, x: Tensor<3>, bias: Option<Tensor<2>>) -> Tensor<3> {
+        let [b, n, d] = x.dims();
+        let dk = d / self.heads;
+        let q = self.split(self.query.forward(x.clone()));
+        let k = self.split(self.key.forward(x.clone()));
+        let v = self.split(self.value.forward(x));
+        let mut scores = q.matmul(k.swap_dims(2, 3)).div_scalar((dk as f64).sqrt());
+        if let Some(bias) = bias {
+            scores = scores + bias.reshape([b, 1, 1, n]).expand([b, self.heads, n, n]);
+        }
+        let ctx = softmax(scores, 3).matmul(v).swap_dims(1, 2).reshape([b, n, d]);
+        self.output.forward(ctx)
+    }
+
+    /// Keys and values of context tokens `[S, M, d]` -> two `[S, H, M, d/H]` tensors.
+    pub fn context_kv(&self, ctx: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
+        (self.split(self.key.forward(ctx.clone())), self.split(self.value.forward(ctx)))
+    }
+
+    /// Cross-attention of `x` `[S*G, N, d]` (G query sets per scene, scene-major) to the
+    /// per-scene keys/values `[S, H, M, d/H]`; the G·N queries of a scene share its keys.
+    pub fn cross_attention(&self, x: Tensor<3>, k: Tensor<4>, v: Tensor<4>) -> Tensor<3> {
+        let [sg, n, d] = x.dims();
+        let s = k.dims()[0];
+        let g = sg / s;
+        let dk = d / self.heads;
+        let q = self.query.forward(x).reshape([s, g * n, self.heads, dk]).swap_dims(1, 2);
+        let scores = q.matmul(k.swap_dims(2, 3)).div_scalar((dk as f64).sqrt());
+        let ctx = softmax(scores, 3).matmul(v).swap_dims(1, 2).reshape([sg, n, d]);
+        self.output.forward(ctx)
+    }
+}
+
+/// One transformer block: self-attention, cross-attention to the environment, FFN (pre-norm).
+#[derive(Module, Debug)]
+pub struct Block {
+    norm_self: LayerNorm,
+    self_attn: Attention,
+    norm_cross: LayerNorm,
+    cross_attn: Attention,
+    norm_ffn: LayerNorm,
+    ffn: Mlp,
+}
+
+impl Block {
+    /// Block of width `d_model`.
+    pub fn new(config: &ModelConfig, device: &Device) -> Block {
+        let d = config.d_model;
+        Block {
+            norm_self: LayerNormConfig::new(d).init(device),
+            self_attn: Attention::new(d, config.heads, device),
+            norm_cross: LayerNormConfig::new(d).init(device),
+            cross_attn: Attention::new(d, config.heads, device),
+            norm_ffn: LayerNormConfig::new(d).init(device),
+            ffn: Mlp::new(d, config.ffn_hidden, d, device),
+        }
+    }
+
+    /// Applies the block to object tokens `[S*G, N, d]`.
+    pub fn forward(&self, x: Tensor<3>, bias: Option<Tensor<2>>, env_k: Tensor<4>, env_v: Tensor<4>) -> Tensor<3> {
+        let x = x.clone() + self.self_attn.self_attention(self.norm_self.forward(x), bias);
+        let x = x.clone() + self.cross_attn.cross_attention(self.norm_cross.forward(x), env_k, env_v);
+        x.clone() + self.ffn.forward(self.norm_ffn.forward(x))
+    }
+}
+
+/// Everything about a batch of scenes that does not depend on the noise level: per-object
+/// shape + moved/fixed tokens and per-block environment keys/values.
+#[derive(Clone, Debug)]
+pub struct SceneEncoding {
+    /// `W_s·shape + W_f·moved` per object slot, `[S, N, d]`.
+    pub object_tokens: Tensor<3>,
+    /// Per block: environment keys `[S, H, M, d/H]`.
+    pub env_keys: Vec<Tensor<4>>,
+    /// Per block: environment values `[S, H, M, d/H]`.
+    pub env_values: Vec<Tensor<4>>,
+    /// Padding bias per slot `[S, N]` (`None` when no slot is padding).
+    pub pad_bias: Option<Tensor<2>>,
+}
+
+impl SceneEncoding {
+    /// Number of scenes S.
+    pub fn scenes(&self) -> usize {
+        self.object_tokens.dims()[0]
+    }
+
+    /// Number of object slots N.
+    pub fn objects(&self) -> usize {
+        self.object_tokens.dims()[1]
+    }
+
+    /// The same encoding cut from the autodiff graph (constants for guidance/sampling).
+    pub fn detach(self) -> SceneEncoding {
+        SceneEncoding {
+            object_tokens: self.object_tokens.detach(),
+            env_keys: self.env_keys.into_iter().map(|t| t.detach()).collect(),
+            env_values: self.env_values.into_iter().map(|t| t.detach()).collect(),
+            pad_bias: self.pad_bias.map(|t| t.detach()),
+        }
+    }
+}
+
+/// The pose diffusion network (see the module docs for the equations).
+#[derive(Module, Debug)]
+pub struct PoseModel {
+    shape_encoder: PointNet,
+    patch_encoder: PointNet,
+    patch_proj: Linear,
+    centre_mlp: Mlp,
+    env_norm: LayerNorm,
+    shape_proj: Linear,
+    flag_proj: Linear,
+    pose_mlp: Mlp,
+    time_mlp: Mlp,
+    blocks: Vec<Block>,
+    out_norm: LayerNorm,
+    head: Linear,
+    time_frequencies: usize,
+}
+
+impl PoseModel {
+    /// A freshly initialised model (parameters drawn from the device's RNG; seed it first).
+    pub fn new(config: &ModelConfig, device: &Device) -> PoseModel {
+        let d = config.d_model;
+        let shape_dim = *config.shape_widths.last().unwrap_or(&d);
+        let patch_dim = *config.patch_widths.last().unwrap_or(&d);
+        PoseModel {
+            shape_encoder: PointNet::new(&config.shape_widths, device),
+            patch_encoder: PointNet::new(&config.patch_widths, device),
+            patch_proj: LinearConfig::new(patch_dim, d).init(device),
+            centre_mlp: Mlp::new(3, d, d, device),
+            env_norm: LayerNormConfig::new(d).init(device),
+            shape_proj: LinearConfig::new(shape_dim, d).init(device),
+            flag_proj: LinearConfig::new(1, d).init(device),
+            pose_mlp: Mlp::new(9, d, d, device),
+            time_mlp: Mlp::new(2 * config.time_frequencies, d, d, device),
+            blocks: (0..config.layers).map(|_| Block::new(config, device)).collect(),
+            out_norm: LayerNormConfig::new(d).init(device),
+            head: LinearConfig::new(d, 9).init(device),
+            time_frequencies: config.time_frequencies,
+        }
+    }
+
+    /// The device holding the parameters.
+    pub fn device(&self) -> Device {
+        self.head.weight.val().device()
+    }
+
+    /// Encodes a batch of scenes once (object shapes, moved flags, environment patches).
+    pub fn encode(&self, batch: &SceneBatch) -> SceneEncoding {
+        let (s, n) = (batch.scenes, batch.objects);
+        // Objects: PointNet over real clouds, then scatter into padded slots (pad row = 0).
+        let feats = self.shape_encoder.forward(batch.object_points.clone()); // [R, 1, F]
+        let [r, _, f] = feats.dims();
+        let feats = feats.reshape([r, f]);
+        let zero = Tensor::<2>::zeros([1, f], &feats.device());
+        let slots = Tensor::cat(vec![feats, zero], 0).select(0, batch.slot_index.clone()).reshape([s, n, f]);
+        let object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
+        // Environment: mini-PointNet per patch + centre embedding.
+        let local = self.patch_encoder.forward(batch.env_offsets.clone()); // [S, M, 1, F]
+        let [_, m, _, pf] = local.dims();
+        let local = local.reshape([s, m, pf]);
+        let env = self.env_norm.forward(self.patch_proj.forward(local) + self.centre_mlp.forward(batch.env_centres.clone()));
+        let (env_keys, env_values) = self.blocks.iter().map(|b| b.cross_attn.context_kv(env.clone())).unzip();
+        SceneEncoding { object_tokens, env_keys, env_values, pad_bias: batch.pad_bias.clone() }
+    }
+
+    /// Sinusoidal embedding of unit times `τ` `[B]` -> `[B, 2F]`:
+    /// `[sin(1000 τ ω_i), cos(1000 τ ω_i)]`, `ω_i = 10000^(-i/F)`.
+    pub fn time_embedding(&self, tau: Tensor<1>) -> Tensor<2> {
+        let f = self.time_frequencies;
+        let [b] = tau.dims();
+        let freqs: Vec<f32> = (0..f).map(|i| (TIME_EMBEDDING_SCALE * TIME_EMBEDDING_BASE.powf(-(i as f64) / f as f64)) as f32).collect();
+        let freqs = Tensor::<1>::from_data(TensorData::new(freqs, [f]), &tau.device()).reshape([1, f]).expand([b, f]);
+        let arg = tau.reshape([b, 1]).expand([b, f]) * freqs;
+        Tensor::cat(vec![arg.clone().sin(), arg.cos()], 1)
+    }
+
+    /// Predicts noise/velocity for noisy poses `x_t` `[S*G, N, 9]` at unit times `tau` `[S*G]`
+    /// given an encoding of S scenes (G candidates per scene, scene-major order).
+    pub fn denoise(&self, enc: &SceneEncoding, x_t: Tensor<3>, tau: Tensor<1>) -> Tensor<3> {
+        let [sg, n, _] = x_t.dims();
+        let s = enc.scenes();
+        let g = sg / s.max(1);
+        let d = enc.object_tokens.dims()[2];
+        let per_scene = |t: Tensor<3>| -> Tensor<3> {
+            if g == 1 {
+                t
+            } else {
+                let [s, n, d] = t.dims();
+                t.reshape([s, 1, n, d]).expand([s, g, n, d]).reshape([s * g, n, d])
+            }
+        };
+        let tokens = per_scene(enc.object_tokens.clone());
+        let time = self.time_mlp.forward(self.time_embedding(tau)).reshape([sg, 1, d]).expand([sg, n, d]);
+        let mut h = tokens + self.pose_mlp.forward(x_t) + time;
+        let bias = enc.pad_bias.clone().map(|b| {
+            if g == 1 {
+                b
+            } else {
+                b.reshape([s, 1, n]).expand([s, g, n]).reshape([sg, n])
+            }
+        });
+        for (i, block) in self.blocks.iter().enumerate() {
+            h = block.forward(h, bias.clone(), enc.env_keys[i].clone(), enc.env_values[i].clone());
+        }
+        self.head.forward(self.out_norm.forward(h))
+    }
+}

@@ -1,0 +1,220 @@
+//! CPU-side preparation of one scene into fixed-size network inputs, and batching of several
+//! scenes into tensors.
+//!
+//! * Objects: each observed cloud is centred on its centroid `c` (the DESIGN.md transform
+//!   contract), farthest-point subsampled to `points_per_object` points and scaled by
+//!   [`LOCAL_SCALE`] (metres -> decimetres). No rotation normalisation: the observed
+//!   orientation is what decides which rotations make the object stand.
+//! * Environment: a seeded random subset of `env_points` points, `env_patches` FPS centres,
+//!   and for each centre its `patch_size` nearest neighbours as offsets `(p - centre)·LOCAL_SCALE`;
+//!   centres themselves are given in normalised coordinates (see [`PoseNormalizer`]).
+//! * Observed poses: an object that does not move keeps the identity transform, i.e. its pose
+//!   relative to its centred cloud is `(c, I)`, normalised.
+
+use super::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
+use super::{ModelConfig, ModelError, PoseNormalizer};
+use crate::geometry::{Point, Pose9};
+use burn::prelude::*;
+use nalgebra::Rotation3;
+use rand::SeedableRng;
+
+/// Scale applied to local (centred) geometry: metres -> decimetres, so clouds are O(1).
+pub const LOCAL_SCALE: f32 = 10.0;
+/// Largest number of objects per scene the model is trained for.
+pub const MAX_OBJECTS: usize = 8;
+/// Additive attention bias for padded object slots (softmax weight ~ e^-1e4 = 0).
+pub const PAD_BIAS: f32 = -1.0e4;
+
+/// One scene as fixed-size arrays, ready to be batched.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PreparedScene {
+    /// Environment bounds normaliser.
+    pub normalizer: PoseNormalizer,
+    /// Patch centres, normalised, `[env_patches * 3]`.
+    pub env_centres: Vec<f32>,
+    /// Patch neighbour offsets scaled by [`LOCAL_SCALE`], `[env_patches * patch_size * 3]`.
+    pub env_offsets: Vec<f32>,
+    /// Centred, subsampled object clouds scaled by [`LOCAL_SCALE`], `[N * points_per_object * 3]`.
+    pub object_points: Vec<f32>,
+    /// Centroid of each observed object cloud (world, metres).
+    pub centroids: Vec<Point>,
+    /// Normalised pose of each object as observed: `(centroid, I)`.
+    pub observed_poses: Vec<[f32; 9]>,
+}
+
+impl PreparedScene {
+    /// Prepares an environment cloud and 1..=[`MAX_OBJECTS`] object clouds (world frame).
+    /// `seed` drives the environment's random subset, so the result is deterministic.
+    pub fn new(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
+        if objects.is_empty() || objects.len() > MAX_OBJECTS {
+            return Err(ModelError::InvalidInput(format!("a scene needs 1 to {MAX_OBJECTS} objects, got {}", objects.len())));
+        }
+        let normalizer = PoseNormalizer::from_env_points(env)?;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let subset = random_subset_indices(env.len(), config.env_points, &mut rng);
+        let env_world: Vec<[f32; 3]> = subset.iter().map(|&i| [env[i].x, env[i].y, env[i].z]).collect();
+        let centre_idx = farthest_point_indices(&env_world, config.env_patches);
+        let mut env_centres = Vec::with_capacity(config.env_patches * 3);
+        let mut env_offsets = Vec::with_capacity(config.env_patches * config.patch_size * 3);
+        for &ci in &centre_idx {
+            let c = env_world[ci];
+            env_centres.extend_from_slice(&normalizer.point_to_normalized(&Point::new(c[0], c[1], c[2])));
+            for ni in nearest_indices(&env_world, &c, config.patch_size) {
+                let p = env_world[ni];
+                env_offsets.extend((0..3).map(|a| (p[a] - c[a]) * LOCAL_SCALE));
+            }
+        }
+
+        let mut object_points = Vec::with_capacity(objects.len() * config.points_per_object * 3);
+        let mut centroids = Vec::with_capacity(objects.len());
+        let mut observed_poses = Vec::with_capacity(objects.len());
+        for (k, cloud) in objects.iter().enumerate() {
+            if cloud.is_empty() {
+                return Err(ModelError::InvalidInput(format!("object {k} has an empty cloud")));
+            }
+            if cloud.iter().any(|p| !p.coords.iter().all(|v| v.is_finite())) {
+                return Err(ModelError::InvalidInput(format!("object {k} has non-finite coordinates")));
+            }
+            let sum = cloud.iter().fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords);
+            let centroid = Point::from(sum / cloud.len() as f32);
+            let centred: Vec<[f32; 3]> = cloud
+                .iter()
+                .map(|p| {
+                    let d = p - centroid;
+                    [d.x * LOCAL_SCALE, d.y * LOCAL_SCALE, d.z * LOCAL_SCALE]
+                })
+                .collect();
+            for i in farthest_point_indices(&centred, config.points_per_object) {
+                object_points.extend_from_slice(&centred[i]);
+            }
+            observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
+            centroids.push(centroid);
+        }
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses })
+    }
+
+    /// Number of objects.
+    pub fn num_objects(&self) -> usize {
+        self.centroids.len()
+    }
+}
+
+/// Several prepared scenes as padded tensors: `S` scenes, `N` = most objects in any of them.
+#[derive(Clone, Debug)]
+pub struct SceneBatch {
+    /// Real object clouds stacked, `[R, P, 3]` (R = total real objects).
+    pub object_points: Tensor<3>,
+    /// For every padded slot `s*N + n`, the row of `object_points` (or `R` for padding), `[S*N]`.
+    pub slot_index: Tensor<1, Int>,
+    /// Moved flag per slot (1 moved, 0 fixed or padding), `[S, N, 1]`.
+    pub moved: Tensor<3>,
+    /// Attention bias per slot (0 real, [`PAD_BIAS`] padding), `[S, N]`; `None` without padding.
+    pub pad_bias: Option<Tensor<2>>,
+    /// Patch neighbour offsets, `[S, M, K, 3]`.
+    pub env_offsets: Tensor<4>,
+    /// Patch centres, `[S, M, 3]`.
+    pub env_centres: Tensor<3>,
+    /// Number of scenes S.
+    pub scenes: usize,
+    /// Padded object count N.
+    pub objects: usize,
+}
+
+impl SceneBatch {
+    /// Batches scenes with their moved masks (`moved[s].len()` must equal scene `s`'s objects).
+    pub fn new(scenes: &[&PreparedScene], moved: &[&[bool]], config: &ModelConfig, device: &Device) -> Result<SceneBatch, ModelError> {
+        if scenes.is_empty() || scenes.len() != moved.len() {
+            return Err(ModelError::InvalidInput("batch needs one moved mask per scene and at least one scene".into()));
+        }
+        let s_count = scenes.len();
+        let n_max = scenes.iter().map(|s| s.num_objects()).max().unwrap_or(1);
+        let (p, m, k) = (config.points_per_object, config.env_patches, config.patch_size);
+        let mut points = Vec::new();
+        let mut slot = Vec::with_capacity(s_count * n_max);
+        let mut moved_f = Vec::with_capacity(s_count * n_max);
+        let mut pad = Vec::with_capacity(s_count * n_max);
+        let mut offsets = Vec::with_capacity(s_count * m * k * 3);
+        let mut centres = Vec::with_capacity(s_count * m * 3);
+        let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
+        let mut row = 0i64;
+        for (scene, mv) in scenes.iter().zip(moved) {
+            let n = scene.num_objects();
+            if mv.len() != n {
+                return Err(ModelError::InvalidInput(format!("moved mask has {} entries for {} objects", mv.len(), n)));
+            }
+            if scene.object_points.len() != n * p * 3 || scene.env_offsets.len() != m * k * 3 || scene.env_centres.len() != m * 3 {
+                return Err(ModelError::InvalidInput("prepared scene does not match the model's input sizes".into()));
+            }
+            points.extend_from_slice(&scene.object_points);
+            offsets.extend_from_slice(&scene.env_offsets);
+            centres.extend_from_slice(&scene.env_centres);
+            for i in 0..n_max {
+                if i < n {
+                    slot.push(row);
+                    row += 1;
+                    moved_f.push(if mv[i] { 1.0f32 } else { 0.0 });
+                    pad.push(0.0f32);
+                } else {
+                    slot.push(total as i64);
+                    moved_f.push(0.0);
+                    pad.push(PAD_BIAS);
+                }
+            }
+        }
+        let padded = pad.iter().any(|&b| b != 0.0);
+        Ok(SceneBatch {
+            object_points: Tensor::from_data(TensorData::new(points, [total, p, 3]), device),
+            slot_index: Tensor::from_data(TensorData::new(slot, [s_count * n_max]), device),
+            moved: Tensor::from_data(TensorData::new(moved_f, [s_count, n_max, 1]), device),
+            pad_bias: padded.then(|| Tensor::from_data(TensorData::new(pad, [s_count, n_max]), device)),
+            env_offsets: Tensor::from_data(TensorData::new(offsets, [s_count, m, k, 3]), device),
+            env_centres: Tensor::from_data(TensorData::new(centres, [s_count, m, 3]), device),
+            scenes: s_count,
+            objects: n_max,
+        })
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A small synthetic scene: a two-board shelf and `n` box-like clouds.
+    pub(crate) fn synthetic_clouds(n: usize, seed: u64) -> (Vec<Point>, Vec<Vec<Point>>) {
+        use rand::Rng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut env = Vec::new();
+        for z in [0.0f32, 0.4] {
+            for _ in 0..300 {
+                env.push(Point::new(rng.random_range(0.0..0.4), rng.random_range(-0.5..0.5), z));
+            }
+        }
+        let objects = (0..n)
+            .map(|k| {
+                let base = Point::new(0.2, -0.3 + 0.2 * k as f32, 0.05);
+                let h = 0.05 + 0.03 * k as f32;
+                (0..120)
+                    .map(|_| base + nalgebra::Vector3::new(rng.random_range(-0.03..0.03), rng.random_range(-0.03..0.03), rng.random_range(-h..h)))
+                    .collect()
+            })
+            .collect();
+        (env, objects)
+    }
+
+    #[test]
+    fn prepared_scene_has_fixed_sizes_and_centred_clouds() {
+        let cfg = ModelConfig::tiny();
+        let (env, objs) = synthetic_clouds(3, 1);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let s = PreparedScene::new(&env, &refs, &cfg, 7).unwrap();
+        assert_eq!(s.object_points.len(), 3 * cfg.points_per_object * 3);
+        assert_eq!(s.env_centres.len(), cfg.env_patches * 3);
+        assert_eq!(s.env_offsets.len(), cfg.env_patches * cfg.patch_size * 3);
+        assert!(s.env_centres.iter().all(|v| v.abs() <= 1.0 + 1e-5));
+        assert_eq!(s, PreparedScene::new(&env, &refs, &cfg, 7).unwrap());
+        assert!(PreparedScene::new(&env, &[], &cfg, 7).is_err());
+        assert!(PreparedScene::new(&[], &refs, &cfg, 7).is_err());
+        let empty: &[Point] = &[];
+        assert!(PreparedScene::new(&env, &[empty], &cfg, 7).is_err());
+    }
+}

@@ -1,0 +1,68 @@
+//! Scene PLY reading through the library and the binary: the malformed-input corpus under
+//! tests/malformed/ with the exact message each case must give.
+
+use rearrange::scene::{read_ply, read_ply_bytes};
+use std::path::PathBuf;
+use std::process::Command;
+
+fn corpus(name: &str) -> Vec<(PathBuf, String)> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests");
+    let text = std::fs::read_to_string(dir.join(name)).unwrap();
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| {
+            let (file, msg) = l.split_once(" | ").unwrap();
+            (dir.join("malformed").join(file.trim()), msg.trim().to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn malformed_files_give_exact_errors() {
+    for (path, expected) in corpus("malformed.txt") {
+        let err = read_ply(&path).expect_err(&format!("{} should fail", path.display()));
+        assert_eq!(err.to_string(), expected, "{}", path.display());
+    }
+}
+
+#[test]
+fn invalid_scenes_fail_validation_with_exact_errors() {
+    for (path, expected) in corpus("validation.txt") {
+        let scene = read_ply(&path).unwrap();
+        let err = scene.validate().expect_err(&format!("{} should fail validation", path.display()));
+        assert_eq!(err.to_string(), expected, "{}", path.display());
+    }
+}
+
+#[test]
+fn inspect_prints_one_error_line_and_exits_2() {
+    for (path, expected) in corpus("malformed.txt") {
+        let out = Command::new(env!("CARGO_BIN_EXE_rearrange")).arg("inspect").arg(&path).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{}", path.display());
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.trim_end(), format!("error: {}: {expected}", path.display()));
+        assert!(out.stdout.is_empty());
+    }
+}
+
+#[test]
+fn five_million_points_load() {
+    // Binary little endian, 5M points in two segments: checks the reader copes with the size
+    // (the < 2 s figure is measured by `scripts/bench-ply.sh`, not asserted here).
+    let n = 5_000_000usize;
+    let mut bytes = format!(
+        "ply\nformat binary_little_endian 1.0\ncomment segment 0 shelf env\ncomment segment 1 box\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\nproperty int segment\nend_header\n"
+    )
+    .into_bytes();
+    bytes.reserve(n * 16);
+    for i in 0..n {
+        let f = i as f32 * 1e-6;
+        for v in [f, -f, 0.5 * f] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        bytes.extend_from_slice(&((i % 2) as i32).to_le_bytes());
+    }
+    let scene = read_ply_bytes(&bytes).unwrap();
+    assert_eq!(scene.segments.len(), 2);
+    assert_eq!(scene.segments[0].points.len() + scene.segments[1].points.len(), n);
+}
