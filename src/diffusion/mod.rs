@@ -1,7 +1,10 @@
 //! Diffusion and flow-matching objectives, noise schedules and samplers.
 
 pub mod denoiser;
+pub mod objective;
 pub mod schedule;
+pub mod train;
 
 pub use denoiser::{Denoiser, Objective};
 pub use schedule::CosineSchedule;
+pub use train::{train, TrainConfig, TrainError, TrainReport};

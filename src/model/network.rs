@@ -304,3 +304,67 @@ impl PoseModel {
         self.head.forward(self.out_norm.forward(h))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Point;
+    use crate::model::scene::tests::synthetic_clouds;
+    use crate::model::PreparedScene;
+
+    fn scene(n: usize, seed: u64, cfg: &ModelConfig) -> PreparedScene {
+        let (env, objs) = synthetic_clouds(n, seed);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        PreparedScene::new(&env, &refs, cfg, seed).unwrap()
+    }
+
+    #[test]
+    fn padding_does_not_change_real_outputs() {
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        device.seed(1);
+        let model = PoseModel::new(&cfg, &device);
+        let (a, b) = (scene(2, 1, &cfg), scene(4, 2, &cfg));
+        let mv_a = [true, false];
+        let mv_b = [true, true, false, true];
+        let alone = SceneBatch::new(&[&a], &[&mv_a], &cfg, &device).unwrap();
+        let both = SceneBatch::new(&[&a, &b], &[&mv_a, &mv_b], &cfg, &device).unwrap();
+        assert!(alone.pad_bias.is_none() && both.pad_bias.is_some());
+        let x: Vec<f32> = (0..2 * 4 * 9).map(|i| (i as f32 * 0.1).cos()).collect();
+        let x_both = Tensor::<3>::from_data(TensorData::new(x.clone(), [2, 4, 9]), &device);
+        let x_alone = x_both.clone().slice([0..1, 0..2, 0..9]);
+        let tau = Tensor::<1>::from_floats([0.4, 0.4], &device);
+        let out_both: Vec<f32> = model.denoise(&model.encode(&both), x_both, tau.clone()).into_data().iter::<f32>().collect();
+        let out_alone: Vec<f32> = model.denoise(&model.encode(&alone), x_alone, tau.slice([0..1])).into_data().iter::<f32>().collect();
+        for i in 0..18 {
+            assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "slot {i}: {} vs {}", out_both[i], out_alone[i]);
+        }
+    }
+
+    #[test]
+    fn object_order_is_equivariant() {
+        // No positional encoding: permuting objects permutes the outputs.
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        device.seed(2);
+        let model = PoseModel::new(&cfg, &device);
+        let (env, objs) = synthetic_clouds(3, 5);
+        let fwd: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let rev: Vec<&[Point]> = objs.iter().rev().map(|o| o.as_slice()).collect();
+        let sf = PreparedScene::new(&env, &fwd, &cfg, 1).unwrap();
+        let sr = PreparedScene::new(&env, &rev, &cfg, 1).unwrap();
+        let x: Vec<f32> = (0..27).map(|i| (i as f32 * 0.3).sin()).collect();
+        let xr: Vec<f32> = (0..3).rev().flat_map(|n| x[n * 9..n * 9 + 9].to_vec()).collect();
+        let run = |s: &PreparedScene, x: Vec<f32>| -> Vec<f32> {
+            let batch = SceneBatch::new(&[s], &[&[true, true, true]], &cfg, &device).unwrap();
+            let xt = Tensor::<3>::from_data(TensorData::new(x, [1, 3, 9]), &device);
+            model.denoise(&model.encode(&batch), xt, Tensor::from_floats([0.5], &device)).into_data().iter::<f32>().collect()
+        };
+        let (of, or) = (run(&sf, x), run(&sr, xr));
+        for n in 0..3 {
+            for c in 0..9 {
+                assert!((of[n * 9 + c] - or[(2 - n) * 9 + c]).abs() < 1e-4);
+            }
+        }
+    }
+}

@@ -92,7 +92,8 @@ mod tests {
     fn normalizer_maps_bounds_to_unit_box_and_round_trips() {
         let env = [Point::new(0.2, -0.5, 0.0), Point::new(0.6, 0.5, 1.2)];
         let n = PoseNormalizer::from_env_points(&env).unwrap();
-        assert_eq!(n.point_to_normalized(&env[0]), [-1.0, -1.0, -1.0]);
+        let lo = n.point_to_normalized(&env[0]);
+        assert!(lo.iter().all(|v| (v + 1.0).abs() < 1e-6));
         let hi = n.point_to_normalized(&env[1]);
         assert!(hi.iter().all(|v| (v - 1.0).abs() < 1e-6));
         let pose = Pose9::from_rt(&Rotation3::from_euler_angles(0.1, 0.2, 0.3), &Vec3::new(0.3, 0.1, 0.4));

@@ -1,1 +1,24 @@
-//! physics (in progress)
+//! Physics: collision proxies from single-view clouds, the shelf's environment model, exact
+//! geometric checks on candidate arrangements (parry3d) and an optional rapier3d settle test.
+//!
+//! Frames follow DESIGN.md (REP-103, metres, z up). An object's proxy lives in its *centred
+//! frame*: world axes, origin at the observed centroid `c`. A candidate transform `T` (the
+//! DESIGN.md contract: observed point `p` goes to `T·p`) therefore places the proxy at the
+//! world pose `T ∘ translate(c)`: a centred-frame point `q` lands at `R q + (R c + t)`.
+//!
+//! parry3d/rapier3d use glam; the conversion happens once, in [`convert`].
+
+mod convert;
+pub mod error;
+pub mod polygon;
+pub mod proxy;
+pub mod env;
+pub mod check;
+pub mod settle;
+pub mod judge;
+
+pub use check::{check_candidate, check_candidates, CheckKind, CheckReport, Failure, ObjectCheck, Partner, SceneModel, Support};
+pub use env::{EnvModel, ShelfCollider, ColliderKind, Wall, WallSide};
+pub use error::PhysicsError;
+pub use proxy::{complete_by_symmetry, Completion, ObjectProxy, StableFace};
+pub use settle::{settle, ObjectSettle, SettleReport};

@@ -47,6 +47,32 @@ impl Mesh {
         Point::new(c.x as f32, c.y as f32, c.z as f32)
     }
 
+    /// Inertia tensor (kg·m²) about the centre of mass for a uniform `density` (kg/m³).
+    /// A tetrahedron (origin, a, b, c) contributes the second moment
+    /// `∫ x xᵀ dV = det[a b c]/120 · (a aᵀ + b bᵀ + c cᵀ + s sᵀ)`, `s = a + b + c`;
+    /// the tensor is `I = tr(C) 𝟙 - C` after shifting `C` to the centre of mass.
+    pub fn inertia(&self, density: f32) -> nalgebra::Matrix3<f32> {
+        let mut c = nalgebra::Matrix3::<f64>::zeros();
+        let mut v = 0.0f64;
+        let mut m1 = nalgebra::Vector3::<f64>::zeros();
+        for t in &self.triangles {
+            let [a, b, cc] = self.corners(t);
+            let det = a.dot(&b.cross(&cc));
+            let s = a + b + cc;
+            c += (a * a.transpose() + b * b.transpose() + cc * cc.transpose() + s * s.transpose()) * (det / 120.0);
+            v += det / 6.0;
+            m1 += s * (det / 24.0);
+        }
+        let rho = density as f64;
+        if v.abs() < 1e-15 {
+            return nalgebra::Matrix3::zeros();
+        }
+        let com = m1 / v;
+        let c_com = (c - com * com.transpose() * v) * rho;
+        let inertia = nalgebra::Matrix3::identity() * c_com.trace() - c_com;
+        inertia.cast::<f32>()
+    }
+
     /// Centre of the axis-aligned bounding box (origin for an empty mesh).
     pub fn bbox_center(&self) -> Point {
         match crate::geometry::Aabb::from_points(&self.vertices) {
@@ -169,7 +195,9 @@ pub fn loft(rings: &[Ring], segments: u32) -> (Mesh, LoftLayout) {
             pole.push(None);
             ring_start.push(Some(mesh.vertices.len() as u32));
             for k in 0..segments {
-                let th = TAU * k as f32 / segments as f32;
+                // Half-segment offset: hull facets (not edges) face ±x and ±y, so an object
+                // lying on its side rests centred on a facet.
+                let th = TAU * (k as f32 + 0.5) / segments as f32;
                 mesh.vertices.push(Point::new(r.ax * th.cos(), r.ay * th.sin(), r.z));
             }
         }
@@ -223,7 +251,8 @@ pub fn swept_tube(
         let normal = binormal.cross(&tangent).normalize();
         starts.push(mesh.vertices.len() as u32);
         for k in 0..n {
-            let th = TAU * k as f32 / n as f32;
+            // Half-segment offset, as in `loft`: a facet, not a ridge, faces ±binormal.
+            let th = TAU * (k as f32 + 0.5) / n as f32;
             mesh.vertices.push(c + (normal * th.cos() + binormal * th.sin()) * *r);
         }
     }
@@ -305,6 +334,16 @@ mod tests {
         let full = PI * 0.05f32.powi(2) * 0.1;
         let cavity = PI * 0.045f32.powi(2) * 0.09;
         assert!((m.volume() / (full - cavity) - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn cuboid_inertia_matches_formula() {
+        let m = cuboid(0.1, 0.2, 0.3);
+        let i = m.inertia(1000.0);
+        let mass = 6.0;
+        assert!((i[(0, 0)] - mass * (0.04 + 0.09) / 12.0).abs() < 1e-5);
+        assert!((i[(2, 2)] - mass * (0.01 + 0.04) / 12.0).abs() < 1e-5);
+        assert!(i[(0, 1)].abs() < 1e-6);
     }
 
     #[test]

@@ -7,6 +7,8 @@
 pub mod catalog;
 pub mod dataset;
 pub mod mesh;
+pub mod place;
+pub mod shelf;
 pub mod stable;
 
 pub use catalog::{catalog, lookup, CatalogObject};

@@ -1,0 +1,783 @@
+//! The training loop: AdamW with linear warm-up and cosine learning-rate decay, global-norm
+//! gradient clipping, EMA weights, validation each epoch, checkpoint + resume, several noise
+//! levels per scene encoding, determinism by seed, progress bar, CSV loss curve and PNG plot.
+//!
+//! Learning rate at progress `p ∈ [0, 1]` (fraction of steps, or of the time budget, whichever
+//! is further) and step `i`: `lr = lr0 · min(1, (i+1)/warmup) · (r + (1-r)·½(1 + cos πp))`,
+//! `r = min_lr_ratio`. Gradient clipping rescales all gradients by `min(1, c / ‖g‖₂)` with
+//! `‖g‖₂` over every parameter. EMA: `θ̄ ← β θ̄ + (1-β) θ`, `β = min(decay, (1+i)/(10+i))`.
+//!
+//! Determinism: parameter init uses the device RNG seeded with `seed`; shuffling and noise use
+//! ChaCha streams derived from `(seed, epoch)` and `(seed, step)`, so a run (and a run resumed
+//! from an epoch checkpoint) is reproducible — except when a time budget stops it.
+
+use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, TrainingScene};
+use super::CosineSchedule;
+use crate::model::io::load_weights_into;
+use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
+use crate::sim::dataset::Example;
+use burn::module::{ModuleMapper, ModuleVisitor, Param, ParamId};
+use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
+use burn::prelude::*;
+use burn::store::{BurnpackStore, ModuleSnapshot};
+use indicatif::{ProgressBar, ProgressStyle};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// File name of the final (EMA) weights inside the output directory.
+pub const WEIGHTS_FILE: &str = "model.bpk";
+/// File name of the training config written next to the weights.
+pub const TRAIN_CONFIG_FILE: &str = "train_config.json";
+/// Per-epoch loss curve.
+pub const LOSS_CSV_FILE: &str = "loss.csv";
+/// Per-step (smoothed) training loss.
+pub const STEP_CSV_FILE: &str = "loss_steps.csv";
+/// Loss-curve plot.
+pub const PLOT_FILE: &str = "loss.png";
+/// Sub-directory holding the resumable checkpoint.
+pub const CHECKPOINT_DIR: &str = "checkpoint";
+/// Training steps averaged into one row of the step CSV.
+pub const LOG_EVERY: usize = 20;
+/// Seed offset of the fixed validation noise stream.
+pub const VALIDATION_SEED_OFFSET: u64 = 0x5eed_0f_7a1;
+/// Odd multiplier that spreads step/epoch indices over ChaCha seeds.
+const SEED_MIX: u64 = 0x9e37_79b9_7f4a_7c15;
+
+/// Errors of the training loop.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// Model inputs, configs or weight files.
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    /// An unusable training configuration.
+    #[error("invalid training config: {0}")]
+    Config(String),
+    /// No training (or validation) scenes.
+    #[error("no {0} examples")]
+    NoData(&'static str),
+    /// A file could not be written or read.
+    #[error("i/o error on {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// A checkpoint that cannot be resumed from.
+    #[error("checkpoint {} cannot be resumed: {reason}", path.display())]
+    Checkpoint {
+        /// The checkpoint directory.
+        path: PathBuf,
+        /// Why.
+        reason: String,
+    },
+    /// The loss became NaN or infinite.
+    #[error("training diverged at step {step} (loss {loss})")]
+    Diverged {
+        /// Step index.
+        step: usize,
+        /// The offending loss value.
+        loss: f32,
+    },
+}
+
+fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> TrainError + '_ {
+    move |source| TrainError::Io { path: path.to_path_buf(), source }
+}
+
+/// Training hyper-parameters (JSON; every field has a default).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Architecture, objective (DDPM/flow) and DDPM's T.
+    pub model: ModelConfig,
+    /// Number of passes over the training scenes.
+    pub epochs: usize,
+    /// Stop (and finish cleanly) after this many minutes; `None` = run all epochs.
+    pub time_budget_minutes: Option<f64>,
+    /// Hard cap on optimiser steps (for tests and quick runs); `None` = no cap.
+    pub max_steps: Option<usize>,
+    /// Scenes per optimiser step.
+    pub batch_size: usize,
+    /// Noise levels evaluated per scene encoding (K).
+    pub noise_levels: usize,
+    /// Peak learning rate.
+    pub lr: f64,
+    /// Final learning rate as a fraction of the peak.
+    pub min_lr_ratio: f64,
+    /// AdamW decoupled weight decay.
+    pub weight_decay: f64,
+    /// Linear warm-up steps.
+    pub warmup_steps: usize,
+    /// Global gradient-norm clip (`<= 0` disables).
+    pub grad_clip: f64,
+    /// EMA decay β.
+    pub ema_decay: f64,
+    /// Seed of everything random.
+    pub seed: u64,
+    /// Resume from `out_dir/checkpoint` when present.
+    pub resume: bool,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            model: ModelConfig::default(),
+            epochs: 200,
+            time_budget_minutes: None,
+            max_steps: None,
+            batch_size: 16,
+            noise_levels: 4,
+            lr: 5e-4,
+            min_lr_ratio: 0.05,
+            weight_decay: 1e-2,
+            warmup_steps: 200,
+            grad_clip: 1.0,
+            ema_decay: 0.999,
+            seed: 0,
+            resume: true,
+            progress: true,
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks the hyper-parameters; names the offending field.
+    pub fn validate(&self) -> Result<(), TrainError> {
+        self.model.validate()?;
+        if self.epochs == 0 || self.batch_size == 0 || self.noise_levels == 0 {
+            return Err(TrainError::Config("`epochs`, `batch_size` and `noise_levels` must be positive".into()));
+        }
+        if !(self.lr > 0.0 && self.lr.is_finite()) {
+            return Err(TrainError::Config("`lr` must be positive".into()));
+        }
+        if !(0.0..1.0).contains(&self.ema_decay) {
+            return Err(TrainError::Config("`ema_decay` must be in [0, 1)".into()));
+        }
+        if !(0.0..=1.0).contains(&self.min_lr_ratio) {
+            return Err(TrainError::Config("`min_lr_ratio` must be in [0, 1]".into()));
+        }
+        if self.weight_decay < 0.0 {
+            return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
+        }
+        if let Some(m) = self.time_budget_minutes {
+            if !(m > 0.0) {
+                return Err(TrainError::Config("`time_budget_minutes` must be positive".into()));
+            }
+        }
+        Ok(())
+    }
+
+    /// Learning rate at step `step` and progress `p` (see the module docs).
+    pub fn learning_rate(&self, step: usize, progress: f64) -> f64 {
+        let warm = if self.warmup_steps == 0 { 1.0 } else { ((step + 1) as f64 / self.warmup_steps as f64).min(1.0) };
+        let p = progress.clamp(0.0, 1.0);
+        let cosine = 0.5 * (1.0 + (std::f64::consts::PI * p).cos());
+        self.lr * warm * (self.min_lr_ratio + (1.0 - self.min_lr_ratio) * cosine)
+    }
+}
+
+/// One row of the per-epoch loss curve.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EpochRecord {
+    /// Epoch index (1-based).
+    pub epoch: usize,
+    /// Optimiser steps taken so far.
+    pub step: usize,
+    /// Mean training loss over the epoch.
+    pub train_loss: f64,
+    /// Validation loss of the EMA weights (fixed noise).
+    pub val_loss: f64,
+    /// Learning rate at the end of the epoch.
+    pub lr: f64,
+    /// Wall-clock seconds of training so far.
+    pub elapsed_s: f64,
+}
+
+/// What a training run produced.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TrainReport {
+    /// Epochs completed (including resumed ones).
+    pub epochs: usize,
+    /// Optimiser steps taken.
+    pub steps: usize,
+    /// Mean training loss of the last epoch.
+    pub final_train_loss: f64,
+    /// Validation loss of the final EMA weights.
+    pub final_val_loss: f64,
+    /// Best validation loss seen.
+    pub best_val_loss: f64,
+    /// Wall-clock training seconds (all sessions).
+    pub elapsed_s: f64,
+    /// Mean seconds per optimiser step.
+    pub seconds_per_step: f64,
+    /// Final EMA weights (config JSON next to it).
+    pub weights: PathBuf,
+    /// Per-epoch CSV.
+    pub loss_csv: PathBuf,
+    /// Loss plot (`None` if it could not be drawn).
+    pub loss_plot: Option<PathBuf>,
+    /// Whether the run resumed from a checkpoint.
+    pub resumed: bool,
+    /// Per-epoch history.
+    pub history: Vec<EpochRecord>,
+}
+
+/// Saved progress of a run (JSON in the checkpoint directory).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct CheckpointState {
+    config: TrainConfig,
+    epochs_done: usize,
+    step: usize,
+    elapsed_s: f64,
+    history: Vec<EpochRecord>,
+    step_log: Vec<(usize, f64)>,
+}
+
+/// Collects every float parameter of a module, flattened, by id.
+struct ParamCollector {
+    params: HashMap<ParamId, Tensor<1>>,
+}
+
+impl ModuleVisitor for ParamCollector {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let t = param.val().inner();
+        let n = t.shape().num_elements();
+        self.params.insert(param.id, t.reshape([n]));
+    }
+}
+
+/// `θ̄ ← β θ̄ + (1-β) θ` for every parameter of the EMA module found in `source`.
+struct EmaMapper {
+    source: HashMap<ParamId, Tensor<1>>,
+    decay: f64,
+}
+
+impl ModuleMapper for EmaMapper {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let (id, value, mapper) = param.consume();
+        let value = match self.source.remove(&id) {
+            Some(src) => {
+                let dims = value.dims();
+                value.mul_scalar(self.decay) + src.reshape(dims).mul_scalar(1.0 - self.decay)
+            }
+            None => value,
+        };
+        Param::from_mapped_value(id, value, mapper)
+    }
+}
+
+/// Squared L2 norms of every parameter gradient.
+struct GradNorm<'a> {
+    grads: &'a GradientsParams,
+    squares: Vec<Tensor<1>>,
+}
+
+impl ModuleVisitor for GradNorm<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.get::<D>(param.id) {
+            self.squares.push(g.square().sum());
+        }
+    }
+}
+
+/// Multiplies every parameter gradient by `scale`.
+struct GradScale<'a> {
+    grads: &'a mut GradientsParams,
+    scale: f64,
+}
+
+impl ModuleVisitor for GradScale<'_> {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        if let Some(g) = self.grads.remove::<D>(param.id) {
+            self.grads.register(param.id, g.mul_scalar(self.scale));
+        }
+    }
+}
+
+/// Clips gradients to global L2 norm `max_norm`; returns the norm before clipping.
+fn clip_global_norm(model: &PoseModel, grads: &mut GradientsParams, max_norm: f64) -> f64 {
+    let mut norm = GradNorm { grads, squares: Vec::new() };
+    model.visit(&mut norm);
+    if norm.squares.is_empty() {
+        return 0.0;
+    }
+    let total = Tensor::cat(norm.squares, 0).sum().into_scalar::<f32>() as f64;
+    let total = total.sqrt();
+    if max_norm > 0.0 && total > max_norm {
+        let mut scale = GradScale { grads, scale: max_norm / (total + 1e-12) };
+        model.visit(&mut scale);
+    }
+    total
+}
+
+/// ChaCha stream for a (seed, index) pair.
+fn stream(seed: u64, index: u64, salt: u64) -> ChaCha8Rng {
+    ChaCha8Rng::seed_from_u64(seed ^ index.wrapping_add(1).wrapping_mul(SEED_MIX) ^ salt)
+}
+
+/// Mean masked loss of `model` over `scenes` with a fixed noise stream (no gradients).
+pub fn evaluate(model: &PoseModel, scenes: &[TrainingScene], config: &TrainConfig) -> Result<f64, TrainError> {
+    let device = model.device();
+    let schedule = CosineSchedule::new(config.model.train_steps.max(1));
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ VALIDATION_SEED_OFFSET);
+    let (mut total, mut weight) = (0.0f64, 0.0f64);
+    for chunk in scenes.chunks(config.batch_size.max(1)) {
+        let refs: Vec<&TrainingScene> = chunk.iter().collect();
+        let batch = scene_batch(&refs, &config.model, &device)?;
+        let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
+        let w = noisy.weight_sum as f64;
+        let loss = batch_loss(model, &batch, &noisy).into_scalar::<f32>() as f64;
+        total += loss * w;
+        weight += w;
+    }
+    Ok(if weight > 0.0 { total / weight } else { 0.0 })
+}
+
+/// Writes `bytes` to `path` atomically (temporary file + rename).
+fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
+    std::fs::rename(&tmp, path).map_err(io_err(path))
+}
+
+/// Module weights as burnpack bytes.
+fn module_bytes(model: &PoseModel, path: &Path) -> Result<Vec<u8>, TrainError> {
+    let mut store = BurnpackStore::from_bytes(None);
+    let fail = |e: String| TrainError::Checkpoint { path: path.to_path_buf(), reason: e };
+    model.save_into(&mut store).map_err(|e| fail(e.to_string()))?;
+    Ok(store.get_bytes().map_err(|e| fail(e.to_string()))?.to_vec())
+}
+
+fn save_checkpoint(dir: &Path, model: &PoseModel, ema: &PoseModel, optim: &ModuleOptimizer, state: &CheckpointState) -> Result<(), TrainError> {
+    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    write_atomic(&dir.join("model.bpk"), &module_bytes(model, dir)?)?;
+    write_atomic(&dir.join("ema.bpk"), &module_bytes(ema, dir)?)?;
+    let optim_bytes = optim.into_bytes().map_err(|e| TrainError::Checkpoint { path: dir.to_path_buf(), reason: e.to_string() })?;
+    write_atomic(&dir.join("optim.bpk"), &optim_bytes)?;
+    let json = serde_json::to_vec_pretty(state).map_err(|e| TrainError::Checkpoint { path: dir.to_path_buf(), reason: e.to_string() })?;
+    write_atomic(&dir.join("state.json"), &json)
+}
+
+type Resumed = (PoseModel, PoseModel, ModuleOptimizer, CheckpointState);
+
+fn load_checkpoint(dir: &Path, config: &TrainConfig, device: &Device, optim: ModuleOptimizer) -> Result<Option<Resumed>, TrainError> {
+    let state_path = dir.join("state.json");
+    if !state_path.exists() {
+        return Ok(None);
+    }
+    let fail = |reason: String| TrainError::Checkpoint { path: dir.to_path_buf(), reason };
+    let text = std::fs::read_to_string(&state_path).map_err(io_err(&state_path))?;
+    let state: CheckpointState = serde_json::from_str(&text).map_err(|e| fail(e.to_string()))?;
+    if state.config.model != config.model {
+        return Err(fail("model architecture differs from the requested config; use a new output directory".into()));
+    }
+    let model = load_weights_into(PoseModel::new(&config.model, device), &dir.join("model.bpk"))?;
+    let ema = load_weights_into(PoseModel::new(&config.model, &device.clone().inner()), &dir.join("ema.bpk"))?;
+    let bytes = std::fs::read(dir.join("optim.bpk")).map_err(io_err(&dir.join("optim.bpk")))?;
+    let optim = optim.from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| fail(e.to_string()))?;
+    Ok(Some((model, ema, optim, state)))
+}
+
+fn write_csvs(out_dir: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), TrainError> {
+    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s\n");
+    for r in history {
+        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s));
+    }
+    write_atomic(&out_dir.join(LOSS_CSV_FILE), csv.as_bytes())?;
+    let mut steps = String::from("step,train_loss\n");
+    for (s, l) in step_log {
+        steps.push_str(&format!("{s},{l:.6}\n"));
+    }
+    write_atomic(&out_dir.join(STEP_CSV_FILE), steps.as_bytes())
+}
+
+/// Trains a pose model on `train`, validating on `val` each epoch, writing into `out_dir`:
+/// `model.bpk` (EMA weights) + `model.json` (its [`ModelConfig`]), `train_config.json`,
+/// `loss.csv`, `loss_steps.csv`, `loss.png`, `report.json` and `checkpoint/`.
+pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: &Path) -> Result<TrainReport, TrainError> {
+    config.validate()?;
+    if train.is_empty() {
+        return Err(TrainError::NoData("training"));
+    }
+    if val.is_empty() {
+        return Err(TrainError::NoData("validation"));
+    }
+    std::fs::create_dir_all(out_dir).map_err(io_err(out_dir))?;
+    let train_scenes = prepare_examples(train, &config.model)?;
+    let val_scenes = prepare_examples(val, &config.model)?;
+
+    let plain = Device::flex();
+    let device = plain.clone().autodiff();
+    device.seed(config.seed);
+    let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
+    let checkpoint_dir = out_dir.join(CHECKPOINT_DIR);
+    let resumed = if config.resume { load_checkpoint(&checkpoint_dir, config, &device, optim)? } else { None };
+    let was_resumed = resumed.is_some();
+    let (mut model, mut ema, mut optim, mut state) = match resumed {
+        Some(r) => r,
+        None => {
+            let model = PoseModel::new(&config.model, &device);
+            let ema = model.valid();
+            let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
+            let state = CheckpointState { config: config.clone(), epochs_done: 0, step: 0, elapsed_s: 0.0, history: Vec::new(), step_log: Vec::new() };
+            (model, ema, optim, state)
+        }
+    };
+    state.config = config.clone();
+    let cfg_path = out_dir.join(TRAIN_CONFIG_FILE);
+    let cfg_json = serde_json::to_vec_pretty(config).map_err(|e| TrainError::Config(e.to_string()))?;
+    write_atomic(&cfg_path, &cfg_json)?;
+
+    let schedule = CosineSchedule::new(config.model.train_steps.max(1));
+    let steps_per_epoch = train_scenes.len().div_ceil(config.batch_size);
+    // The LR schedule spans all epochs; `max_steps` only stops early (so a capped run followed
+    // by a resumed uncapped one equals one uninterrupted run).
+    let schedule_steps = steps_per_epoch * config.epochs;
+    let total_steps = config.max_steps.map_or(schedule_steps, |cap| cap.min(schedule_steps));
+    let budget_s = config.time_budget_minutes.map(|m| m * 60.0);
+    let bar = if config.progress { ProgressBar::new(total_steps as u64) } else { ProgressBar::hidden() };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} ETA {eta} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_position(state.step as u64);
+
+    let session_start = Instant::now();
+    let elapsed_before = state.elapsed_s;
+    let elapsed = |start: &Instant| elapsed_before + start.elapsed().as_secs_f64();
+    let mut stop = state.step >= total_steps;
+    let mut last_lr = config.learning_rate(state.step, 0.0);
+    let mut final_train = state.history.last().map(|r| r.train_loss).unwrap_or(f64::NAN);
+    let session_first_step = state.step;
+
+    while !stop && state.epochs_done < config.epochs {
+        let epoch = state.epochs_done;
+        let mut order: Vec<usize> = (0..train_scenes.len()).collect();
+        order.shuffle(&mut stream(config.seed, epoch as u64, 0));
+        let (mut epoch_loss, mut epoch_batches, mut window) = (0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
+        for chunk in order.chunks(config.batch_size) {
+            let refs: Vec<&TrainingScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
+            let mut rng = stream(config.seed, state.step as u64, 1);
+            let batch = scene_batch(&refs, &config.model, &device)?;
+            let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
+            let loss = batch_loss(&model, &batch, &noisy);
+            let loss_value = loss.clone().inner().into_scalar::<f32>();
+            if !loss_value.is_finite() {
+                return Err(TrainError::Diverged { step: state.step, loss: loss_value });
+            }
+            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            clip_global_norm(&model, &mut grads, config.grad_clip);
+            let progress_steps = (state.step as f64) / schedule_steps.max(1) as f64;
+            let progress_time = budget_s.map(|b| elapsed(&session_start) / b).unwrap_or(0.0);
+            last_lr = config.learning_rate(state.step, progress_steps.max(progress_time));
+            model = optim.step(last_lr, model, grads);
+            let mut collector = ParamCollector { params: HashMap::new() };
+            model.visit(&mut collector);
+            let decay = config.ema_decay.min((1.0 + state.step as f64) / (10.0 + state.step as f64));
+            ema = ema.map(&mut EmaMapper { source: collector.params, decay });
+
+            state.step += 1;
+            epoch_loss += loss_value as f64;
+            epoch_batches += 1;
+            window.push(loss_value as f64);
+            if window.len() == LOG_EVERY {
+                state.step_log.push((state.step, window.iter().sum::<f64>() / window.len() as f64));
+                window.clear();
+            }
+            if let Some(b) = budget_s {
+                // With a time budget the run ends at whichever comes first; size the bar so the
+                // ETA tracks that end.
+                let done = state.step - session_first_step;
+                let spent = session_start.elapsed().as_secs_f64();
+                let left = (b - elapsed(&session_start)).max(0.0);
+                let estimate = state.step + (done as f64 / spent.max(1e-9) * left) as usize;
+                bar.set_length(estimate.min(total_steps) as u64);
+            }
+            bar.set_position(state.step as u64);
+            bar.set_message(format!("epoch {} loss {:.4} lr {:.1e}", epoch + 1, loss_value, last_lr));
+            if state.step >= total_steps || budget_s.is_some_and(|b| elapsed(&session_start) >= b) {
+                stop = true;
+                break;
+            }
+        }
+        if !window.is_empty() {
+            state.step_log.push((state.step, window.iter().sum::<f64>() / window.len() as f64));
+        }
+        final_train = epoch_loss / epoch_batches.max(1) as f64;
+        let val_loss = evaluate(&ema, &val_scenes, config)?;
+        state.epochs_done += 1;
+        state.elapsed_s = elapsed(&session_start);
+        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s });
+        bar.println(format!("epoch {:>3}: train {:.4}  val(EMA) {:.4}  step {}  {:.0}s", state.epochs_done, final_train, val_loss, state.step, state.elapsed_s));
+        write_csvs(out_dir, &state.history, &state.step_log)?;
+        // A plot that cannot be drawn is not worth stopping training for.
+        let _ = plot_losses(&out_dir.join(PLOT_FILE), &state.history, &state.step_log);
+        save_checkpoint(&checkpoint_dir, &model, &ema, &optim, &state)?;
+    }
+    bar.finish_and_clear();
+
+    let weights = out_dir.join(WEIGHTS_FILE);
+    save_model(&ema, &config.model, &weights)?;
+    let final_val = match state.history.last() {
+        Some(r) if r.step == state.step => r.val_loss,
+        _ => evaluate(&ema, &val_scenes, config)?,
+    };
+    let best_val = state.history.iter().map(|r| r.val_loss).fold(final_val, f64::min);
+    let session_steps = state.step - session_first_step;
+    let plot_path = out_dir.join(PLOT_FILE);
+    let report = TrainReport {
+        epochs: state.epochs_done,
+        steps: state.step,
+        final_train_loss: final_train,
+        final_val_loss: final_val,
+        best_val_loss: best_val,
+        elapsed_s: state.elapsed_s.max(elapsed(&session_start)),
+        seconds_per_step: if session_steps > 0 { session_start.elapsed().as_secs_f64() / session_steps as f64 } else { 0.0 },
+        weights,
+        loss_csv: out_dir.join(LOSS_CSV_FILE),
+        loss_plot: plot_path.exists().then_some(plot_path),
+        resumed: was_resumed,
+        history: state.history.clone(),
+    };
+    let report_path = out_dir.join("report.json");
+    let json = serde_json::to_vec_pretty(&report).map_err(|e| TrainError::Config(e.to_string()))?;
+    write_atomic(&report_path, &json)?;
+    Ok(report)
+}
+
+/// Candidate TrueType fonts for plot text (DejaVu ships with most Linux images).
+const FONT_CANDIDATES: [&str; 3] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+];
+
+/// Registers a system font with plotters once; `false` when none is found (plot drawn without text).
+fn ensure_font() -> bool {
+    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *FONT.get_or_init(|| {
+        for path in FONT_CANDIDATES {
+            if let Ok(bytes) = std::fs::read(path) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes).is_ok() {
+                    return true;
+                }
+            }
+        }
+        false
+    })
+}
+
+/// Draws log10(loss) against steps: smoothed training loss (blue) and EMA validation (red).
+pub fn plot_losses(path: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), String> {
+    use plotters::prelude::*;
+    let log = |v: f64| v.max(1e-8).log10();
+    let points: Vec<(f64, f64)> = step_log.iter().map(|&(s, l)| (s as f64, log(l))).collect();
+    let val: Vec<(f64, f64)> = history.iter().map(|r| (r.step as f64, log(r.val_loss))).collect();
+    let all = points.iter().chain(val.iter());
+    let (mut x1, mut y0, mut y1) = (1.0f64, f64::INFINITY, f64::NEG_INFINITY);
+    for &(x, y) in all {
+        x1 = x1.max(x);
+        y0 = y0.min(y);
+        y1 = y1.max(y);
+    }
+    if !y0.is_finite() {
+        return Err("nothing to plot".into());
+    }
+    let pad = ((y1 - y0) * 0.05).max(0.05);
+    let text = ensure_font();
+    let root = BitMapBackend::new(path, (900, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut builder = ChartBuilder::on(&root);
+    builder.margin(15);
+    if text {
+        builder.caption("pose model loss (log10)", ("sans-serif", 22)).x_label_area_size(40).y_label_area_size(55);
+    }
+    let mut chart = builder.build_cartesian_2d(0.0..x1, (y0 - pad)..(y1 + pad)).map_err(|e| e.to_string())?;
+    if text {
+        chart.configure_mesh().x_desc("step").y_desc("log10 loss").draw().map_err(|e| e.to_string())?;
+    } else {
+        chart.configure_mesh().disable_x_mesh().disable_y_mesh().x_labels(0).y_labels(0).draw().map_err(|e| e.to_string())?;
+    }
+    let train = chart.draw_series(LineSeries::new(points, &BLUE)).map_err(|e| e.to_string())?;
+    if text {
+        train.label("train").legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+    }
+    let v = chart.draw_series(LineSeries::new(val.clone(), RED.stroke_width(2))).map_err(|e| e.to_string())?;
+    if text {
+        v.label("validation (EMA)").legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    }
+    chart.draw_series(val.iter().map(|&p| Circle::new(p, 3, RED.filled()))).map_err(|e| e.to_string())?;
+    if text {
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}
+
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::diffusion::objective::tests::synthetic_example;
+    use crate::diffusion::Objective;
+
+    fn tiny_config(objective: Objective) -> TrainConfig {
+        TrainConfig {
+            model: ModelConfig { objective, ..ModelConfig::tiny() },
+            epochs: 30,
+            batch_size: 2,
+            noise_levels: 8,
+            lr: 3e-3,
+            warmup_steps: 20,
+            ema_decay: 0.9,
+            progress: false,
+            ..TrainConfig::default()
+        }
+    }
+
+    #[test]
+    fn tiny_model_overfits_one_example() {
+        for objective in [Objective::Flow, Objective::Ddpm] {
+            let dir = tempfile::tempdir().unwrap();
+            let ex = synthetic_example(3, 1);
+            let train_set = vec![ex.clone(); 20];
+            let config = tiny_config(objective);
+            let report = train(&config, &train_set, &[ex.clone()], dir.path()).unwrap();
+            assert_eq!(report.steps, 300);
+            let scenes = prepare_examples(&[ex], &config.model).unwrap();
+            let fresh = PoseModel::new(&config.model, &Device::flex());
+            let before = evaluate(&fresh, &scenes, &config).unwrap();
+            let (trained, _) = crate::model::load_model(&report.weights).unwrap();
+            let after = evaluate(&trained, &scenes, &config).unwrap();
+            assert!(after * 5.0 < before, "{objective:?}: loss {before} -> {after}");
+            assert!(dir.path().join(LOSS_CSV_FILE).exists());
+            assert!(dir.path().join(PLOT_FILE).exists());
+        }
+    }
+
+    /// History without wall-clock times; the LR is rounded (JSON round trips are not bit-exact).
+    fn without_times(h: &[EpochRecord]) -> Vec<EpochRecord> {
+        h.iter().map(|r| EpochRecord { elapsed_s: 0.0, lr: (r.lr * 1e9).round(), ..r.clone() }).collect()
+    }
+
+    #[test]
+    fn training_is_deterministic_and_resume_equals_an_uninterrupted_run() {
+        let ex = synthetic_example(2, 3);
+        let data = vec![ex.clone(), synthetic_example(3, 4)];
+        let config = TrainConfig { epochs: 4, batch_size: 1, ..tiny_config(Objective::Ddpm) };
+        let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let ra = train(&config, &data, &[ex.clone()], a.path()).unwrap();
+        let rc = train(&config, &data, &[ex.clone()], c.path()).unwrap();
+        assert_eq!(without_times(&ra.history), without_times(&rc.history));
+        // b: stopped after two epochs (4 steps), then resumed to the end
+        let capped = TrainConfig { max_steps: Some(4), ..config.clone() };
+        let rb1 = train(&capped, &data, &[ex.clone()], b.path()).unwrap();
+        assert_eq!((rb1.epochs, rb1.steps), (2, 4));
+        let rb = train(&config, &data, &[ex.clone()], b.path()).unwrap();
+        assert!(rb.resumed && !ra.resumed);
+        assert_eq!(without_times(&rb.history), without_times(&ra.history));
+        let (wa, _) = crate::model::load_model(&ra.weights).unwrap();
+        let (wb, _) = crate::model::load_model(&rb.weights).unwrap();
+        let scenes = prepare_examples(&[ex], &config.model).unwrap();
+        assert_eq!(evaluate(&wa, &scenes, &config).unwrap(), evaluate(&wb, &scenes, &config).unwrap());
+    }
+
+    #[test]
+    fn bad_config_and_empty_data_are_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let ex = synthetic_example(2, 3);
+        let bad = TrainConfig { batch_size: 0, ..tiny_config(Objective::Ddpm) };
+        assert!(matches!(train(&bad, &[ex.clone()], &[ex.clone()], dir.path()), Err(TrainError::Config(_))));
+        assert!(matches!(train(&tiny_config(Objective::Ddpm), &[], &[ex], dir.path()), Err(TrainError::NoData(_))));
+        let lr = tiny_config(Objective::Ddpm);
+        assert!((lr.learning_rate(0, 0.0) - lr.lr / 20.0).abs() < 1e-12);
+        assert!((lr.learning_rate(100, 1.0) - lr.lr * lr.min_lr_ratio).abs() < 1e-12);
+    }
+
+    /// Step costs of the default architecture (run with `--ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn bench_step_costs() {
+        use crate::diffusion::Denoiser;
+        use crate::model::SceneDenoiser;
+        let config = TrainConfig::default();
+        let exs: Vec<Example> = (0..config.batch_size as u64).map(|s| synthetic_example(5, s)).collect();
+        let t0 = Instant::now();
+        let scenes = prepare_examples(&exs, &config.model).unwrap();
+        eprintln!("parameters: {}", PoseModel::new(&config.model, &Device::flex()).num_params());
+        eprintln!("prepare {} scenes: {:.3}s", scenes.len(), t0.elapsed().as_secs_f64());
+        let device = Device::flex().autodiff();
+        let mut model = PoseModel::new(&config.model, &device);
+        let mut ema = model.valid();
+        let mut optim = AdamWConfig::new().init();
+        let schedule = CosineSchedule::new(config.model.train_steps);
+        let refs: Vec<&TrainingScene> = scenes.iter().collect();
+        let reps = 5;
+        let mut times = Vec::new();
+        for i in 0..reps + 1 {
+            let t = Instant::now();
+            let mut rng = stream(0, i as u64, 1);
+            let batch = scene_batch(&refs, &config.model, &device).unwrap();
+            let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
+            let loss = batch_loss(&model, &batch, &noisy);
+            let _v = loss.clone().inner().into_scalar::<f32>();
+            let fwd = t.elapsed().as_secs_f64();
+            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            clip_global_norm(&model, &mut grads, 1.0);
+            model = optim.step(1e-4, model, grads);
+            let mut c = ParamCollector { params: HashMap::new() };
+            model.visit(&mut c);
+            ema = ema.map(&mut EmaMapper { source: c.params, decay: 0.99 });
+            let total = t.elapsed().as_secs_f64();
+            if i > 0 {
+                times.push((fwd, total));
+            }
+        }
+        let n = times.len() as f64;
+        eprintln!(
+            "train step (S={} scenes x K={} levels, 5 objects): forward {:.3}s, full step {:.3}s",
+            config.batch_size,
+            config.noise_levels,
+            times.iter().map(|t| t.0).sum::<f64>() / n,
+            times.iter().map(|t| t.1).sum::<f64>() / n
+        );
+        let plain = Device::flex();
+        let den = SceneDenoiser::new(&ema, &config.model, &scenes[0].scene, &scenes[0].moved).unwrap();
+        let t = Instant::now();
+        let _ = SceneDenoiser::new(&ema, &config.model, &scenes[0].scene, &scenes[0].moved).unwrap();
+        eprintln!("scene encoding (bind): {:.4}s", t.elapsed().as_secs_f64());
+        let x = Tensor::<3>::random([32, 5, 9], burn::tensor::Distribution::Normal(0.0, 1.0), &plain);
+        let lv = Tensor::<1>::full([32], 50.0, &plain);
+        let _ = den.predict(x.clone(), lv.clone()).into_data();
+        let t = Instant::now();
+        for _ in 0..20 {
+            let _ = den.predict(x.clone(), lv.clone()).into_data();
+        }
+        eprintln!("denoiser call 32 candidates x 5 objects: {:.4}s", t.elapsed().as_secs_f64() / 20.0);
+        // guidance-style call: on autodiff with gradient w.r.t. x_t
+        let ad = plain.clone().autodiff();
+        let (gm, _) = {
+            let dir = tempfile::tempdir().unwrap();
+            let p = dir.path().join("m.bpk");
+            crate::model::save_model(&ema, &config.model, &p).unwrap();
+            crate::model::load_model_on(&p, &ad).unwrap()
+        };
+        let gden = SceneDenoiser::new(&gm, &config.model, &scenes[0].scene, &scenes[0].moved).unwrap();
+        let t = Instant::now();
+        for _ in 0..10 {
+            let xg = Tensor::<3>::from_data(x.clone().into_data(), &ad).require_grad();
+            let out = gden.predict(xg.clone(), Tensor::<1>::full([32], 50.0, &ad));
+            let g = out.square().sum().backward();
+            let _ = xg.grad(&g).map(|t| t.into_data());
+        }
+        eprintln!("denoiser call + backward to x_t (32x5): {:.4}s", t.elapsed().as_secs_f64() / 10.0);
+    }
+}

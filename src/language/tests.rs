@@ -1,0 +1,223 @@
+//! Parser tests: every grammar form, grounding errors, unsatisfiable goals and the corpora.
+
+use super::*;
+use serde::Deserialize;
+
+/// Labels of the fixed corpus object set (prompts/objects.json).
+const CORPUS_OBJECTS: &[&str] =
+    &["mustard_bottle", "tomato_soup_can", "cracker_box", "sugar_box", "banana", "mug", "potted_meat_can", "bleach_cleanser"];
+
+fn objs() -> Vec<ObjectInfo> {
+    objects_from_labels(CORPUS_OBJECTS)
+}
+
+fn small() -> Vec<ObjectInfo> {
+    objects_from_labels(&["mustard_bottle", "tomato_soup_can", "cracker_box"])
+}
+
+fn rel(kind: RelationKind, args: &[&str]) -> Relation {
+    Relation::new(kind, args)
+}
+
+fn p(text: &str, o: &[ObjectInfo]) -> Vec<Relation> {
+    match parse(text, o) {
+        Ok(g) => g.relations,
+        Err(e) => panic!("{text}: {e}"),
+    }
+}
+
+#[test]
+fn basic_forms() {
+    use RelationKind::*;
+    let o = small();
+    assert_eq!(p("mustard left of can", &o), vec![rel(LeftOf, &["mustard_bottle", "tomato_soup_can"])]);
+    assert_eq!(p("put the mustard to the right of the soup", &o), vec![rel(RightOf, &["mustard_bottle", "tomato_soup_can"])]);
+    assert_eq!(p("the can in front of the crackers", &o), vec![rel(InFrontOf, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("can behind mustard", &o), vec![rel(Behind, &["tomato_soup_can", "mustard_bottle"])]);
+    assert_eq!(p("mustard above the box", &o), vec![rel(Above, &["mustard_bottle", "cracker_box"])]);
+    assert_eq!(p("mustard below the box", &o), vec![rel(Below, &["mustard_bottle", "cracker_box"])]);
+    assert_eq!(p("put the can on top of the box", &o), vec![rel(OnTopOf, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("can next to box", &o), vec![rel(NextTo, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("can near box", &o), vec![rel(NextTo, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("can far from box", &o), vec![rel(FarFrom, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("can not next to box", &o), vec![rel(NotNextTo, &["tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("mustard between the can and the box", &o), vec![rel(Between, &["mustard_bottle", "tomato_soup_can", "cracker_box"])]);
+    assert_eq!(p("mustard on the top shelf", &o), vec![Relation::on_shelf("mustard_bottle", ShelfLevel::TOP)]);
+    assert_eq!(p("mustard on the bottom shelf", &o), vec![Relation::on_shelf("mustard_bottle", ShelfLevel::BOTTOM)]);
+    assert_eq!(p("mustard on the middle shelf", &o), vec![Relation::on_shelf("mustard_bottle", ShelfLevel::MIDDLE)]);
+    assert_eq!(p("mustard on the second shelf", &o), vec![Relation::on_shelf("mustard_bottle", ShelfLevel::Number(2))]);
+    assert_eq!(p("mustard on the left side of the shelf", &o), vec![rel(LeftSide, &["mustard_bottle"])]);
+    assert_eq!(p("mustard on the right side of the shelf", &o), vec![rel(RightSide, &["mustard_bottle"])]);
+    assert_eq!(
+        p("mustard and can left of box", &o),
+        vec![rel(LeftOf, &["mustard_bottle", "cracker_box"]), rel(LeftOf, &["tomato_soup_can", "cracker_box"])]
+    );
+    assert_eq!(
+        p("mustard left of can, box behind can and mustard on the top shelf", &o),
+        vec![
+            rel(LeftOf, &["mustard_bottle", "tomato_soup_can"]),
+            rel(Behind, &["cracker_box", "tomato_soup_can"]),
+            Relation::on_shelf("mustard_bottle", ShelfLevel::TOP)
+        ]
+    );
+}
+
+#[test]
+fn categories_and_quantifiers() {
+    use RelationKind::*;
+    let o = objs();
+    assert_eq!(
+        p("all cans left of the mustard", &o),
+        vec![rel(LeftOf, &["tomato_soup_can", "mustard_bottle"]), rel(LeftOf, &["potted_meat_can", "mustard_bottle"])]
+    );
+    // The only fruit.
+    assert_eq!(p("the fruit near the mug", &o), vec![rel(NextTo, &["banana", "mug"])]);
+}
+
+#[test]
+fn json_form() {
+    let o = small();
+    let g = parse("mustard left of can and mustard on the second shelf", &o).unwrap();
+    let j = serde_json::to_string(&g).unwrap();
+    assert_eq!(
+        j,
+        r#"{"relations":[{"relation":"left_of","args":["mustard_bottle","tomato_soup_can"]},{"relation":"on_shelf","args":["mustard_bottle"],"level":2}]}"#
+    );
+    let back: Goal = serde_json::from_str(&j).unwrap();
+    assert_eq!(back, g);
+    let top: Relation = serde_json::from_str(r#"{"relation":"on_shelf","args":["mug"],"level":"top"}"#).unwrap();
+    assert_eq!(top.level, Some(ShelfLevel::TOP));
+}
+
+#[test]
+fn errors_list_the_scene_objects() {
+    let o = objs();
+    match parse("hammer left of mug", &o) {
+        Err(e @ LanguageError::UnknownObject { .. }) => assert!(e.to_string().contains("mustard_bottle")),
+        other => panic!("{other:?}"),
+    }
+    match parse("can left of mug", &o) {
+        Err(LanguageError::Ambiguous { candidates, .. }) => assert_eq!(candidates, vec!["tomato_soup_can", "potted_meat_can"]),
+        other => panic!("{other:?}"),
+    }
+    match parse("mustard left of mustard", &o) {
+        Err(e @ LanguageError::SelfReference { .. }) => assert!(e.to_string().contains("banana")),
+        other => panic!("{other:?}"),
+    }
+    assert!(matches!(parse("mustard left of mug and mug left of mustard", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(
+        parse("mustard left of mug, mug left of banana, banana left of mustard", &o),
+        Err(LanguageError::Unsatisfiable(_))
+    ));
+    assert!(matches!(parse("mustard right of mug and mustard left of mug", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("mug above banana and banana on top of mug", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("mug next to banana and mug not next to banana", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("mug on the top shelf and mug on the bottom shelf", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("", &o), Err(LanguageError::Empty)));
+    assert!(matches!(parse("the mug please", &o), Err(LanguageError::NoRelation { .. })));
+    assert!(matches!(parse("mug left of", &o), Err(LanguageError::MissingArgument { .. })));
+    assert!(matches!(parse("mug on the shelf", &o), Err(LanguageError::BadShelf { .. })));
+    assert!(parse("mug left of banana", &[]).is_err());
+}
+
+#[test]
+fn hostile_input_never_panics() {
+    let o = objs();
+    for text in [
+        "", " ", ",,,", "and and and", "left of", "between", "between and", "not", "not not next to", "on on on",
+        "mug between mug and mug", "mug between banana", "🍌 left of ☕", "the the the left", "right", "left",
+        "mug left of banana and", ", mug left of banana ,", "mug on top of", "on the top shelf", "it left of it",
+        "mug next to each other", "mug and banana next to each other", "\u{0}\u{1}", "mug left of banana left of sugar",
+    ] {
+        let _ = parse(text, &o);
+    }
+    let long = "mug left of banana and ".repeat(500);
+    let _ = parse(&long, &o);
+}
+
+#[test]
+fn pairwise_and_pronouns() {
+    use RelationKind::*;
+    let o = objs();
+    assert_eq!(p("the mug and the banana next to each other", &o), vec![rel(NextTo, &["mug", "banana"])]);
+    assert_eq!(p("mug and banana far apart", &o), vec![rel(FarFrom, &["mug", "banana"])]);
+    assert_eq!(
+        p("mug right of banana but not next to it", &o),
+        vec![rel(RightOf, &["mug", "banana"]), rel(NotNextTo, &["mug", "banana"])]
+    );
+}
+
+#[derive(Deserialize)]
+struct CorpusLine {
+    goal: String,
+    #[serde(default)]
+    relations: Option<Vec<Relation>>,
+    #[serde(default)]
+    error: Option<String>,
+}
+
+fn error_kind(e: &LanguageError) -> &'static str {
+    match e {
+        LanguageError::Empty => "empty",
+        LanguageError::NoObjects => "no_objects",
+        LanguageError::NoRelation { .. } => "no_relation",
+        LanguageError::UnknownObject { .. } => "unknown",
+        LanguageError::Ambiguous { .. } => "ambiguous",
+        LanguageError::SelfReference { .. } => "self_reference",
+        LanguageError::MissingArgument { .. } => "missing",
+        LanguageError::BadShelf { .. } => "bad_shelf",
+        LanguageError::Unsupported(_) => "unsupported",
+        LanguageError::Unsatisfiable(_) => "unsatisfiable",
+    }
+}
+
+/// (correct, total, failures) of a JSONL corpus; relations compared as sets.
+fn corpus_accuracy(file: &str) -> (usize, usize, Vec<String>) {
+    let path = format!("{}/prompts/{file}", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    let o = objs();
+    let (mut ok, mut total, mut fails) = (0, 0, Vec::new());
+    for line in text.lines().filter(|l| !l.trim().is_empty()) {
+        let c: CorpusLine = serde_json::from_str(line).unwrap();
+        total += 1;
+        let got = parse(&c.goal, &o);
+        let good = match (&got, &c.relations, &c.error) {
+            (Ok(g), Some(exp), _) => {
+                let a: BTreeSet<_> = g.relations.iter().cloned().collect();
+                let b: BTreeSet<_> = exp.iter().cloned().collect();
+                a == b
+            }
+            (Err(e), _, Some(kind)) => error_kind(e) == kind,
+            _ => false,
+        };
+        if good {
+            ok += 1;
+        } else {
+            fails.push(format!("{} => {:?}", c.goal, got.map(|g| serde_json::to_string(&g).unwrap_or_default())));
+        }
+    }
+    (ok, total, fails)
+}
+
+#[test]
+fn goal_corpus_exact_match() {
+    let (ok, total, fails) = corpus_accuracy("goals.jsonl");
+    let acc = ok as f64 / total as f64;
+    println!("goals.jsonl: {ok}/{total} = {:.1}%", 100.0 * acc);
+    for f in &fails {
+        println!("  FAIL {f}");
+    }
+    assert!(total >= 150, "corpus has {total} sentences");
+    assert!(acc >= 0.95, "accuracy {acc}");
+}
+
+#[test]
+fn paraphrase_accuracy() {
+    let (ok, total, fails) = corpus_accuracy("paraphrases.jsonl");
+    let acc = ok as f64 / total as f64;
+    println!("paraphrases.jsonl: {ok}/{total} = {:.1}%", 100.0 * acc);
+    for f in &fails {
+        println!("  FAIL {f}");
+    }
+    assert!(acc >= 0.85, "paraphrase accuracy {acc}");
+}

@@ -1,0 +1,770 @@
+//! Exact geometric checks on candidate arrangements.
+//!
+//! A candidate gives one rigid transform per moved object (DESIGN.md contract: observed `p`
+//! goes to `T·p`); fixed objects stay where they were observed. Per candidate, in order:
+//!
+//! 1. **Snap.** Moved objects are taken lowest first. An object's *support* is the highest
+//!    board or already-placed object whose top lies at most [`SNAP_RANGE_M`] above the object's
+//!    lowest point and whose top region overlaps the object's contact footprint in xy. If the
+//!    gap (lowest point − support top) is within ±[`SNAP_RANGE_M`] the object is moved
+//!    vertically by −gap onto it (the returned transforms include this shift).
+//! 2. **Support.** After the snap, `|gap| ≤ `[`SUPPORT_TOL_M`].
+//! 3. **Stability.** The contact polygon is the xy hull of the hull vertices within
+//!    [`SUPPORT_BAND_M`] of the lowest one, clipped by the support's region (the board rectangle
+//!    or the support object's top polygon). Stable when the resting face (the proxy's stable
+//!    face best aligned with −z) is within [`RESTING_FACE_DEG`] of −z and the centre of mass
+//!    projects at least [`STABLE_MARGIN_M`] inside the contact polygon (signed distance to its
+//!    boundary). Tilted objects touch along an edge: their contact polygon is a sliver and
+//!    fails the margin.
+//! 4. **Interpenetration.** parry contact queries (GJK/EPA on convex hulls) of each moved
+//!    object against the other moved objects, the fixed objects and the shelf colliders, after
+//!    an AABB prefilter; the depth is `max(0, −signed distance)` and must not exceed
+//!    [`PENETRATION_TOL_M`].
+//! 5. **Bounds.** All hull vertices lie over the rectangle of the board the object (or the
+//!    stack it is on) rests on, within [`BOUNDS_TOL_M`], and below that board's clearance.
+//!
+//! The ranking margin of a candidate is the smallest, over moved objects, of the stability
+//! margin and the clearance to non-supporting neighbours (capped at [`MARGIN_CAP_M`]).
+
+use super::convert::{to_glam, to_pose};
+use super::env::{ColliderKind, EnvModel};
+use super::error::PhysicsError;
+use super::polygon::{self, P2};
+use super::proxy::{ObjectProxy, STABLE_MARGIN_M, SUPPORT_BAND_M};
+use crate::geometry::pose::iso_from_matrix;
+use crate::geometry::{Aabb, Iso, Point};
+use crate::scene::Scene;
+use nalgebra::{Matrix3, Matrix4, Translation3};
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// Interpenetration deeper than this (m) fails a candidate.
+pub const PENETRATION_TOL_M: f32 = 0.005;
+/// After the snap, an object must be within this (m) of its support.
+pub const SUPPORT_TOL_M: f32 = 0.01;
+/// Objects floating or sunk by less than this (m) are snapped onto their support.
+pub const SNAP_RANGE_M: f32 = 0.03;
+/// Vertical moves smaller than this (m) do not count as a snap.
+pub const SNAP_EPS_M: f32 = 0.0005;
+/// Vertices within this of the top form an object's top (support) polygon.
+pub const TOP_BAND_M: f32 = SUPPORT_BAND_M;
+/// Slack (m) of the within-shelf-bounds test.
+pub const BOUNDS_TOL_M: f32 = 0.01;
+/// Distances beyond this (m) are not measured (contact prediction); caps the margin.
+pub const MARGIN_CAP_M: f32 = 0.05;
+/// The resting face's normal must be within this angle (deg) of −z.
+pub const RESTING_FACE_DEG: f32 = 10.0;
+/// Tolerance on `RᵀR = I`, `det R = 1` and the bottom row of a transform.
+pub const RIGID_TOL: f32 = 1e-3;
+/// Floor of reported margins (m), keeping them finite.
+pub const MARGIN_FLOOR_M: f32 = -1.0;
+
+/// What an object rests on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Support {
+    /// Board `i` of [`EnvModel::boards`].
+    Board(usize),
+    /// The object with this segment id.
+    Object(u32),
+}
+
+/// The other party of a contact.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Partner {
+    /// The object with this segment id.
+    Object(u32),
+    /// A shelf collider.
+    Shelf(ColliderKind),
+}
+
+/// One failed check of one object.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub enum Failure {
+    /// Penetrates `with` by `depth_m`.
+    Penetration {
+        /// The other party.
+        with: Partner,
+        /// Penetration depth (m).
+        depth_m: f32,
+    },
+    /// Nothing to rest on within the snap range (`gap_m`: height above the nearest support below).
+    Unsupported {
+        /// Gap to the nearest support below, if any.
+        gap_m: Option<f32>,
+    },
+    /// Would tip over.
+    Unstable {
+        /// Signed distance of the centre of mass inside the contact polygon (m).
+        margin_m: f32,
+        /// Whether the resting face is one of the proxy's stable faces.
+        resting_face_ok: bool,
+    },
+    /// Leaves the board's footprint or its clearance.
+    OutOfBounds,
+}
+
+/// The kinds of check, for counting failures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+pub enum CheckKind {
+    /// Wrong number of transforms or a non-rigid transform.
+    Malformed,
+    /// Interpenetration.
+    Penetration,
+    /// Support.
+    Support,
+    /// Stability.
+    Stability,
+    /// Shelf bounds.
+    Bounds,
+}
+
+/// The checks of one moved object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectCheck {
+    /// Segment id.
+    pub segment: u32,
+    /// Segment label.
+    pub label: String,
+    /// Vertical shift applied by the snap (m; 0 when none).
+    pub snap_dz_m: f32,
+    /// What it rests on.
+    pub support: Option<Support>,
+    /// Gap to the support after the snap (m), or to the nearest support below when unsupported.
+    pub gap_m: Option<f32>,
+    /// Deepest penetration (m).
+    pub max_penetration_m: f32,
+    /// Clearance to the nearest non-supporting neighbour (m, capped at [`MARGIN_CAP_M`]).
+    pub clearance_m: f32,
+    /// Signed distance of the centre of mass inside the contact polygon (m).
+    pub stability_margin_m: f32,
+    /// Whether the resting face is a stable face of the proxy.
+    pub resting_face_ok: bool,
+    /// Supported check.
+    pub supported: bool,
+    /// Stability check.
+    pub stable: bool,
+    /// Bounds check.
+    pub in_bounds: bool,
+    /// Every failed check.
+    pub failures: Vec<Failure>,
+}
+
+/// The verdict on one candidate arrangement.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CheckReport {
+    /// The candidate's transforms after the snap, one per moved object.
+    pub transforms: Vec<Matrix4<f32>>,
+    /// Whether the snap moved any object.
+    pub snapped: bool,
+    /// How many objects the snap moved.
+    pub snap_count: usize,
+    /// Deepest interpenetration involving a moved object (m).
+    pub max_penetration_m: f32,
+    /// Every moved object is supported.
+    pub supported: bool,
+    /// Every moved object is stable.
+    pub stable: bool,
+    /// Every moved object is within the shelf's bounds.
+    pub in_bounds: bool,
+    /// No interpenetration beyond [`PENETRATION_TOL_M`].
+    pub collision_free: bool,
+    /// All checks pass.
+    pub passed: bool,
+    /// Ranking margin (m): larger is safer; negative for failures.
+    pub margin_m: f32,
+    /// Per moved object, in the order of [`SceneModel::moved`].
+    pub objects: Vec<ObjectCheck>,
+    /// Why the candidate could not be checked at all.
+    pub malformed: Option<String>,
+}
+
+impl CheckReport {
+    /// The kinds of check this candidate fails (sorted, without repeats).
+    pub fn failed_checks(&self) -> Vec<CheckKind> {
+        let mut out = Vec::new();
+        if self.malformed.is_some() {
+            return vec![CheckKind::Malformed];
+        }
+        if !self.collision_free {
+            out.push(CheckKind::Penetration);
+        }
+        if !self.supported {
+            out.push(CheckKind::Support);
+        }
+        if !self.stable {
+            out.push(CheckKind::Stability);
+        }
+        if !self.in_bounds {
+            out.push(CheckKind::Bounds);
+        }
+        out.sort();
+        out.dedup();
+        out
+    }
+
+    fn malformed(transforms: &[Matrix4<f32>], why: String) -> CheckReport {
+        CheckReport {
+            transforms: transforms.to_vec(),
+            snapped: false,
+            snap_count: 0,
+            max_penetration_m: 0.0,
+            supported: false,
+            stable: false,
+            in_bounds: false,
+            collision_free: false,
+            passed: false,
+            margin_m: MARGIN_FLOOR_M,
+            objects: Vec::new(),
+            malformed: Some(why),
+        }
+    }
+}
+
+/// An object's hull placed in the world.
+#[derive(Clone, Debug)]
+struct Placed {
+    /// World pose of the centred frame.
+    iso: Iso,
+    /// The candidate transform (snapped).
+    transform: Matrix4<f32>,
+    /// World hull vertices.
+    verts: Vec<Point>,
+    /// Their bounds.
+    aabb: Aabb,
+}
+
+impl Placed {
+    fn new(proxy: &ObjectProxy, transform: &Matrix4<f32>) -> Placed {
+        let t_iso = iso_from_matrix(transform);
+        let iso = t_iso * Translation3::from(proxy.centroid.coords);
+        let verts: Vec<Point> = proxy.hull_points.iter().map(|q| iso.transform_point(q)).collect();
+        let aabb = Aabb::from_points(&verts).unwrap_or(Aabb { min: iso.translation.vector.into(), max: iso.translation.vector.into() });
+        Placed { iso, transform: t_iso.to_homogeneous(), verts, aabb }
+    }
+
+    fn shift_z(&mut self, dz: f32) {
+        self.iso.translation.vector.z += dz;
+        self.transform[(2, 3)] += dz;
+        for v in &mut self.verts {
+            v.z += dz;
+        }
+        self.aabb.min.z += dz;
+        self.aabb.max.z += dz;
+    }
+
+    /// xy hull of the vertices within `band` of the lowest (or highest) vertex.
+    fn band_polygon(&self, top: bool, band: f32) -> Vec<P2> {
+        let pts: Vec<P2> = if top {
+            self.verts.iter().filter(|v| v.z >= self.aabb.max.z - band).map(|v| [v.x, v.y]).collect()
+        } else {
+            self.verts.iter().filter(|v| v.z <= self.aabb.min.z + band).map(|v| [v.x, v.y]).collect()
+        };
+        polygon::convex_hull(&pts)
+    }
+
+    fn footprint(&self) -> Vec<P2> {
+        let pts: Vec<P2> = self.verts.iter().map(|v| [v.x, v.y]).collect();
+        polygon::convex_hull(&pts)
+    }
+}
+
+/// Everything the checks need about a scene, built once: the shelf model, one proxy per
+/// object segment, and which objects candidates move.
+#[derive(Clone, Debug)]
+pub struct SceneModel {
+    /// The shelf.
+    pub env: EnvModel,
+    /// One proxy per object segment, in scene order.
+    pub objects: Vec<ObjectProxy>,
+    /// Indices into `objects` of the moved objects, in candidate order.
+    pub moved: Vec<usize>,
+    /// Every object at its observed pose.
+    rest: Vec<Placed>,
+}
+
+impl SceneModel {
+    /// Builds the shelf model and the proxies of a scene; `moved_ids` (segment ids) are the
+    /// objects candidates move, in candidate order. Each proxy is extended down to the board
+    /// under it when its lowest points were hidden.
+    pub fn build(scene: &Scene, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
+        let env = EnvModel::from_points(&scene.env_points())?;
+        let mut objects = Vec::new();
+        for seg in scene.objects() {
+            let c = seg.centroid();
+            let z_min = seg.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min);
+            let support_z = env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, 0.0).map(|i| env.boards[i].top_z);
+            objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z)?);
+        }
+        SceneModel::from_parts(env, objects, moved_ids)
+    }
+
+    /// Assembles a model from a shelf model and proxies.
+    pub fn from_parts(env: EnvModel, objects: Vec<ObjectProxy>, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
+        let rest = objects.iter().map(|o| Placed::new(o, &Matrix4::identity())).collect();
+        let mut m = SceneModel { env, objects, moved: Vec::new(), rest };
+        m.set_moved(moved_ids)?;
+        Ok(m)
+    }
+
+    /// Sets the moved objects (segment ids, in candidate order).
+    pub fn set_moved(&mut self, moved_ids: &[u32]) -> Result<(), PhysicsError> {
+        let mut moved = Vec::with_capacity(moved_ids.len());
+        for &id in moved_ids {
+            let i = self.object_index(id).ok_or_else(|| PhysicsError::UnknownSegment {
+                id,
+                known: self.objects.iter().map(|o| format!("{}:{}", o.segment, o.label)).collect::<Vec<_>>().join(", "),
+            })?;
+            if !moved.contains(&i) {
+                moved.push(i);
+            }
+        }
+        self.moved = moved;
+        Ok(())
+    }
+
+    /// Segment ids of the moved objects, in candidate order.
+    pub fn moved_ids(&self) -> Vec<u32> {
+        self.moved.iter().map(|&i| self.objects[i].segment).collect()
+    }
+
+    /// Index into `objects` of a segment id.
+    pub fn object_index(&self, segment: u32) -> Option<usize> {
+        self.objects.iter().position(|o| o.segment == segment)
+    }
+
+    /// World pose of object `i`'s centred frame (proxy frame) under transform `t`.
+    pub fn proxy_pose(&self, i: usize, t: &Matrix4<f32>) -> Option<Iso> {
+        let o = self.objects.get(i)?;
+        Some(iso_from_matrix(t) * Translation3::from(o.centroid.coords))
+    }
+
+    /// Checks that `t` is a finite rigid transform (within [`RIGID_TOL`]).
+    pub fn validate_transform(&self, i: usize, t: &Matrix4<f32>) -> Result<(), PhysicsError> {
+        let label = self.objects.get(i).map(|o| o.label.clone()).unwrap_or_default();
+        if is_rigid(t) {
+            Ok(())
+        } else {
+            Err(PhysicsError::BadTransform { label })
+        }
+    }
+}
+
+/// Whether `t` is finite, has bottom row `[0 0 0 1]`, and an orthonormal, right-handed rotation.
+fn is_rigid(t: &Matrix4<f32>) -> bool {
+    if !t.iter().all(|v| v.is_finite()) {
+        return false;
+    }
+    let bottom = (t[(3, 0)].abs() + t[(3, 1)].abs() + t[(3, 2)].abs() + (t[(3, 3)] - 1.0).abs()) <= RIGID_TOL;
+    let r: Matrix3<f32> = t.fixed_view::<3, 3>(0, 0).into_owned();
+    let ortho = (r.transpose() * r - Matrix3::identity()).norm() <= RIGID_TOL * 3.0;
+    bottom && ortho && (r.determinant() - 1.0).abs() <= RIGID_TOL * 3.0
+}
+
+/// Checks every candidate (in parallel); reports are in candidate order.
+pub fn check_candidates(model: &SceneModel, candidates: &[Vec<Matrix4<f32>>]) -> Vec<CheckReport> {
+    candidates.par_iter().map(|c| check_candidate(model, c)).collect()
+}
+
+/// Checks one candidate: `transforms[k]` moves object `model.moved[k]` (module docs).
+pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> CheckReport {
+    if transforms.len() != model.moved.len() {
+        return CheckReport::malformed(
+            transforms,
+            PhysicsError::TransformCount { expected: model.moved.len(), got: transforms.len() }.to_string(),
+        );
+    }
+    let n = model.objects.len();
+    let mut placed = model.rest.clone();
+    let mut is_moved = vec![false; n];
+    for (k, &i) in model.moved.iter().enumerate() {
+        if let Err(e) = model.validate_transform(i, &transforms[k]) {
+            return CheckReport::malformed(transforms, e.to_string());
+        }
+        placed[i] = Placed::new(&model.objects[i], &transforms[k]);
+        is_moved[i] = true;
+    }
+
+    // 1. Snap, lowest first.
+    let mut order = model.moved.clone();
+    order.sort_by(|&a, &b| placed[a].aabb.min.z.total_cmp(&placed[b].aabb.min.z));
+    let mut done: Vec<bool> = is_moved.iter().map(|m| !m).collect();
+    let mut support: Vec<Option<(Support, f32)>> = vec![None; n];
+    let mut below: Vec<Option<f32>> = vec![None; n];
+    let mut snap_dz = vec![0.0f32; n];
+    for &i in &order {
+        let (best, nearest_gap) = find_support(model, &placed, &done, i);
+        below[i] = nearest_gap;
+        if let Some((s, top)) = best {
+            let gap = placed[i].aabb.min.z - top;
+            if gap.abs() <= SNAP_RANGE_M {
+                if gap.abs() > SNAP_EPS_M {
+                    placed[i].shift_z(-gap);
+                    snap_dz[i] = -gap;
+                }
+                support[i] = Some((s, top));
+            }
+        }
+        done[i] = true;
+    }
+
+    // 2-5. Per moved object.
+    let cos_face = RESTING_FACE_DEG.to_radians().cos();
+    let mut objects = Vec::with_capacity(model.moved.len());
+    for &i in &model.moved {
+        let proxy = &model.objects[i];
+        let p = &placed[i];
+        let mut failures = Vec::new();
+        // Support.
+        let gap = support[i].map(|(_, top)| p.aabb.min.z - top);
+        let supported = gap.is_some_and(|g| g.abs() <= SUPPORT_TOL_M);
+        if !supported {
+            failures.push(Failure::Unsupported { gap_m: gap.or(below[i]) });
+        }
+        // Stability.
+        let resting_face_ok = proxy.resting_face(&p.iso.rotation.to_rotation_matrix()).is_some_and(|(_, c)| c >= cos_face);
+        let contact = p.band_polygon(false, SUPPORT_BAND_M);
+        let region: Vec<P2> = match support[i] {
+            Some((Support::Board(b), _)) => {
+                let bd = &model.env.boards[b];
+                polygon::rect(bd.min_xy, bd.max_xy)
+            }
+            Some((Support::Object(id), _)) => model.object_index(id).map(|j| placed[j].band_polygon(true, TOP_BAND_M)).unwrap_or_default(),
+            None => Vec::new(),
+        };
+        let support_poly = if region.len() >= 3 { polygon::clip(&contact, &region) } else { Vec::new() };
+        let com = p.iso.transform_point(&proxy.mass_centre);
+        let margin = polygon::signed_distance(&support_poly, [com.x, com.y]).max(MARGIN_FLOOR_M);
+        let stable = supported && resting_face_ok && margin >= STABLE_MARGIN_M;
+        if supported && !stable {
+            failures.push(Failure::Unstable { margin_m: margin, resting_face_ok });
+        }
+        // Interpenetration and clearance.
+        let support_partner = support[i].map(|(s, _)| match s {
+            Support::Board(b) => Partner::Shelf(ColliderKind::Board(b)),
+            Support::Object(id) => Partner::Object(id),
+        });
+        let mut max_pen = 0.0f32;
+        let mut worst: Option<Partner> = None;
+        let mut clearance = MARGIN_CAP_M;
+        let pose_i = to_pose(&p.iso);
+        let mut consider = |partner: Partner, dist: f32| {
+            let pen = (-dist).max(0.0);
+            if pen > max_pen {
+                max_pen = pen;
+                worst = Some(partner);
+            }
+            if Some(partner) != support_partner {
+                clearance = clearance.min(dist);
+            }
+        };
+        for j in 0..n {
+            if j == i || !aabb_near(&p.aabb, &placed[j].aabb, MARGIN_CAP_M) {
+                continue;
+            }
+            let pose_j = to_pose(&placed[j].iso);
+            if let Ok(Some(c)) = parry3d::query::contact(&pose_i, &proxy.hull, &pose_j, &model.objects[j].hull, MARGIN_CAP_M) {
+                consider(Partner::Object(model.objects[j].segment), c.dist);
+            }
+        }
+        for col in &model.env.colliders {
+            if !aabb_near(&p.aabb, &col.bounds(), MARGIN_CAP_M) {
+                continue;
+            }
+            let pose_c = parry3d::math::Pose::from_translation(to_glam(&col.center));
+            if let Ok(Some(c)) = parry3d::query::contact(&pose_i, &proxy.hull, &pose_c, &col.shape, MARGIN_CAP_M) {
+                consider(Partner::Shelf(col.kind), c.dist);
+            }
+        }
+        if max_pen > PENETRATION_TOL_M {
+            if let Some(w) = worst {
+                failures.push(Failure::Penetration { with: w, depth_m: max_pen });
+            }
+        }
+        // Bounds.
+        let board = board_of(model, &placed, &support, i, 0);
+        let in_bounds = board.is_some_and(|b| {
+            let bd = &model.env.boards[b];
+            p.verts.iter().all(|v| bd.contains_xy(v.x, v.y, -BOUNDS_TOL_M)) && p.aabb.max.z <= bd.top_z + bd.clearance + BOUNDS_TOL_M
+        });
+        if !in_bounds {
+            failures.push(Failure::OutOfBounds);
+        }
+        objects.push(ObjectCheck {
+            segment: proxy.segment,
+            label: proxy.label.clone(),
+            snap_dz_m: snap_dz[i],
+            support: support[i].map(|s| s.0),
+            gap_m: gap.or(below[i]),
+            max_penetration_m: max_pen,
+            clearance_m: clearance.max(MARGIN_FLOOR_M),
+            stability_margin_m: margin,
+            resting_face_ok,
+            supported,
+            stable,
+            in_bounds,
+            failures,
+        });
+    }
+    let max_penetration_m = objects.iter().map(|o| o.max_penetration_m).fold(0.0, f32::max);
+    let supported = objects.iter().all(|o| o.supported);
+    let stable = objects.iter().all(|o| o.stable);
+    let in_bounds = objects.iter().all(|o| o.in_bounds);
+    let collision_free = max_penetration_m <= PENETRATION_TOL_M;
+    let margin_m = objects
+        .iter()
+        .map(|o| if o.max_penetration_m > PENETRATION_TOL_M { -o.max_penetration_m } else { o.stability_margin_m.min(o.clearance_m) })
+        .fold(MARGIN_CAP_M, f32::min)
+        .max(MARGIN_FLOOR_M);
+    let snap_count = model.moved.iter().filter(|&&i| snap_dz[i] != 0.0).count();
+    CheckReport {
+        transforms: model.moved.iter().map(|&i| placed[i].transform).collect(),
+        snapped: snap_count > 0,
+        snap_count,
+        max_penetration_m,
+        supported,
+        stable,
+        in_bounds,
+        collision_free,
+        passed: supported && stable && in_bounds && collision_free,
+        margin_m,
+        objects,
+        malformed: None,
+    }
+}
+
+/// Whether two boxes are within `d` of each other.
+fn aabb_near(a: &Aabb, b: &Aabb, d: f32) -> bool {
+    (0..3).all(|k| a.min[k] <= b.max[k] + d && b.min[k] <= a.max[k] + d)
+}
+
+/// The support of object `i`: the highest board or placed object (`done`) whose top is at
+/// most [`SNAP_RANGE_M`] above `i`'s lowest point and overlaps its contact footprint, with its
+/// top height; plus the gap to the nearest such support at any distance below (diagnostics).
+fn find_support(model: &SceneModel, placed: &[Placed], done: &[bool], i: usize) -> (Option<(Support, f32)>, Option<f32>) {
+    let p = &placed[i];
+    let z_min = p.aabb.min.z;
+    let mut contact = p.band_polygon(false, SUPPORT_BAND_M);
+    if contact.len() < 3 {
+        // a vertex or an edge touches: test overlap with the whole footprint
+        contact = p.footprint();
+    }
+    let mut best: Option<(Support, f32)> = None;
+    let mut nearest_below: Option<f32> = None;
+    let mut offer = |s: Support, top: f32, best: &mut Option<(Support, f32)>| {
+        if top <= z_min + SNAP_RANGE_M && best.is_none_or(|b| top > b.1) {
+            *best = Some((s, top));
+        }
+        if top <= z_min {
+            let g = z_min - top;
+            if nearest_below.is_none_or(|n| g < n) {
+                nearest_below = Some(g);
+            }
+        }
+    };
+    for (k, b) in model.env.boards.iter().enumerate() {
+        if polygon::footprints_overlap(&contact, &polygon::rect(b.min_xy, b.max_xy), 0.0) {
+            offer(Support::Board(k), b.top_z, &mut best);
+        }
+    }
+    for (j, o) in placed.iter().enumerate() {
+        if j == i || !done[j] {
+            continue;
+        }
+        let top = o.aabb.max.z;
+        if top > z_min + SNAP_RANGE_M {
+            continue;
+        }
+        if polygon::footprints_overlap(&contact, &o.band_polygon(true, TOP_BAND_M), 0.0) {
+            offer(Support::Object(model.objects[j].segment), top, &mut best);
+        }
+    }
+    (best, nearest_below)
+}
+
+/// The board under object `i`: its support board, or the board under the object it rests on
+/// (followed down a stack), or the board under its centre of mass.
+fn board_of(model: &SceneModel, placed: &[Placed], support: &[Option<(Support, f32)>], i: usize, depth: usize) -> Option<usize> {
+    match support.get(i).copied().flatten() {
+        Some((Support::Board(b), _)) => Some(b),
+        Some((Support::Object(id), _)) if depth < placed.len() => {
+            let j = model.object_index(id)?;
+            if support[j].is_some() {
+                board_of(model, placed, support, j, depth + 1)
+            } else {
+                let c = placed[j].iso.translation.vector;
+                model.env.board_under(c.x, c.y, placed[j].aabb.min.z, SUPPORT_TOL_M + SNAP_RANGE_M, 0.0)
+            }
+        }
+        _ => {
+            let c = placed[i].iso.translation.vector;
+            model.env.board_under(c.x, c.y, placed[i].aabb.min.z, SUPPORT_TOL_M, 0.0)
+        }
+    }
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+    use crate::physics::env::tests::synthetic_shelf;
+    use crate::physics::proxy::tests::{iou_with_box, visible_box_points};
+    use crate::scene::Segment;
+    use nalgebra::{Rotation3, UnitQuaternion};
+
+    /// The test camera: in front of the shelf, above the middle board.
+    pub(crate) fn cam() -> Point {
+        Point::new(-0.3, 0.0, 0.7)
+    }
+
+    fn seg(id: u32, label: &str, env: bool, points: Vec<Point>) -> Segment {
+        Segment { id, label: label.into(), is_env: env, points, colors: None }
+    }
+
+    /// Shelf of `synthetic_shelf` with boxes standing on the middle board (top 0.42).
+    pub(crate) fn scene_with_boxes(boxes: &[(Point, Point)]) -> Scene {
+        let mut segments = vec![seg(0, "shelf", true, synthetic_shelf())];
+        for (k, (min, max)) in boxes.iter().enumerate() {
+            segments.push(seg(k as u32 + 1, &format!("box_{k}"), false, visible_box_points(*min, *max, cam(), 0.005)));
+        }
+        Scene { segments, camera: Some(cam()), warnings: Vec::new() }
+    }
+
+    pub(crate) fn translation(x: f32, y: f32, z: f32) -> Matrix4<f32> {
+        Iso::translation(x, y, z).to_homogeneous()
+    }
+
+    fn b(x: f32, y: f32, hx: f32, hy: f32, h: f32) -> (Point, Point) {
+        (Point::new(x - hx, y - hy, 0.42), Point::new(x + hx, y + hy, 0.42 + h))
+    }
+
+    #[test]
+    fn proxy_of_box_on_board_covers_it() {
+        let bx = b(0.55, 0.0, 0.04, 0.06, 0.15);
+        let scene = scene_with_boxes(&[bx]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        let iou = iou_with_box(&model.objects[0], bx.0, bx.1);
+        assert!(iou > 0.8, "iou {iou}");
+        let tops: Vec<f32> = model.env.boards.iter().map(|b| b.top_z).collect();
+        assert!((tops[1] - 0.42).abs() < 0.004, "tops {tops:?}");
+    }
+
+    #[test]
+    fn resting_box_passes_and_identity_needs_no_snap() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.04, 0.06, 0.15)]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        let r = check_candidate(&model, &[Matrix4::identity()]);
+        assert!(r.passed, "{r:#?}");
+        assert!(!r.snapped);
+        // moved 20 cm left, turned 90°: still fine
+        let rot = Iso::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vec3::z_axis(), std::f32::consts::FRAC_PI_2));
+        let c = model.objects[0].centroid;
+        let t = Iso::translation(c.x, c.y + 0.2, 0.0) * rot * Iso::translation(-c.x, -c.y, 0.0);
+        let r = check_candidate(&model, &[t.to_homogeneous()]);
+        assert!(r.passed, "{r:#?}");
+        assert!(r.margin_m > 0.01, "margin {}", r.margin_m);
+    }
+
+    #[test]
+    fn floating_object_is_snapped_and_high_one_is_unsupported() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.04, 0.06, 0.15)]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        let r = check_candidate(&model, &[translation(0.0, 0.1, 0.02)]);
+        assert!(r.snapped && r.passed, "{r:#?}");
+        assert!((r.objects[0].snap_dz_m + 0.02).abs() < 0.002);
+        assert!((r.transforms[0][(2, 3)]).abs() < 0.002);
+        // sunk 2 cm: snapped up
+        let r = check_candidate(&model, &[translation(0.0, 0.1, -0.02)]);
+        assert!(r.snapped && r.passed, "{r:#?}");
+        // 8 cm up: floating
+        let r = check_candidate(&model, &[translation(0.0, 0.1, 0.08)]);
+        assert!(!r.supported && !r.passed);
+        assert!(r.failed_checks().contains(&CheckKind::Support));
+    }
+
+    #[test]
+    fn interpenetrating_pair_is_flagged() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.04, 0.06, 0.15), b(0.55, 0.25, 0.04, 0.04, 0.10)]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        // move box 0 by +0.2 in y: its side (y up to 0.26) overlaps box 1 (y from 0.21)
+        let r = check_candidate(&model, &[translation(0.0, 0.2, 0.0)]);
+        assert!(!r.collision_free && !r.passed, "{r:#?}");
+        assert!(r.max_penetration_m > 0.02);
+        assert!(matches!(r.objects[0].failures[0], Failure::Penetration { with: Partner::Object(2), .. }), "{:?}", r.objects[0].failures);
+        // both moved, apart: fine; both moved onto each other: flagged
+        let mut model2 = model.clone();
+        model2.set_moved(&[1, 2]).unwrap();
+        let ok = check_candidate(&model2, &[translation(0.0, -0.15, 0.0), Matrix4::identity()]);
+        assert!(ok.passed, "{ok:#?}");
+        let bad = check_candidate(&model2, &[translation(0.0, 0.1, 0.0), translation(0.0, -0.12, 0.0)]);
+        assert!(!bad.collision_free);
+        // into the back wall
+        let r = check_candidate(&model, &[translation(0.25, 0.0, 0.0)]);
+        assert!(!r.passed);
+        assert!(r.objects[0].failures.iter().any(|f| matches!(f, Failure::Penetration { with: Partner::Shelf(ColliderKind::Wall(_)), .. })), "{r:#?}");
+    }
+
+    #[test]
+    fn hanging_off_the_edge_is_unstable_and_tilted_too() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.04, 0.06, 0.15)]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        // board front edge at x = 0.4; box centre at 0.55 -> move to x = 0.38 (COM 2 cm past the edge)
+        let r = check_candidate(&model, &[translation(-0.17, 0.0, 0.0)]);
+        assert!(!r.stable && !r.passed, "{r:#?}");
+        assert!(r.objects[0].stability_margin_m < 0.0);
+        // tilted by 20° about x (about the box centre): rests on an edge
+        let c = Point::new(0.55, 0.0, 0.495);
+        let tilt = Iso::translation(c.x, c.y, c.z) * Iso::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vec3::x_axis(), 0.35)) * Iso::translation(-c.x, -c.y, -c.z);
+        let r = check_candidate(&model, &[tilt.to_homogeneous()]);
+        assert!(!r.stable, "{r:#?}");
+        // upside down is fine for a box (top is a stable face)
+        let flip = Iso::translation(c.x, c.y, c.z) * Iso::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI)) * Iso::translation(-c.x, -c.y, -c.z);
+        let r = check_candidate(&model, &[flip.to_homogeneous()]);
+        assert!(r.stable && r.passed, "{r:#?}");
+        let _ = Rotation3::<f32>::identity();
+    }
+
+    #[test]
+    fn malformed_candidates_are_reported() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.04, 0.06, 0.15)]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        let r = check_candidate(&model, &[]);
+        assert!(r.malformed.is_some() && !r.passed);
+        let mut m = Matrix4::identity();
+        m[(0, 0)] = 2.0;
+        let r = check_candidate(&model, &[m]);
+        assert_eq!(r.failed_checks(), vec![CheckKind::Malformed]);
+        assert!(SceneModel::build(&scene, &[7]).is_err());
+    }
+
+    #[test]
+    fn stacked_box_is_supported_by_the_box_below() {
+        let scene = scene_with_boxes(&[b(0.55, 0.0, 0.05, 0.06, 0.10), b(0.55, 0.25, 0.04, 0.04, 0.08)]);
+        let model = SceneModel::build(&scene, &[2]).unwrap();
+        // box 1 (top at 0.52) → move box 2 (bottom 0.42) up onto it: +0.10 z, -0.25 y; 1 cm high -> snap
+        let r = check_candidate(&model, &[translation(0.0, -0.25, 0.11)]);
+        assert!(r.passed, "{r:#?}");
+        assert_eq!(r.objects[0].support, Some(Support::Object(1)));
+    }
+
+    #[test]
+    fn thirty_two_candidates_of_six_objects_are_fast() {
+        let boxes: Vec<(Point, Point)> = (0..6).map(|k| b(0.5 + 0.1 * (k % 2) as f32, -0.3 + 0.12 * k as f32, 0.03, 0.035, 0.12 + 0.01 * k as f32)).collect();
+        let scene = scene_with_boxes(&boxes);
+        let model = SceneModel::build(&scene, &[1, 2, 3, 4, 5, 6]).unwrap();
+        let cands: Vec<Vec<Matrix4<f32>>> = (0..32)
+            .map(|c| (0..6).map(|k| translation(0.0, 0.002 * ((c + k) % 5) as f32, 0.004 * (c % 3) as f32)).collect())
+            .collect();
+        let _ = check_candidates(&model, &cands); // warm-up
+        let t0 = std::time::Instant::now();
+        let reps = 5;
+        for _ in 0..reps {
+            let r = check_candidates(&model, &cands);
+            assert_eq!(r.len(), 32);
+        }
+        let ms = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        eprintln!("check_candidates: 32 candidates x 6 objects: {ms:.2} ms");
+        let verts: Vec<usize> = model.objects.iter().map(|o| o.hull_points.len()).collect();
+        eprintln!("hull vertices per object: {verts:?}");
+        assert!(ms < 200.0, "{ms} ms");
+    }
+}

@@ -1,0 +1,408 @@
+//! The shelf as the physics checks see it: boards (support surfaces), walls, and axis-aligned
+//! cuboid colliders, all estimated from the environment points.
+//!
+//! **Boards.** A horizontal surface fills an *area* within a thin height band, a vertical one
+//! only a *line*. So the env points are binned by height ([`LAYER_BIN_M`]) and each bin's
+//! coverage is the number of distinct [`COVER_CELL_M`] xy cells it touches: bins with at least
+//! [`LAYER_PEAK_FRACTION`] of the best bin's coverage (and [`MIN_LAYER_CELLS`]) are horizontal
+//! layers. Adjacent layers closer than [`MAX_BOARD_THICKNESS_M`] are one board (a top seen from
+//! above and an underside seen from below). The board's front edge — a vertical strip at its
+//! front x — spans its thickness, so the slab's z range is widened by the front-edge points;
+//! a board seen as a single surface gets [`DEFAULT_BOARD_THICKNESS_M`] below its top.
+//!
+//! **Walls.** Near each extreme of the env bounds (back: max x; left: max y; right: min y) the
+//! points are binned along the wall's normal; a wall is a bin whose coverage in the other two
+//! coordinates is large ([`WALL_MIN_CELLS`]) and which spans most of the shelf's height.
+//!
+//! **Colliders.** One cuboid per board slab (the lowest extended [`COLLIDER_PAD_M`] down as a
+//! floor) and one per wall, extended outward by [`COLLIDER_PAD_M`] so nothing passes through.
+
+use super::error::PhysicsError;
+use crate::geometry::{Aabb, Board, Point, Vec3};
+use parry3d::shape::Cuboid;
+use std::collections::BTreeMap;
+
+/// Height bin (m) of the horizontal-layer histogram.
+pub const LAYER_BIN_M: f32 = 0.005;
+/// xy cell (m) for area coverage (and wall coverage in their plane).
+pub const COVER_CELL_M: f32 = 0.02;
+/// Fewest interior cells for a horizontal layer (40 cells = 160 cm²).
+pub const MIN_LAYER_CELLS: usize = 40;
+/// A layer bin needs this fraction of the best bin's coverage.
+pub const LAYER_PEAK_FRACTION: f32 = 0.25;
+/// Layers closer than this (m) belong to the same board; also the front-edge search range.
+pub const MAX_BOARD_THICKNESS_M: f32 = 0.05;
+/// Assumed thickness (m) of a board seen as a single surface.
+pub const DEFAULT_BOARD_THICKNESS_M: f32 = 0.018;
+/// Below this slab thickness (m) a board counts as seen from one side only.
+pub const MIN_BOARD_THICKNESS_M: f32 = 0.005;
+/// Depth (m) behind a board's front x searched for its front-edge points.
+pub const FRONT_EDGE_DEPTH_M: f32 = 0.015;
+/// Lateral inset (m) from the board's sides when reading its front edge (skips side walls).
+pub const FRONT_EDGE_INSET_M: f32 = 0.05;
+/// Free height (m) given to the topmost board (nothing above it).
+pub const OPEN_TOP_CLEARANCE_M: f32 = 1.0;
+/// Lower/upper fraction of points ignored when reading extents (outlier guard).
+pub const EDGE_PERCENTILE: f32 = 0.005;
+/// Walls are searched within this distance (m) of the env bounds' extremes.
+pub const WALL_BAND_M: f32 = 0.06;
+/// Bin (m) along a wall's normal.
+pub const WALL_BIN_M: f32 = 0.01;
+/// Fewest interior cells (in the wall's plane) for a wall.
+pub const WALL_MIN_CELLS: usize = 50;
+/// A wall spans at least this fraction of the env's height.
+pub const WALL_MIN_HEIGHT_FRACTION: f32 = 0.5;
+/// Outward depth (m) of wall and floor colliders.
+pub const COLLIDER_PAD_M: f32 = 0.1;
+
+/// Which wall of the shelf.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum WallSide {
+    /// Far side (max x).
+    Back,
+    /// Robot's left (max y).
+    Left,
+    /// Robot's right (min y).
+    Right,
+}
+
+/// A vertical wall: the coordinate of its inner face and the box of its points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wall {
+    /// Which wall.
+    pub side: WallSide,
+    /// Inner face: x for the back wall, y for the side walls.
+    pub inner: f32,
+    /// Bounds of the wall's points.
+    pub bounds: Aabb,
+}
+
+/// What a shelf collider stands for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
+pub enum ColliderKind {
+    /// The slab of board `i` (index into [`EnvModel::boards`]).
+    Board(usize),
+    /// A wall.
+    Wall(WallSide),
+}
+
+/// An axis-aligned cuboid collider of the shelf.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShelfCollider {
+    /// What it models.
+    pub kind: ColliderKind,
+    /// Centre (world frame).
+    pub center: Point,
+    /// Half edge lengths.
+    pub half_extents: Vec3,
+    /// The parry shape (centred at the origin; place it at `center`).
+    pub shape: Cuboid,
+}
+
+impl ShelfCollider {
+    fn new(kind: ColliderKind, min: Point, max: Point) -> ShelfCollider {
+        let center = nalgebra::center(&min, &max);
+        let he = ((max - min) * 0.5).map(|v| v.max(1e-3));
+        ShelfCollider { kind, center, half_extents: he, shape: Cuboid::new(parry3d::math::Vector::new(he.x, he.y, he.z)) }
+    }
+
+    /// World bounds of the cuboid.
+    pub fn bounds(&self) -> Aabb {
+        Aabb { min: self.center - self.half_extents, max: self.center + self.half_extents }
+    }
+}
+
+/// The shelf model used by the checks.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvModel {
+    /// Support surfaces, ascending by height.
+    pub boards: Vec<Board>,
+    /// Bottom (underside) height of each board's slab, same order.
+    pub board_bottoms: Vec<f32>,
+    /// Detected walls.
+    pub walls: Vec<Wall>,
+    /// Collision geometry (board slabs, walls).
+    pub colliders: Vec<ShelfCollider>,
+    /// Bounds of all env points.
+    pub bounds: Aabb,
+}
+
+/// Value at fraction `q` of a sorted copy of `v` (nearest rank).
+fn percentile(v: &mut [f32], q: f32) -> f32 {
+    if v.is_empty() {
+        return f32::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let i = ((v.len() - 1) as f32 * q.clamp(0.0, 1.0)).round() as usize;
+    v[i.min(v.len() - 1)]
+}
+
+/// Cell index of a coordinate.
+fn cell(v: f32, size: f32) -> i64 {
+    (v / size).floor() as i64
+}
+
+impl EnvModel {
+    /// Estimates boards, walls and colliders from the environment points (module docs).
+    pub fn from_points(points: &[Point]) -> Result<EnvModel, PhysicsError> {
+        let pts: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
+        let bounds = Aabb::from_points(&pts).ok_or(PhysicsError::EmptyEnvironment)?;
+        let layers = horizontal_layers(&pts);
+        // Merge layers into boards.
+        let mut groups: Vec<(f32, f32, Vec<usize>)> = Vec::new(); // (z_lo, z_hi, point idx)
+        for (lo, hi, idx) in layers {
+            match groups.last_mut() {
+                Some(g) if lo - g.1 <= MAX_BOARD_THICKNESS_M => {
+                    g.1 = g.1.max(hi);
+                    g.2.extend(idx);
+                }
+                _ => groups.push((lo, hi, idx)),
+            }
+        }
+        if groups.is_empty() {
+            return Err(PhysicsError::NoBoards { points: pts.len() });
+        }
+        let mut slabs: Vec<(Board, f32)> = Vec::new();
+        for (z_lo, z_hi, idx) in &groups {
+            let mut xs: Vec<f32> = idx.iter().map(|&i| pts[i].x).collect();
+            let mut ys: Vec<f32> = idx.iter().map(|&i| pts[i].y).collect();
+            let x0 = percentile(&mut xs, EDGE_PERCENTILE);
+            let x1 = percentile(&mut xs, 1.0 - EDGE_PERCENTILE);
+            let y0 = percentile(&mut ys, EDGE_PERCENTILE);
+            let y1 = percentile(&mut ys, 1.0 - EDGE_PERCENTILE);
+            let (mut lo, mut hi) = (*z_lo, *z_hi);
+            // Front edge: a vertical strip at the board's front x spanning its thickness.
+            let inset = FRONT_EDGE_INSET_M.min(0.25 * (y1 - y0));
+            let mut edge: Vec<f32> = pts
+                .iter()
+                .filter(|p| {
+                    p.x >= x0 - LAYER_BIN_M
+                        && p.x <= x0 + FRONT_EDGE_DEPTH_M
+                        && p.y >= y0 + inset
+                        && p.y <= y1 - inset
+                        && p.z >= z_lo - MAX_BOARD_THICKNESS_M
+                        && p.z <= z_hi + MAX_BOARD_THICKNESS_M
+                })
+                .map(|p| p.z)
+                .collect();
+            if edge.len() >= 10 {
+                lo = lo.min(percentile(&mut edge, EDGE_PERCENTILE));
+                hi = hi.max(percentile(&mut edge, 1.0 - EDGE_PERCENTILE));
+            }
+            let bottom = if hi - lo < MIN_BOARD_THICKNESS_M { hi - DEFAULT_BOARD_THICKNESS_M } else { lo };
+            slabs.push((Board { top_z: hi, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
+        }
+        slabs.sort_by(|a, b| a.0.top_z.total_cmp(&b.0.top_z));
+        // Clearance: up to the underside of the next overlapping board above.
+        for i in 0..slabs.len() {
+            let b = slabs[i].0;
+            let above = slabs[i + 1..]
+                .iter()
+                .filter(|(o, bot)| *bot > b.top_z && o.min_xy[0] < b.max_xy[0] && o.max_xy[0] > b.min_xy[0] && o.min_xy[1] < b.max_xy[1] && o.max_xy[1] > b.min_xy[1])
+                .map(|(_, bot)| *bot)
+                .fold(f32::INFINITY, f32::min);
+            if above.is_finite() {
+                slabs[i].0.clearance = above - b.top_z;
+            }
+        }
+        let walls: Vec<Wall> = [WallSide::Back, WallSide::Left, WallSide::Right].into_iter().filter_map(|s| find_wall(&pts, &bounds, s)).collect();
+        let mut colliders = Vec::new();
+        for (i, (b, bottom)) in slabs.iter().enumerate() {
+            let z0 = if i == 0 { bottom.min(b.top_z - COLLIDER_PAD_M) } else { *bottom };
+            colliders.push(ShelfCollider::new(
+                ColliderKind::Board(i),
+                Point::new(b.min_xy[0], b.min_xy[1], z0),
+                Point::new(b.max_xy[0], b.max_xy[1], b.top_z),
+            ));
+        }
+        for w in &walls {
+            let (lo, hi) = (bounds.min, bounds.max);
+            let (min, max) = match w.side {
+                WallSide::Back => (
+                    Point::new(w.inner, lo.y, lo.z),
+                    Point::new(w.bounds.max.x.max(w.inner + COLLIDER_PAD_M), hi.y, hi.z),
+                ),
+                WallSide::Left => (
+                    Point::new(lo.x, w.inner, lo.z),
+                    Point::new(hi.x, w.bounds.max.y.max(w.inner + COLLIDER_PAD_M), hi.z),
+                ),
+                WallSide::Right => (
+                    Point::new(lo.x, w.bounds.min.y.min(w.inner - COLLIDER_PAD_M), lo.z),
+                    Point::new(hi.x, w.inner, hi.z),
+                ),
+            };
+            colliders.push(ShelfCollider::new(ColliderKind::Wall(w.side), min, max));
+        }
+        Ok(EnvModel {
+            boards: slabs.iter().map(|s| s.0).collect(),
+            board_bottoms: slabs.iter().map(|s| s.1).collect(),
+            walls,
+            colliders,
+            bounds,
+        })
+    }
+
+    /// The highest board whose rectangle contains `(x, y)` (shrunk by `margin`) and whose top
+    /// is at most `z + tol`.
+    pub fn board_under(&self, x: f32, y: f32, z: f32, tol: f32, margin: f32) -> Option<usize> {
+        self.boards
+            .iter()
+            .enumerate()
+            .filter(|(_, b)| b.top_z <= z + tol && b.contains_xy(x, y, margin))
+            .max_by(|a, b| a.1.top_z.total_cmp(&b.1.top_z))
+            .map(|(i, _)| i)
+    }
+}
+
+/// Horizontal layers: `(z_lo, z_hi, indices of their points)`, ascending.
+fn horizontal_layers(pts: &[Point]) -> Vec<(f32, f32, Vec<usize>)> {
+    let keys: Vec<(i64, i64, i64)> = pts.iter().map(|p| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_M), cell(p.y, COVER_CELL_M))).collect();
+    let coverage = interior_coverage(keys);
+    let best = coverage.values().copied().max().unwrap_or(0);
+    let thr = MIN_LAYER_CELLS.max((LAYER_PEAK_FRACTION * best as f32).ceil() as usize);
+    let bins: Vec<i64> = coverage.iter().filter(|(_, &c)| c >= thr).map(|(&b, _)| b).collect();
+    // Runs of qualifying bins (a one-bin gap is tolerated).
+    let mut runs: Vec<(i64, i64)> = Vec::new();
+    for b in bins {
+        match runs.last_mut() {
+            Some(r) if b - r.1 <= 2 => r.1 = b,
+            _ => runs.push((b, b)),
+        }
+    }
+    // A run taller than a board is not a horizontal surface.
+    runs.retain(|r| ((r.1 - r.0 + 1) as f32) * LAYER_BIN_M <= MAX_BOARD_THICKNESS_M);
+    let mut members: Vec<Vec<usize>> = vec![Vec::new(); runs.len()];
+    for (i, p) in pts.iter().enumerate() {
+        let b = cell(p.z, LAYER_BIN_M);
+        // runs are sorted and disjoint: binary search by start.
+        let k = runs.partition_point(|r| r.0 <= b);
+        if k > 0 && b <= runs[k - 1].1 {
+            members[k - 1].push(i);
+        }
+    }
+    runs.iter()
+        .zip(members)
+        .filter(|(_, m)| !m.is_empty())
+        .map(|(_, m)| {
+            let lo = m.iter().map(|&i| pts[i].z).fold(f32::INFINITY, f32::min);
+            let hi = m.iter().map(|&i| pts[i].z).fold(f32::NEG_INFINITY, f32::max);
+            (lo, hi, m)
+        })
+        .collect()
+}
+
+/// Per bin, the number of *interior* cells: occupied cells whose four in-plane neighbours are
+/// occupied too. A surface seen face-on has many; a surface cut edge-on (a line of cells one
+/// or two wide) has none, which is what separates boards from walls in a height bin.
+fn interior_coverage(mut keys: Vec<(i64, i64, i64)>) -> BTreeMap<i64, usize> {
+    keys.sort_unstable();
+    keys.dedup();
+    let mut out = BTreeMap::new();
+    let mut start = 0;
+    while start < keys.len() {
+        let bin = keys[start].0;
+        let end = start + keys[start..].partition_point(|k| k.0 == bin);
+        let cells: std::collections::HashSet<(i64, i64)> = keys[start..end].iter().map(|k| (k.1, k.2)).collect();
+        let interior = cells
+            .iter()
+            .filter(|&&(a, b)| cells.contains(&(a - 1, b)) && cells.contains(&(a + 1, b)) && cells.contains(&(a, b - 1)) && cells.contains(&(a, b + 1)))
+            .count();
+        out.insert(bin, interior);
+        start = end;
+    }
+    out
+}
+
+/// The wall at one extreme of the env bounds, if the points there form one.
+fn find_wall(pts: &[Point], bounds: &Aabb, side: WallSide) -> Option<Wall> {
+    // (normal-axis coordinate, the two in-plane coordinates); `sign` +1 for max-side walls.
+    let (axis, sign) = match side {
+        WallSide::Back => (0usize, 1.0f32),
+        WallSide::Left => (1, 1.0),
+        WallSide::Right => (1, -1.0),
+    };
+    let extreme = if sign > 0.0 { bounds.max[axis] } else { bounds.min[axis] };
+    let (a, b) = if axis == 0 { (1, 2) } else { (0, 2) };
+    let band: Vec<&Point> = pts.iter().filter(|p| (extreme - p[axis]) * sign <= WALL_BAND_M).collect();
+    let keys: Vec<(i64, i64, i64)> = band.iter().map(|p| (cell(p[axis], WALL_BIN_M), cell(p[a], COVER_CELL_M), cell(p[b], COVER_CELL_M))).collect();
+    let coverage = interior_coverage(keys);
+    let best = coverage.values().copied().max().unwrap_or(0);
+    if best < WALL_MIN_CELLS {
+        return None;
+    }
+    let bins: Vec<i64> = coverage.iter().filter(|(_, &c)| 2 * c >= best).map(|(&k, _)| k).collect();
+    let wall_pts: Vec<Point> = band.iter().filter(|p| bins.binary_search(&cell(p[axis], WALL_BIN_M)).is_ok()).map(|p| **p).collect();
+    let wb = Aabb::from_points(&wall_pts)?;
+    let height = bounds.max.z - bounds.min.z;
+    if wb.max.z - wb.min.z < WALL_MIN_HEIGHT_FRACTION * height {
+        return None;
+    }
+    let mut coord: Vec<f32> = wall_pts.iter().map(|p| p[axis]).collect();
+    let inner = if sign > 0.0 { percentile(&mut coord, 0.02) } else { percentile(&mut coord, 0.98) };
+    Some(Wall { side, inner, bounds: wb })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+
+    /// A synthetic shelf: 3 boards (2 cm slabs, dense points through their volume) at tops
+    /// 0.02, 0.42, 0.82 m, x in [0.4, 0.8], y in [-0.4, 0.4]; back wall at x 0.8..0.82 and
+    /// side walls at |y| 0.4..0.42, up to 1.0 m.
+    pub(crate) fn synthetic_shelf() -> Vec<Point> {
+        let mut pts = Vec::new();
+        let step = 0.01;
+        let range = |a: f32, b: f32| {
+            let n = ((b - a) / step).round() as usize;
+            (0..=n).map(move |i| a + (b - a) * i as f32 / n as f32)
+        };
+        for top in [0.02f32, 0.42, 0.82] {
+            for x in range(0.4, 0.8) {
+                for y in range(-0.4, 0.4) {
+                    for z in [top - 0.02, top - 0.01, top] {
+                        pts.push(Point::new(x, y, z));
+                    }
+                }
+            }
+        }
+        for z in range(0.0, 1.0) {
+            for y in range(-0.42, 0.42) {
+                for x in [0.80, 0.81, 0.82] {
+                    pts.push(Point::new(x, y, z));
+                }
+            }
+            for x in range(0.4, 0.82) {
+                for y in [0.40, 0.41, 0.42] {
+                    pts.push(Point::new(x, y, z));
+                    pts.push(Point::new(x, -y, z));
+                }
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn boards_and_walls_of_a_synthetic_shelf() {
+        let env = EnvModel::from_points(&synthetic_shelf()).unwrap();
+        let tops: Vec<f32> = env.boards.iter().map(|b| b.top_z).collect();
+        assert_eq!(tops.len(), 3, "boards {:?}", env.boards);
+        for (t, want) in tops.iter().zip([0.02, 0.42, 0.82]) {
+            assert!((t - want).abs() < 0.004, "top {t} want {want}");
+        }
+        assert!((env.boards[0].clearance - 0.38).abs() < 0.01, "clearance {}", env.boards[0].clearance);
+        assert!((env.boards[1].min_xy[0] - 0.4).abs() < 0.02);
+        let sides: Vec<WallSide> = env.walls.iter().map(|w| w.side).collect();
+        assert_eq!(sides, vec![WallSide::Back, WallSide::Left, WallSide::Right]);
+        assert!((env.walls[0].inner - 0.80).abs() < 0.011, "back {}", env.walls[0].inner);
+        assert!((env.walls[1].inner - 0.40).abs() < 0.011, "left {}", env.walls[1].inner);
+        assert!((env.walls[2].inner + 0.40).abs() < 0.011, "right {}", env.walls[2].inner);
+        assert_eq!(env.colliders.len(), 6);
+    }
+
+    #[test]
+    fn empty_or_flat_walls_only_env_is_an_error() {
+        assert_eq!(EnvModel::from_points(&[]), Err(PhysicsError::EmptyEnvironment));
+        let wall: Vec<Point> = (0..100).flat_map(|i| (0..100).map(move |j| Point::new(1.0, i as f32 * 0.01, j as f32 * 0.01))).collect();
+        assert!(matches!(EnvModel::from_points(&wall), Err(PhysicsError::NoBoards { .. })));
+    }
+}

@@ -1,0 +1,197 @@
+//! Truth-based evaluation for generated scenes: how well proxies cover the true meshes, and
+//! (with the simulator's true geometry) what the true verdict of an arrangement is.
+//!
+//! Volume IoU is estimated on a regular grid of [`IOU_GRID`]³ cell centres over the union of
+//! the two shapes' bounds; surface coverage is the share of area-uniform samples of the true
+//! mesh that lie inside the proxy or within [`SURFACE_TOL_M`] of it.
+
+use super::convert::to_glam;
+use super::proxy::ObjectProxy;
+use crate::geometry::{Aabb, Iso, Point};
+use crate::sim::Mesh;
+use parry3d::query::PointQuery;
+use parry3d::shape::Shape;
+
+/// Grid cells per axis for volume IoU.
+pub const IOU_GRID: usize = 32;
+/// A true-surface sample within this (m) of the proxy counts as covered.
+pub const SURFACE_TOL_M: f32 = 0.003;
+/// Spacing (m) of the true-surface samples.
+pub const SURFACE_SPACING_M: f32 = 0.005;
+
+/// Volume IoU between a proxy at its observed pose and a true shape at `truth_pose`.
+pub fn volume_iou(proxy: &ObjectProxy, truth: &dyn Shape, truth_pose: &Iso) -> f32 {
+    let tb = truth.compute_aabb(&super::convert::to_pose(truth_pose));
+    let lo = Point::new(tb.mins.x, tb.mins.y, tb.mins.z).inf(&(proxy.centroid + proxy.local_bounds.min.coords));
+    let hi = Point::new(tb.maxs.x, tb.maxs.y, tb.maxs.z).sup(&(proxy.centroid + proxy.local_bounds.max.coords));
+    let inv = truth_pose.inverse();
+    let n = IOU_GRID;
+    let (mut inter, mut uni) = (0usize, 0usize);
+    let at = |a: f32, b: f32, s: usize| a + (b - a) * (s as f32 + 0.5) / n as f32;
+    for i in 0..n {
+        for j in 0..n {
+            for k in 0..n {
+                let p = Point::new(at(lo.x, hi.x, i), at(lo.y, hi.y, j), at(lo.z, hi.z, k));
+                let in_truth = truth.contains_local_point(to_glam(&inv.transform_point(&p)));
+                let in_proxy = proxy.hull.contains_local_point(to_glam(&Point::from(p - proxy.centroid)));
+                inter += (in_truth && in_proxy) as usize;
+                uni += (in_truth || in_proxy) as usize;
+            }
+        }
+    }
+    inter as f32 / uni.max(1) as f32
+}
+
+/// Area-uniform samples of a mesh's surface (world frame under `pose`), about
+/// [`SURFACE_SPACING_M`] apart.
+pub fn surface_samples(mesh: &Mesh, pose: &Iso) -> Vec<Point> {
+    let mut out = Vec::new();
+    for t in &mesh.triangles {
+        let (Some(a), Some(b), Some(c)) = (mesh.vertices.get(t[0] as usize), mesh.vertices.get(t[1] as usize), mesh.vertices.get(t[2] as usize)) else {
+            continue;
+        };
+        let longest = (b - a).norm().max((c - b).norm()).max((a - c).norm());
+        let m = ((longest / SURFACE_SPACING_M).ceil() as usize).clamp(1, 200);
+        for i in 0..=m {
+            for j in 0..=(m - i) {
+                let (u, v) = (i as f32 / m as f32, j as f32 / m as f32);
+                let p = a + (b - a) * u + (c - a) * v;
+                out.push(pose.transform_point(&p));
+            }
+        }
+    }
+    out
+}
+
+/// Share of the true surface (mesh at `pose`) inside the proxy or within [`SURFACE_TOL_M`].
+pub fn surface_inside_share(proxy: &ObjectProxy, mesh: &Mesh, pose: &Iso) -> f32 {
+    let samples = surface_samples(mesh, pose);
+    if samples.is_empty() {
+        return 0.0;
+    }
+    let inside = samples
+        .iter()
+        .filter(|p| {
+            let q = to_glam(&Point::from(*p - proxy.centroid));
+            let proj = proxy.hull.project_local_point(q, true);
+            proj.is_inside || (proj.point - q).length() <= SURFACE_TOL_M
+        })
+        .count();
+    inside as f32 / samples.len() as f32
+}
+
+/// World bounds of a mesh at a pose.
+pub fn mesh_bounds(mesh: &Mesh, pose: &Iso) -> Option<Aabb> {
+    let pts: Vec<Point> = mesh.vertices.iter().map(|v| pose.transform_point(v)).collect();
+    Aabb::from_points(&pts)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::geometry::Vec3;
+    use crate::physics::check::SceneModel;
+    use crate::scene::{Scene, Segment};
+    use crate::sim::catalog::catalog;
+    use crate::sim::place::{arrange, Placed};
+    use crate::sim::shelf::Shelf;
+    use parry3d::query::{Ray, RayCast};
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A pinhole depth camera for tests: casts `w × h` rays from `cam` towards `target` over a
+    /// horizontal field of view `fov_deg` and returns the segmented scene (segment 0 = shelf,
+    /// segment k+1 = object k, labelled `<name>_<k>`).
+    pub(crate) fn render(shelf: &Shelf, placed: &[Placed], cam: Point, target: Point, w: usize, h: usize, fov_deg: f32) -> Scene {
+        let fwd = (target - cam).normalize();
+        let left = Vec3::z().cross(&fwd).normalize();
+        let up = fwd.cross(&left);
+        let half = (fov_deg.to_radians() / 2.0).tan();
+        let shelf_cols: Vec<_> = shelf.boxes.iter().map(|b| b.collider()).collect();
+        let objs: Vec<_> = placed.iter().map(|p| (super::super::convert::to_pose(&p.pose), p.catalog())).collect();
+        let mut pts: Vec<Vec<Point>> = vec![Vec::new(); placed.len() + 1];
+        for r in 0..h {
+            for c in 0..w {
+                let u = (c as f32 + 0.5) / w as f32 * 2.0 - 1.0;
+                let v = (r as f32 + 0.5) / h as f32 * 2.0 - 1.0;
+                let d = (fwd - left * (u * half) - up * (v * half * h as f32 / w as f32)).normalize();
+                let ray = Ray::new(to_glam(&cam), to_glam(&Point::from(d)));
+                let mut best = (f32::INFINITY, usize::MAX);
+                for (pose, cub) in &shelf_cols {
+                    if let Some(t) = cub.cast_ray(pose, &ray, 5.0, true) {
+                        if t < best.0 {
+                            best = (t, 0);
+                        }
+                    }
+                }
+                for (k, (pose, obj)) in objs.iter().enumerate() {
+                    if let Some(t) = obj.trimesh.cast_ray(pose, &ray, 5.0, true) {
+                        if t < best.0 {
+                            best = (t, k + 1);
+                        }
+                    }
+                }
+                if best.1 != usize::MAX {
+                    pts[best.1].push(cam + d * best.0);
+                }
+            }
+        }
+        let mut segments = Vec::new();
+        for (k, p) in pts.into_iter().enumerate() {
+            let (label, is_env) = if k == 0 { ("shelf".to_string(), true) } else { (format!("{}_{}", placed[k - 1].catalog().name, k - 1), false) };
+            segments.push(Segment { id: k as u32, label, is_env, points: p, colors: None });
+        }
+        Scene { segments, camera: Some(cam), warnings: Vec::new() }
+    }
+
+    /// A random shelf with objects, and the camera used for it.
+    pub(crate) fn random_scene(seed: u64, n_objects: usize) -> Option<(Shelf, Vec<Placed>, Scene)> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let shelf = Shelf::random(&mut rng);
+        let n = catalog().len();
+        let objs: Vec<usize> = (0..n_objects).map(|k| ((seed as usize) * 7 + k * 5) % n).collect();
+        let placed = arrange(&mut rng, &shelf, &objs, &[], seed).ok()?;
+        let (lo, hi) = shelf.bounds();
+        let mid_z = 0.5 * (lo.z + hi.z);
+        let cam = Point::new(lo.x - 0.9, 0.0, mid_z + 0.25);
+        let target = Point::new(0.5 * (lo.x + hi.x), 0.0, mid_z);
+        let mut scene = render(&shelf, &placed, cam, target, 320, 240, 70.0);
+        scene.segments.retain(|s| s.is_env || s.points.len() >= crate::scene::MIN_OBJECT_POINTS);
+        Some((shelf, placed, scene))
+    }
+
+    #[test]
+    fn proxies_and_boards_on_rendered_scenes() {
+        let mut ious = Vec::new();
+        let mut cover = Vec::new();
+        let mut board_err = Vec::new();
+        for seed in 0..8u64 {
+            let Some((shelf, placed, scene)) = random_scene(seed, 4) else { continue };
+            let model = match SceneModel::build(&scene, &[]) {
+                Ok(m) => m,
+                Err(e) => {
+                    eprintln!("seed {seed}: {e}");
+                    continue;
+                }
+            };
+            for b in &shelf.boards {
+                let err = model.env.boards.iter().map(|m| (m.top_z - b.top_z).abs()).fold(f32::INFINITY, f32::min);
+                board_err.push(err);
+            }
+            for (k, p) in placed.iter().enumerate() {
+                let Some(proxy) = model.objects.iter().find(|o| o.segment == k as u32 + 1) else { continue };
+                let iou = volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose);
+                let cov = surface_inside_share(proxy, &p.catalog().mesh, &p.pose);
+                eprintln!("seed {seed} {:>16}: iou {iou:.2} cover {cov:.2} depth_prior {}", p.catalog().name, proxy.depth_from_prior);
+                ious.push(iou);
+                cover.push(cov);
+            }
+        }
+        ious.sort_by(|a, b| a.total_cmp(b));
+        cover.sort_by(|a, b| a.total_cmp(b));
+        let med = |v: &[f32]| v.get(v.len() / 2).copied().unwrap_or(0.0);
+        eprintln!("median IoU {:.3} over {} objects; median surface cover {:.3}", med(&ious), ious.len(), med(&cover));
+        eprintln!("board height errors: {board_err:?}");
+        assert!(!ious.is_empty());
+    }
+}

@@ -1,0 +1,520 @@
+//! Collision proxies from partial single-view clouds.
+//!
+//! A depth camera sees the front (and, from above, the top) of an object, never its back.
+//! [`complete_by_symmetry`] restores the back by assuming the object is symmetric under a
+//! half-turn about a vertical axis (true for boxes at any yaw, cylinders, most bottles and
+//! cans):
+//!
+//! * Work in a horizontal view frame: `v` = horizontal direction from the camera to the
+//!   observed centroid, `u = z × v` (to the left of the view). Each point has a depth
+//!   `s = (p - c)·v` and a lateral offset `t = (p - c)·u`.
+//! * The lateral silhouette extremes (`t_min`, `t_max`) of a half-turn-symmetric object are a
+//!   symmetric pair, so the axis has `t_c = (t_min + t_max) / 2`, and its depth is the mean of
+//!   the depths seen at the two extremes (within [`SILHOUETTE_BAND_M`] of each extreme: the
+//!   deepest `s`, or its mid-range when the top face is seen): a cylinder's tangent points lie
+//!   level with its axis, a yawed box's left/right corners are opposite corners.
+//! * That estimate collapses when a box is seen face-on (both extremes are front corners). In
+//!   that case, if the camera is above the object (its top face is seen) the seen depth
+//!   extent is the depth; otherwise the depth is assumed equal to the width (a conservative
+//!   prior: a larger proxy errs towards "collides", never towards "valid").
+//! * Mirror every point: `(s, t, z) -> (2 s_c - s, 2 t_c - t, z)`.
+//!
+//! The proxy is the convex hull of observed ∪ mirrored points (extended down to the board
+//! the object stands on when its lowest points were hidden), in the *centred frame* (world
+//! axes, origin at the observed centroid).
+
+use super::convert::{to_glam, to_point};
+use super::error::PhysicsError;
+use super::polygon;
+use crate::geometry::{Aabb, Point, Vec3};
+use nalgebra::Rotation3;
+use parry3d::shape::{ConvexPolyhedron, Shape};
+use std::collections::HashSet;
+
+/// Fewest finite points an object cloud needs for a proxy.
+pub const MIN_PROXY_POINTS: usize = 4;
+/// Lateral band (m) at each silhouette extreme used to read the symmetry axis depth.
+pub const SILHOUETTE_BAND_M: f32 = 0.01;
+/// Below this (m) behind the front, silhouette depths count as "face-on" (no axis cue).
+pub const FACE_ON_EPS_M: f32 = 0.01;
+/// The camera must be this much (m) above an object's top for its top face to count as seen.
+pub const TOP_VIEW_MARGIN_M: f32 = 0.02;
+/// Smallest depth (m) a completed proxy is given.
+pub const MIN_DEPTH_M: f32 = 0.01;
+/// Voxel edge (m) for thinning the completed cloud before the hull (bounds hull size).
+pub const HULL_VOXEL_M: f32 = 0.005;
+/// Most points [`ObjectProxy::proxy_points`] returns.
+pub const PROXY_POINTS_MAX: usize = 64;
+/// Vertices within this height (m) of the lowest one form the contact (resting) face.
+pub const SUPPORT_BAND_M: f32 = 0.005;
+/// The centre of mass must project this far (m) inside the contact polygon to be stable.
+pub const STABLE_MARGIN_M: f32 = 0.005;
+/// Hull triangles whose normals are within this angle (deg) form one candidate face.
+pub const FACE_CLUSTER_DEG: f32 = 10.0;
+/// Candidate faces smaller than this fraction of the hull's area are ignored.
+pub const MIN_FACE_AREA_FRACTION: f32 = 0.01;
+/// Largest hidden gap (m) between an object's lowest seen point and its board that the
+/// proxy is extended over (the same range as the checks' snap).
+pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.03;
+
+/// The completed cloud and the symmetry estimate behind it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Completion {
+    /// Observed points followed by their mirrored copies (world frame).
+    pub points: Vec<Point>,
+    /// Horizontal unit view direction (camera towards the object).
+    pub view_dir: Vec3,
+    /// A point on the estimated vertical symmetry axis (z at mid height).
+    pub axis: Point,
+    /// Estimated extent along the view direction (m).
+    pub depth_m: f32,
+    /// Seen extent across the view direction (m).
+    pub width_m: f32,
+    /// Whether the depth came from the width prior (face-on, top not seen).
+    pub depth_from_prior: bool,
+}
+
+/// Completes a partial single-view cloud by a half-turn about an estimated vertical axis
+/// (module docs give the derivation). `camera: None` assumes a view along +x.
+pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Completion {
+    let n = points.len().max(1) as f32;
+    let c = Point::from(points.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
+    let mut v = match camera {
+        Some(cam) => Vec3::new(c.x - cam.x, c.y - cam.y, 0.0),
+        None => Vec3::x(),
+    };
+    if v.norm() < 1e-6 {
+        v = Vec3::x();
+    }
+    let v = v.normalize();
+    let u = Vec3::new(-v.y, v.x, 0.0);
+    let st: Vec<(f32, f32)> = points.iter().map(|p| ((p - c).dot(&v), (p - c).dot(&u))).collect();
+    let (mut s_min, mut s_max, mut t_min, mut t_max) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+    let (mut z_min, mut z_max) = (f32::INFINITY, f32::NEG_INFINITY);
+    for (p, &(s, t)) in points.iter().zip(&st) {
+        s_min = s_min.min(s);
+        s_max = s_max.max(s);
+        t_min = t_min.min(t);
+        t_max = t_max.max(t);
+        z_min = z_min.min(p.z);
+        z_max = z_max.max(p.z);
+    }
+    if points.is_empty() {
+        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false };
+    }
+    let width = t_max - t_min;
+    let seen_depth = s_max - s_min;
+    let top_seen = camera.is_some_and(|cam| cam.z > z_max + TOP_VIEW_MARGIN_M);
+    // Depth of the axis read at each lateral extreme: with the top seen, the mid-range of s
+    // in the band (the top face spans the band symmetrically about the axis); without it,
+    // the deepest s in the band (a cylinder's tangent point, a yawed box's side corner).
+    let band_depth = |pick: &dyn Fn(f32) -> bool| {
+        let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
+        for &(s, t) in &st {
+            if pick(t) {
+                lo = lo.min(s);
+                hi = hi.max(s);
+            }
+        }
+        if top_seen { 0.5 * (lo + hi) } else { hi }
+    };
+    let s_right = band_depth(&|t| t <= t_min + SILHOUETTE_BAND_M);
+    let s_left = band_depth(&|t| t >= t_max - SILHOUETTE_BAND_M);
+    let axis_cue = s_right - s_min >= FACE_ON_EPS_M && s_left - s_min >= FACE_ON_EPS_M;
+    let (mut depth, from_prior) = if axis_cue {
+        // s_c = (s_left + s_right)/2, so depth = 2 (s_c - s_min).
+        ((s_left + s_right - 2.0 * s_min).max(seen_depth), false)
+    } else if top_seen {
+        (seen_depth, false)
+    } else {
+        (seen_depth.max(width), width > seen_depth)
+    };
+    depth = depth.max(MIN_DEPTH_M);
+    let s_c = s_min + 0.5 * depth;
+    let t_c = 0.5 * (t_min + t_max);
+    let mut out = Vec::with_capacity(points.len() * 2);
+    out.extend_from_slice(points);
+    for (p, &(s, t)) in points.iter().zip(&st) {
+        let ds = 2.0 * s_c - 2.0 * s;
+        let dt = 2.0 * t_c - 2.0 * t;
+        out.push(Point::new(p.x + ds * v.x + dt * u.x, p.y + ds * v.y + dt * u.y, p.z));
+    }
+    let axis = c + v * s_c + u * t_c;
+    Completion {
+        points: out,
+        view_dir: v,
+        axis: Point::new(axis.x, axis.y, 0.5 * (z_min + z_max)),
+        depth_m: depth,
+        width_m: width,
+        depth_from_prior: from_prior,
+    }
+}
+
+/// A resting face of a proxy: put the object down on it and it stays.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StableFace {
+    /// Outward unit normal in the centred frame (the object rests with this pointing down).
+    pub normal: Vec3,
+    /// Area of the contact polygon (m²).
+    pub area_m2: f32,
+    /// How far (m) the centre of mass projects inside the contact polygon.
+    pub margin_m: f32,
+}
+
+/// A convex collision proxy for one object, built once per scene.
+#[derive(Clone, Debug)]
+pub struct ObjectProxy {
+    /// Segment id of the object.
+    pub segment: u32,
+    /// Segment label.
+    pub label: String,
+    /// Observed centroid (world frame); the centred frame's origin.
+    pub centroid: Point,
+    /// Hull vertices in the centred frame.
+    pub hull_points: Vec<Point>,
+    /// The hull as a parry shape (centred frame).
+    pub hull: ConvexPolyhedron,
+    /// Centre of mass estimate (uniform density over the hull), centred frame.
+    pub mass_centre: Point,
+    /// Resting faces whose contact polygon holds the centre of mass with [`STABLE_MARGIN_M`].
+    pub stable_faces: Vec<StableFace>,
+    /// Bounds of the hull in the centred frame.
+    pub local_bounds: Aabb,
+    /// Hull volume (m³).
+    pub volume_m3: f32,
+    /// The completion estimate the hull was built from.
+    pub depth_m: f32,
+    /// Whether the depth came from the width prior.
+    pub depth_from_prior: bool,
+}
+
+impl ObjectProxy {
+    /// Builds the proxy of an observed cloud. `camera` is the viewpoint (None: view along +x);
+    /// `support_z` is the top of the board under the object, if known: when the lowest seen
+    /// point is less than [`MAX_BOTTOM_EXTENSION_M`] above it, the hull is extended down to it.
+    pub fn from_cloud(
+        segment: u32,
+        label: &str,
+        points: &[Point],
+        camera: Option<&Point>,
+        support_z: Option<f32>,
+    ) -> Result<ObjectProxy, PhysicsError> {
+        let finite: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
+        if finite.len() < MIN_PROXY_POINTS {
+            return Err(PhysicsError::TooFewPoints { label: label.to_string(), count: finite.len(), min: MIN_PROXY_POINTS });
+        }
+        let n = finite.len() as f32;
+        let centroid = Point::from(finite.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
+        let completion = complete_by_symmetry(&finite, camera);
+        let mut cloud = completion.points;
+        // Hidden bottom: extend the footprint down to the board.
+        let z_min = cloud.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        if let Some(top) = support_z.filter(|t| t.is_finite()) {
+            let gap = z_min - top;
+            if gap > 0.0 && gap <= MAX_BOTTOM_EXTENSION_M {
+                let foot: Vec<[f32; 2]> = cloud.iter().map(|p| [p.x, p.y]).collect();
+                for q in polygon::convex_hull(&foot) {
+                    cloud.push(Point::new(q[0], q[1], top));
+                }
+            }
+        }
+        let thinned = voxel_thin(&cloud, HULL_VOXEL_M);
+        let local: Vec<parry3d::math::Vector> = thinned.iter().map(|p| to_glam(&Point::from(p - centroid))).collect();
+        let degenerate = |reason: String| PhysicsError::DegenerateHull { label: label.to_string(), reason };
+        let hull_result = std::panic::catch_unwind(|| parry3d::transformation::try_convex_hull(&local));
+        let (verts, tris) = match hull_result {
+            Ok(Ok(h)) => h,
+            Ok(Err(e)) => return Err(degenerate(e.to_string())),
+            Err(_) => return Err(degenerate("convex hull computation failed".into())),
+        };
+        if verts.len() < 4 || tris.len() < 4 {
+            return Err(degenerate("the completed cloud is flat".into()));
+        }
+        let hull = ConvexPolyhedron::from_convex_mesh(verts.clone(), &tris)
+            .ok_or_else(|| degenerate("the completed cloud is flat or has duplicate faces".into()))?;
+        let mp = hull.mass_properties(1.0);
+        let volume = mp.mass();
+        if !(volume.is_finite() && volume > 0.0) {
+            return Err(degenerate("zero-volume hull".into()));
+        }
+        let mass_centre = to_point(mp.local_com);
+        let hull_points: Vec<Point> = hull.points().iter().map(|v| to_point(*v)).collect();
+        let local_bounds = Aabb::from_points(&hull_points).ok_or_else(|| degenerate("empty hull".into()))?;
+        let tri_pts: Vec<Point> = verts.iter().map(|v| to_point(*v)).collect();
+        let stable_faces = stable_faces(&tri_pts, &tris, &hull_points, &mass_centre);
+        Ok(ObjectProxy {
+            segment,
+            label: label.to_string(),
+            centroid,
+            hull_points,
+            hull,
+            mass_centre,
+            stable_faces,
+            local_bounds,
+            volume_m3: volume,
+            depth_m: completion.depth_m,
+            depth_from_prior: completion.depth_from_prior,
+        })
+    }
+
+    /// At most [`PROXY_POINTS_MAX`] hull vertices (centred frame), spread by farthest-point
+    /// sampling from the vertex farthest from the centroid; for extents in guidance losses.
+    pub fn proxy_points(&self) -> Vec<Point> {
+        farthest_point_sample(&self.hull_points, PROXY_POINTS_MAX)
+    }
+
+    /// The stable face best aligned with "down" under rotation `rot`, with the cosine between
+    /// its normal (rotated) and -z; `None` when the proxy has no stable face.
+    pub fn resting_face(&self, rot: &Rotation3<f32>) -> Option<(usize, f32)> {
+        let down_local = rot.inverse() * -Vec3::z();
+        self.stable_faces
+            .iter()
+            .enumerate()
+            .map(|(i, f)| (i, f.normal.dot(&down_local)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+}
+
+/// Keeps the first point of every occupied voxel of edge `voxel` (input order preserved).
+fn voxel_thin(points: &[Point], voxel: f32) -> Vec<Point> {
+    let mut seen = HashSet::with_capacity(points.len());
+    points
+        .iter()
+        .copied()
+        .filter(|p| seen.insert(((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64)))
+        .collect()
+}
+
+/// Farthest-point sampling of at most `k` points, deterministic.
+pub(crate) fn farthest_point_sample(points: &[Point], k: usize) -> Vec<Point> {
+    if points.len() <= k {
+        return points.to_vec();
+    }
+    let start = points
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.coords.norm_squared().total_cmp(&b.1.coords.norm_squared()))
+        .map(|(i, _)| i)
+        .unwrap_or(0);
+    let mut dist: Vec<f32> = points.iter().map(|p| (p - points[start]).norm_squared()).collect();
+    let mut out = vec![points[start]];
+    while out.len() < k {
+        let (idx, d) = dist.iter().enumerate().fold((0, -1.0f32), |acc, (i, &d)| if d > acc.1 { (i, d) } else { acc });
+        if d <= 0.0 {
+            break;
+        }
+        let p = points[idx];
+        out.push(p);
+        for (di, q) in dist.iter_mut().zip(points) {
+            *di = di.min((q - p).norm_squared());
+        }
+    }
+    out
+}
+
+/// Stable resting faces of a hull given its triangles: triangle normals are clustered
+/// (within [`FACE_CLUSTER_DEG`], area-weighted mean); for each cluster direction `n` the
+/// contact polygon is the hull of the vertices within [`SUPPORT_BAND_M`] of the supporting
+/// plane `max(v·n)`, and the face is stable when the centre of mass projects at least
+/// [`STABLE_MARGIN_M`] inside it.
+fn stable_faces(verts: &[Point], tris: &[[u32; 3]], hull_points: &[Point], com: &Point) -> Vec<StableFace> {
+    let inside = Point::from(hull_points.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / hull_points.len().max(1) as f32);
+    let mut faces: Vec<(Vec3, f32)> = Vec::with_capacity(tris.len());
+    for t in tris {
+        let (Some(a), Some(b), Some(c)) = (verts.get(t[0] as usize), verts.get(t[1] as usize), verts.get(t[2] as usize)) else {
+            continue;
+        };
+        let cr = (b - a).cross(&(c - a));
+        let area = 0.5 * cr.norm();
+        if area <= 0.0 {
+            continue;
+        }
+        let mut nrm = cr.normalize();
+        let mid = Point::from((a.coords + b.coords + c.coords) / 3.0);
+        if nrm.dot(&(mid - inside)) < 0.0 {
+            nrm = -nrm;
+        }
+        faces.push((nrm, area));
+    }
+    let total: f32 = faces.iter().map(|f| f.1).sum();
+    faces.sort_by(|a, b| b.1.total_cmp(&a.1));
+    let cos_tol = FACE_CLUSTER_DEG.to_radians().cos();
+    let mut used = vec![false; faces.len()];
+    let mut out = Vec::new();
+    for i in 0..faces.len() {
+        if used[i] {
+            continue;
+        }
+        let seed = faces[i].0;
+        let mut sum = Vec3::zeros();
+        let mut area = 0.0;
+        for j in i..faces.len() {
+            if !used[j] && faces[j].0.dot(&seed) >= cos_tol {
+                used[j] = true;
+                sum += faces[j].0 * faces[j].1;
+                area += faces[j].1;
+            }
+        }
+        if area < MIN_FACE_AREA_FRACTION * total || sum.norm() <= 0.0 {
+            continue;
+        }
+        let n = sum.normalize();
+        if let Some(face) = face_support(hull_points, com, &n) {
+            if face.margin_m >= STABLE_MARGIN_M {
+                out.push(face);
+            }
+        }
+    }
+    out
+}
+
+/// Contact polygon of the hull resting on the plane with outward normal `n` (pointing down
+/// into the support), and the centre of mass's margin inside it.
+pub(crate) fn face_support(hull_points: &[Point], com: &Point, n: &Vec3) -> Option<StableFace> {
+    let h = hull_points.iter().map(|p| p.coords.dot(n)).fold(f32::NEG_INFINITY, f32::max);
+    if !h.is_finite() {
+        return None;
+    }
+    // Orthonormal basis (e1, e2) of the plane ⊥ n.
+    let helper = if n.z.abs() < 0.9 { Vec3::z() } else { Vec3::x() };
+    let e1 = n.cross(&helper).normalize();
+    let e2 = n.cross(&e1);
+    let band: Vec<[f32; 2]> = hull_points
+        .iter()
+        .filter(|p| p.coords.dot(n) >= h - SUPPORT_BAND_M)
+        .map(|p| [p.coords.dot(&e1), p.coords.dot(&e2)])
+        .collect();
+    let poly = polygon::convex_hull(&band);
+    let margin = polygon::signed_distance(&poly, [com.coords.dot(&e1), com.coords.dot(&e2)]);
+    Some(StableFace { normal: *n, area_m2: polygon::area(&poly).abs(), margin_m: margin })
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use parry3d::query::PointQuery;
+
+    /// Points on the camera-visible faces of an axis-aligned box `[min, max]` seen from
+    /// `cam` (faces whose outward normal points towards the camera), on a `step` grid.
+    pub(crate) fn visible_box_points(min: Point, max: Point, cam: Point, step: f32) -> Vec<Point> {
+        let mut out = Vec::new();
+        let c = nalgebra::center(&min, &max);
+        let grid = |a0: f32, a1: f32| {
+            let n = ((a1 - a0) / step).ceil().max(1.0) as usize;
+            (0..=n).map(move |i| a0 + (a1 - a0) * i as f32 / n as f32)
+        };
+        for axis in 0..3 {
+            for side in [0, 1] {
+                let coord = if side == 0 { min[axis] } else { max[axis] };
+                let mut nrm = Vec3::zeros();
+                nrm[axis] = if side == 0 { -1.0 } else { 1.0 };
+                let mut fc = c;
+                fc[axis] = coord;
+                if (cam - fc).dot(&nrm) <= 0.0 {
+                    continue;
+                }
+                let (a, b) = ((axis + 1) % 3, (axis + 2) % 3);
+                for u in grid(min[a], max[a]) {
+                    for v in grid(min[b], max[b]) {
+                        let mut p = Point::origin();
+                        p[axis] = coord;
+                        p[a] = u;
+                        p[b] = v;
+                        out.push(p);
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// Volume IoU of a proxy (placed at its centroid) against an axis-aligned box, on a grid.
+    pub(crate) fn iou_with_box(proxy: &ObjectProxy, min: Point, max: Point) -> f32 {
+        let lo = min.inf(&(proxy.centroid + proxy.local_bounds.min.coords));
+        let hi = max.sup(&(proxy.centroid + proxy.local_bounds.max.coords));
+        let n = 40;
+        let (mut inter, mut uni) = (0usize, 0usize);
+        for i in 0..n {
+            for j in 0..n {
+                for k in 0..n {
+                    let f = |a: f32, b: f32, s: usize| a + (b - a) * (s as f32 + 0.5) / n as f32;
+                    let p = Point::new(f(lo.x, hi.x, i), f(lo.y, hi.y, j), f(lo.z, hi.z, k));
+                    let in_box = p.x >= min.x && p.x <= max.x && p.y >= min.y && p.y <= max.y && p.z >= min.z && p.z <= max.z;
+                    let in_proxy = proxy.hull.contains_local_point(to_glam(&Point::from(p - proxy.centroid)));
+                    inter += (in_box && in_proxy) as usize;
+                    uni += (in_box || in_proxy) as usize;
+                }
+            }
+        }
+        inter as f32 / uni.max(1) as f32
+    }
+
+    #[test]
+    fn face_on_box_seen_from_above_is_completed() {
+        let (min, max) = (Point::new(0.5, -0.05, 0.0), Point::new(0.6, 0.05, 0.2));
+        let cam = Point::new(-0.5, 0.0, 0.6);
+        let pts = visible_box_points(min, max, cam, 0.005);
+        let proxy = ObjectProxy::from_cloud(1, "box", &pts, Some(&cam), Some(0.0)).unwrap();
+        let iou = iou_with_box(&proxy, min, max);
+        assert!(iou > 0.85, "iou {iou}");
+        // upright box: the bottom (-z) is a stable face
+        let up = proxy.resting_face(&Rotation3::identity()).unwrap();
+        assert!(up.1 > 0.99);
+        assert!(proxy.proxy_points().len() <= PROXY_POINTS_MAX);
+        let com = proxy.centroid + proxy.mass_centre.coords;
+        assert!((com - nalgebra::center(&min, &max)).norm() < 0.01, "com {com}");
+    }
+
+    #[test]
+    fn yawed_box_and_cylinder_are_completed_without_top() {
+        // Box rotated 30° about z, camera level with its middle (top unseen).
+        let cam = Point::new(-0.5, 0.1, 0.1);
+        let rot = Rotation3::from_axis_angle(&Vec3::z_axis(), 0.5);
+        let (hx, hy, hz) = (0.08, 0.03, 0.1);
+        let centre = Point::new(0.6, 0.0, 0.1);
+        let mut pts = Vec::new();
+        let corners: Vec<Vec3> = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].iter().map(|&(a, b)| rot * Vec3::new(a * hx, b * hy, 0.0)).collect();
+        for i in 0..4 {
+            let (a, b) = (corners[i], corners[(i + 1) % 4]);
+            let nrm = Vec3::new((b - a).y, -(b - a).x, 0.0); // outward for CCW
+            let mid = centre + (a + b) * 0.5;
+            if nrm.dot(&(cam - mid)) <= 0.0 {
+                continue;
+            }
+            for s in 0..=30 {
+                for zk in 0..=40 {
+                    let p = centre + a + (b - a) * (s as f32 / 30.0);
+                    pts.push(Point::new(p.x, p.y, -hz + 0.1 + 2.0 * hz * zk as f32 / 40.0));
+                }
+            }
+        }
+        let proxy = ObjectProxy::from_cloud(2, "yawed", &pts, Some(&cam), None).unwrap();
+        assert!(!proxy.depth_from_prior);
+        // true volume 0.16*0.06*0.2
+        let true_vol = 8.0 * hx * hy * hz;
+        assert!((proxy.volume_m3 / true_vol - 1.0).abs() < 0.2, "vol {} vs {}", proxy.volume_m3, true_vol);
+
+        // Cylinder r = 4 cm, front half visible.
+        let cam = Point::new(-0.4, 0.0, 0.05);
+        let mut pts = Vec::new();
+        for a in 0..40 {
+            let th = std::f32::consts::PI * (0.5 + a as f32 / 39.0);
+            for zk in 0..30 {
+                pts.push(Point::new(0.5 + 0.04 * th.cos(), 0.04 * th.sin(), 0.12 * zk as f32 / 29.0));
+            }
+        }
+        let proxy = ObjectProxy::from_cloud(3, "can", &pts, Some(&cam), None).unwrap();
+        let true_vol = std::f32::consts::PI * 0.04 * 0.04 * 0.12;
+        assert!((proxy.volume_m3 / true_vol - 1.0).abs() < 0.15, "vol {} vs {}", proxy.volume_m3, true_vol);
+        let com = proxy.centroid + proxy.mass_centre.coords;
+        assert!((com.x - 0.5).abs() < 0.006, "com {com}");
+    }
+
+    #[test]
+    fn too_few_points_is_an_error() {
+        let err = ObjectProxy::from_cloud(1, "tiny", &[Point::origin(); 3], None, None).unwrap_err();
+        assert!(matches!(err, PhysicsError::TooFewPoints { .. }));
+        let flat: Vec<Point> = (0..10).map(|i| Point::new(0.0, i as f32 * 0.01, 0.0)).collect();
+        assert!(ObjectProxy::from_cloud(1, "line", &flat, None, None).is_err());
+    }
+}

@@ -1,0 +1,144 @@
+//! `--settle`: a short rapier3d simulation of a final arrangement.
+//!
+//! The moved objects' proxies become dynamic convex bodies at their target poses; the fixed
+//! objects (observed at rest, so their proxies are trusted only as obstacles) and the shelf
+//! colliders are fixed bodies. Gravity is −z. After [`SETTLE_DURATION_S`] the displacement of
+//! each moved object's centre of mass and its rotation angle `2·acos|w|` of `q_end·q_start⁻¹`
+//! are reported; an object fails when it moved more than [`SETTLE_MAX_DISPLACEMENT_M`] or
+//! turned more than [`SETTLE_MAX_ROTATION_DEG`].
+
+use super::check::SceneModel;
+use super::convert::{to_glam, to_iso, to_pose};
+use super::error::PhysicsError;
+use crate::geometry::pose::iso_from_matrix;
+use nalgebra::{Matrix4, Translation3};
+use parry3d::shape::SharedShape;
+use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder};
+
+/// Simulated time (s).
+pub const SETTLE_DURATION_S: f32 = 1.0;
+/// Time step (s).
+pub const SETTLE_DT_S: f32 = 1.0 / 120.0;
+/// Displacement (m) beyond which an object fails the settle test.
+pub const SETTLE_MAX_DISPLACEMENT_M: f32 = 0.01;
+/// Rotation (deg) beyond which an object fails the settle test.
+pub const SETTLE_MAX_ROTATION_DEG: f32 = 5.0;
+/// Friction coefficient of every collider.
+pub const SETTLE_FRICTION: f32 = 0.6;
+/// Density (kg/m³) of the dynamic proxies (household objects, roughly).
+pub const SETTLE_DENSITY: f32 = 500.0;
+/// Standard gravity (m/s²).
+pub const GRAVITY: f32 = 9.81;
+
+/// Settle outcome of one moved object.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ObjectSettle {
+    /// Segment id.
+    pub segment: u32,
+    /// Segment label.
+    pub label: String,
+    /// Centre-of-mass displacement (m).
+    pub displacement_m: f32,
+    /// Rotation (deg).
+    pub rotation_deg: f32,
+    /// Moved more than the limits.
+    pub failed: bool,
+}
+
+/// Settle outcome of an arrangement.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct SettleReport {
+    /// Per moved object, in the order of [`SceneModel::moved`].
+    pub objects: Vec<ObjectSettle>,
+    /// Largest displacement (m).
+    pub max_displacement_m: f32,
+    /// Largest rotation (deg).
+    pub max_rotation_deg: f32,
+    /// No object failed.
+    pub passed: bool,
+}
+
+/// Simulates the arrangement (`transforms[k]` moves `model.moved[k]`, e.g. a
+/// [`CheckReport`](super::CheckReport)'s snapped transforms) for [`SETTLE_DURATION_S`].
+pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleReport, PhysicsError> {
+    if transforms.len() != model.moved.len() {
+        return Err(PhysicsError::TransformCount { expected: model.moved.len(), got: transforms.len() });
+    }
+    for (k, &i) in model.moved.iter().enumerate() {
+        model.validate_transform(i, &transforms[k])?;
+    }
+    let mut world = PhysicsWorld::new();
+    world.gravity = parry3d::math::Vector::new(0.0, 0.0, -GRAVITY);
+    world.integration_parameters.dt = SETTLE_DT_S;
+    for col in &model.env.colliders {
+        let body = RigidBodyBuilder::fixed().translation(to_glam(&col.center));
+        world.insert(body, ColliderBuilder::new(SharedShape::new(col.shape)).friction(SETTLE_FRICTION));
+    }
+    for (i, o) in model.objects.iter().enumerate() {
+        if model.moved.contains(&i) {
+            continue;
+        }
+        let body = RigidBodyBuilder::fixed().translation(to_glam(&o.centroid));
+        world.insert(body, ColliderBuilder::new(SharedShape::new(o.hull.clone())).friction(SETTLE_FRICTION));
+    }
+    let mut handles = Vec::with_capacity(model.moved.len());
+    for (k, &i) in model.moved.iter().enumerate() {
+        let o = &model.objects[i];
+        let start = iso_from_matrix(&transforms[k]) * Translation3::from(o.centroid.coords);
+        let body = RigidBodyBuilder::dynamic().pose(to_pose(&start));
+        let collider = ColliderBuilder::new(SharedShape::new(o.hull.clone())).friction(SETTLE_FRICTION).density(SETTLE_DENSITY);
+        let (h, _) = world.insert(body, collider);
+        handles.push((h, start));
+    }
+    let steps = (SETTLE_DURATION_S / SETTLE_DT_S).round() as usize;
+    for _ in 0..steps {
+        world.step();
+    }
+    let mut objects = Vec::with_capacity(handles.len());
+    for (&i, (h, start)) in model.moved.iter().zip(&handles) {
+        let o = &model.objects[i];
+        let diverged = || PhysicsError::SettleDiverged { label: o.label.clone() };
+        let end = world.bodies.get(*h).map(|b| to_iso(b.position())).ok_or_else(diverged)?;
+        let d = (end.transform_point(&o.mass_centre) - start.transform_point(&o.mass_centre)).norm();
+        let dq = end.rotation * start.rotation.inverse();
+        let rot_deg = (2.0 * dq.quaternion().w.abs().min(1.0).acos()).to_degrees();
+        if !(d.is_finite() && rot_deg.is_finite()) {
+            return Err(diverged());
+        }
+        objects.push(ObjectSettle {
+            segment: o.segment,
+            label: o.label.clone(),
+            displacement_m: d,
+            rotation_deg: rot_deg,
+            failed: d > SETTLE_MAX_DISPLACEMENT_M || rot_deg > SETTLE_MAX_ROTATION_DEG,
+        });
+    }
+    let max_displacement_m = objects.iter().map(|o| o.displacement_m).fold(0.0, f32::max);
+    let max_rotation_deg = objects.iter().map(|o| o.rotation_deg).fold(0.0, f32::max);
+    let passed = objects.iter().all(|o| !o.failed);
+    Ok(SettleReport { objects, max_displacement_m, max_rotation_deg, passed })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::physics::check::tests::{scene_with_boxes, translation};
+    use crate::physics::check::{check_candidate, SceneModel};
+    use crate::geometry::Point;
+
+    #[test]
+    fn stable_box_stays_and_overhanging_box_falls() {
+        let bx = (Point::new(0.51, -0.06, 0.42), Point::new(0.59, 0.06, 0.57));
+        let scene = scene_with_boxes(&[bx]);
+        let model = SceneModel::build(&scene, &[1]).unwrap();
+        let r = check_candidate(&model, &[translation(0.0, 0.1, 0.0)]);
+        assert!(r.passed);
+        let s = settle(&model, &r.transforms).unwrap();
+        assert!(s.passed && s.max_displacement_m < 0.01, "{s:?}");
+        // centre of mass 3 cm past the board's front edge: tips over
+        let r = check_candidate(&model, &[translation(-0.18, 0.0, 0.0)]);
+        let s = settle(&model, &r.transforms).unwrap();
+        assert!(!s.passed, "{s:?}");
+        assert!(settle(&model, &[]).is_err());
+    }
+}

@@ -1,0 +1,293 @@
+//! Stable resting poses of a rigid object on a horizontal plane, by the quasi-static method
+//! on its convex hull (the method of trimesh's `compute_stable_poses` without COM sampling).
+//!
+//! 1. Merge coplanar hull triangles into facets (polygons).
+//! 2. A facet's prior probability is the solid angle it subtends from the centre of mass,
+//!    divided by 4π (the object is dropped in a uniformly random orientation). The solid angle
+//!    of a triangle `a, b, c` (relative to the COM) is, after Van Oosterom & Strackee,
+//!    `Ω = 2 atan2(a·(b×c), |a||b||c| + (a·b)|c| + (a·c)|b| + (b·c)|a|)`; over a closed hull
+//!    around the COM the facets' angles sum to 4π.
+//! 3. A facet is stable when the COM, projected along the facet normal, falls strictly inside
+//!    it. Otherwise the object tips over the boundary edge nearest the projected COM onto the
+//!    neighbouring facet; its probability flows along these edges until it reaches a stable
+//!    facet.
+
+use super::mesh::Mesh;
+use super::to_glam;
+use crate::geometry::{Point, Vec3};
+use nalgebra::{Rotation3, Vector3};
+use std::collections::HashMap;
+
+/// Two hull triangles are one facet when their normals differ by less than this (cosine).
+pub const COPLANAR_COS: f64 = 0.999_999;
+/// The projected COM must lie this far (m) inside every facet edge for the facet to be stable.
+pub const STABLE_EPS: f64 = 1e-7;
+
+/// One stable resting orientation of an object on a horizontal plane.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StablePose {
+    /// Rotation (object frame -> world) that puts the facet down (its normal to -z).
+    pub rotation: Rotation3<f32>,
+    /// Height of the object frame's origin above the support plane when resting.
+    pub height: f32,
+    /// Probability of coming to rest on this facet.
+    pub probability: f32,
+    /// Outward facet normal in the object frame.
+    pub normal: Vec3,
+    /// Distance (m) from the projected COM to the nearest facet edge (stability margin).
+    pub margin: f32,
+}
+
+struct Facet {
+    normal: Vector3<f64>,
+    /// A point of the facet's plane.
+    origin: Vector3<f64>,
+    /// Directed boundary edges (counter-clockwise seen from outside), with the neighbouring facet.
+    boundary: Vec<(Vector3<f64>, Vector3<f64>, usize)>,
+    solid_angle: f64,
+}
+
+/// Stable poses of `mesh` (object frame) with centre of mass `com`, most probable first.
+/// The frame origin need not be the COM; heights are of the frame origin. Returns an empty
+/// list for degenerate (flat) meshes.
+pub fn stable_poses(mesh: &Mesh, com: &Point) -> Vec<StablePose> {
+    let pts: Vec<_> = mesh.vertices.iter().map(to_glam).collect();
+    let Ok((hv, ht)) = parry3d::transformation::try_convex_hull(&pts) else {
+        return Vec::new();
+    };
+    if ht.len() < 4 {
+        return Vec::new();
+    }
+    let c = com.coords.cast::<f64>();
+    let v: Vec<Vector3<f64>> = hv.iter().map(|p| Vector3::new(p.x as f64, p.y as f64, p.z as f64)).collect();
+    let facets = merge_facets(&v, &ht, &c);
+    if facets.is_empty() {
+        return Vec::new();
+    }
+
+    // Stability test and toppling successor of each facet.
+    let mut successor: Vec<Option<usize>> = vec![None; facets.len()];
+    let mut margins = vec![0.0f64; facets.len()];
+    for (i, f) in facets.iter().enumerate() {
+        let dist = f.normal.dot(&(c - f.origin));
+        let p = c - f.normal * dist;
+        let mut min_inside = f64::INFINITY;
+        let mut best_out: Option<(f64, usize)> = None;
+        for (a, b, nb) in &f.boundary {
+            let e = b - a;
+            let len = e.norm().max(1e-12);
+            // Signed distance of p from the edge line, positive inside the facet.
+            let sd = f.normal.dot(&e.cross(&(p - a))) / len;
+            min_inside = min_inside.min(sd);
+            if sd < STABLE_EPS {
+                let d = point_segment_distance(&p, a, b);
+                if best_out.is_none_or(|(bd, _)| d < bd) {
+                    best_out = Some((d, *nb));
+                }
+            }
+        }
+        margins[i] = min_inside;
+        successor[i] = if min_inside >= STABLE_EPS { None } else { best_out.map(|(_, nb)| nb) };
+    }
+
+    // Flow each facet's probability to the stable facet it ends on.
+    let mut prob = vec![0.0f64; facets.len()];
+    let total: f64 = facets.iter().map(|f| f.solid_angle).sum();
+    for (i, f) in facets.iter().enumerate() {
+        let mut cur = i;
+        let mut steps = 0;
+        while let Some(next) = successor[cur] {
+            cur = next;
+            steps += 1;
+            if steps > facets.len() {
+                // A toppling cycle (only from numerical ties): settle on the facet of the
+                // cycle nearest the COM, which is the lowest resting height.
+                cur = lowest_in_cycle(&facets, &successor, cur, &c);
+                break;
+            }
+        }
+        prob[cur] += f.solid_angle / total;
+    }
+
+    let mut out = Vec::new();
+    for (i, f) in facets.iter().enumerate() {
+        if prob[i] <= 0.0 {
+            continue;
+        }
+        let n = Vec3::new(f.normal.x as f32, f.normal.y as f32, f.normal.z as f32);
+        let rotation = rotation_to_down(&n);
+        // Height of the frame origin: the plane is at distance n·(origin_pt) from the origin
+        // along n, so after putting n down the origin sits that far above the plane.
+        let height = f.normal.dot(&f.origin) as f32;
+        out.push(StablePose { rotation, height, probability: prob[i] as f32, normal: n, margin: margins[i].max(0.0) as f32 });
+    }
+    out.sort_by(|a, b| b.probability.total_cmp(&a.probability));
+    out
+}
+
+/// The rotation taking unit vector `n` to -z (a half turn about x when `n` is +z).
+pub fn rotation_to_down(n: &Vec3) -> Rotation3<f32> {
+    let down = -Vec3::z();
+    Rotation3::rotation_between(n, &down)
+        .unwrap_or_else(|| Rotation3::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI))
+}
+
+fn lowest_in_cycle(facets: &[Facet], successor: &[Option<usize>], start: usize, c: &Vector3<f64>) -> usize {
+    let mut best = start;
+    let mut cur = start;
+    for _ in 0..facets.len() {
+        let d = |k: usize| facets[k].normal.dot(&(facets[k].origin - c));
+        if d(cur) < d(best) {
+            best = cur;
+        }
+        match successor[cur] {
+            Some(n) if n != start => cur = n,
+            _ => break,
+        }
+    }
+    best
+}
+
+fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let e = b - a;
+    let t = ((p - a).dot(&e) / e.norm_squared().max(1e-24)).clamp(0.0, 1.0);
+    (p - (a + e * t)).norm()
+}
+
+/// Groups coplanar, edge-adjacent hull triangles into facets with boundary edges and solid angles.
+fn merge_facets(v: &[Vector3<f64>], tris: &[[u32; 3]], c: &Vector3<f64>) -> Vec<Facet> {
+    let normals: Vec<Vector3<f64>> = tris
+        .iter()
+        .map(|t| {
+            let (a, b, cc) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
+            (b - a).cross(&(cc - a)).try_normalize(1e-18).unwrap_or(Vector3::z())
+        })
+        .collect();
+    let mut edge_owner: HashMap<(u32, u32), usize> = HashMap::new();
+    for (i, t) in tris.iter().enumerate() {
+        for k in 0..3 {
+            edge_owner.insert((t[k], t[(k + 1) % 3]), i);
+        }
+    }
+    // Flood fill from each unassigned triangle, comparing with the seed's normal.
+    let mut group = vec![usize::MAX; tris.len()];
+    let mut ngroups = 0;
+    for seed in 0..tris.len() {
+        if group[seed] != usize::MAX {
+            continue;
+        }
+        group[seed] = ngroups;
+        let mut stack = vec![seed];
+        while let Some(t) = stack.pop() {
+            let tri = tris[t];
+            for k in 0..3 {
+                if let Some(&nb) = edge_owner.get(&(tri[(k + 1) % 3], tri[k])) {
+                    if group[nb] == usize::MAX && normals[nb].dot(&normals[seed]) > COPLANAR_COS {
+                        group[nb] = ngroups;
+                        stack.push(nb);
+                    }
+                }
+            }
+        }
+        ngroups += 1;
+    }
+    let mut facets: Vec<Facet> = (0..ngroups)
+        .map(|_| Facet { normal: Vector3::zeros(), origin: Vector3::zeros(), boundary: Vec::new(), solid_angle: 0.0 })
+        .collect();
+    for (i, t) in tris.iter().enumerate() {
+        let g = group[i];
+        let (a, b, cc) = (v[t[0] as usize], v[t[1] as usize], v[t[2] as usize]);
+        let area2 = (b - a).cross(&(cc - a));
+        facets[g].normal += area2;
+        facets[g].origin = a;
+        facets[g].solid_angle += solid_angle(&(a - c), &(b - c), &(cc - c));
+        for k in 0..3 {
+            let (ia, ib) = (t[k], t[(k + 1) % 3]);
+            if let Some(&nb) = edge_owner.get(&(ib, ia)) {
+                if group[nb] != g {
+                    facets[g].boundary.push((v[ia as usize], v[ib as usize], group[nb]));
+                }
+            }
+        }
+    }
+    for f in &mut facets {
+        f.normal = f.normal.try_normalize(1e-24).unwrap_or(Vector3::z());
+    }
+    facets
+}
+
+/// Signed solid angle of triangle `a, b, c` seen from the origin (Van Oosterom & Strackee).
+fn solid_angle(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
+    let (la, lb, lc) = (a.norm(), b.norm(), c.norm());
+    let num = a.dot(&b.cross(c));
+    let den = la * lb * lc + a.dot(b) * lc + a.dot(c) * lb + b.dot(c) * la;
+    2.0 * num.atan2(den)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::mesh::{cuboid, loft, ring};
+
+    #[test]
+    fn cube_has_six_equal_poses() {
+        let m = cuboid(0.1, 0.1, 0.1);
+        let poses = stable_poses(&m, &m.center_of_mass());
+        assert_eq!(poses.len(), 6);
+        for p in &poses {
+            assert!((p.probability - 1.0 / 6.0).abs() < 1e-4);
+            assert!((p.height - 0.05).abs() < 1e-6);
+            assert!((p.rotation * p.normal + Vec3::z()).norm() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn box_prefers_its_large_faces() {
+        let m = cuboid(0.2, 0.1, 0.02);
+        let poses = stable_poses(&m, &m.center_of_mass());
+        assert_eq!(poses.len(), 6);
+        let sum: f32 = poses.iter().map(|p| p.probability).sum();
+        assert!((sum - 1.0).abs() < 1e-5);
+        // The two large faces come first and each take far more than the small ones.
+        assert!(poses[0].normal.z.abs() > 0.99 && poses[1].normal.z.abs() > 0.99);
+        assert!(poses[0].probability > 0.3);
+    }
+
+    #[test]
+    fn cylinder_caps_match_solid_angle() {
+        let (r, h) = (0.05f32, 0.1f32);
+        let (m, _) = loft(&[ring(0.0, 0.0), ring(0.0, r), ring(h, r), ring(h, 0.0)], 64);
+        let poses = stable_poses(&m, &m.center_of_mass());
+        let sum: f32 = poses.iter().map(|p| p.probability).sum();
+        assert!((sum - 1.0).abs() < 1e-5);
+        // A disc of radius r seen from distance h/2 subtends 2π(1 - cos α), α = atan(2r/h).
+        let alpha = (2.0 * r / h).atan();
+        let cap = (1.0 - alpha.cos()) / 2.0;
+        let caps: Vec<_> = poses.iter().filter(|p| p.normal.z.abs() > 0.99).collect();
+        assert_eq!(caps.len(), 2);
+        for p in caps {
+            assert!((p.probability - cap).abs() < 0.01, "{} vs {}", p.probability, cap);
+        }
+        assert_eq!(poses.len(), 66);
+    }
+
+    #[test]
+    fn unstable_facets_pass_their_probability_on() {
+        // A lopsided tetrahedron: some faces cannot hold the COM above them.
+        let m = Mesh {
+            vertices: vec![
+                Point::new(0.0, 0.0, 0.0),
+                Point::new(1.0, 0.0, 0.0),
+                Point::new(0.0, 0.2, 0.0),
+                Point::new(1.5, 0.1, 0.15),
+            ],
+            triangles: vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [2, 0, 3]],
+        };
+        assert!(m.volume() > 0.0 && m.is_closed());
+        let poses = stable_poses(&m, &m.center_of_mass());
+        assert!(poses.len() < 4, "{}", poses.len());
+        let sum: f32 = poses.iter().map(|p| p.probability).sum();
+        assert!((sum - 1.0).abs() < 1e-5);
+        assert!(poses.iter().all(|p| p.margin > 0.0));
+    }
+}
