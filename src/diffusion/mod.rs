@@ -2,6 +2,7 @@
 
 pub mod denoiser;
 pub mod objective;
+pub mod sampler;
 pub mod schedule;
 pub mod train;
 

@@ -7,7 +7,7 @@
 //! `r = min_lr_ratio`. Gradient clipping rescales all gradients by `min(1, c / ‖g‖₂)` with
 //! `‖g‖₂` over every parameter. EMA: `θ̄ ← β θ̄ + (1-β) θ`, `β = min(decay, (1+i)/(10+i))`.
 //!
-//! Determinism: parameter init uses the device RNG seeded with `seed`; shuffling and noise use
+//! Determinism: parameters are drawn from a private ChaCha stream of `seed`; shuffling and noise use
 //! ChaCha streams derived from `(seed, epoch)` and `(seed, step)`, so a run (and a run resumed
 //! from an epoch checkpoint) is reproducible — except when a time budget stops it.
 
@@ -416,7 +416,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
 
     let plain = Device::flex();
     let device = plain.clone().autodiff();
-    device.seed(config.seed);
+    device.seed(config.seed); // parameters come from `PoseModel::seeded`; this covers the rest
     let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
     let checkpoint_dir = out_dir.join(CHECKPOINT_DIR);
     let resumed = if config.resume { load_checkpoint(&checkpoint_dir, config, &device, optim)? } else { None };
@@ -424,7 +424,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
     let (mut model, mut ema, mut optim, mut state) = match resumed {
         Some(r) => r,
         None => {
-            let model = PoseModel::new(&config.model, &device);
+            let model = PoseModel::seeded(&config.model, &device, config.seed);
             let ema = model.valid();
             let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
             let state = CheckpointState { config: config.clone(), epochs_done: 0, step: 0, elapsed_s: 0.0, history: Vec::new(), step_log: Vec::new() };

@@ -13,7 +13,9 @@ use super::scene::SceneBatch;
 use super::ModelConfig;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
+use burn::module::{ModuleMapper, Param};
 use burn::tensor::activation::{gelu, relu, softmax};
+use rand::{Rng, SeedableRng};
 
 /// Base of the sinusoidal time-embedding frequencies: `ω_i = BASE^(-i/F)`.
 pub const TIME_EMBEDDING_BASE: f64 = 10_000.0;
@@ -161,6 +163,43 @@ impl Block {
     }
 }
 
+/// Re-draws every `Linear` parameter from a seeded stream (see [`PoseModel::seeded`]).
+struct SeededInit {
+    rng: rand_chacha::ChaCha8Rng,
+    path: Vec<(String, String)>,
+    fan_in: usize,
+}
+
+impl ModuleMapper for SeededInit {
+    fn enter_module(&mut self, name: &str, container_type: &str) {
+        self.path.push((name.to_string(), container_type.to_string()));
+    }
+
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.path.pop();
+    }
+
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let (id, value, mapper) = param.consume();
+        let value = match self.path.last() {
+            Some((name, container)) if container == "Struct:Linear" => {
+                let dims = value.dims();
+                if name == "weight" && D == 2 {
+                    // Row layout: weight is [d_input, d_output].
+                    self.fan_in = dims[0].max(1);
+                }
+                let bound = 1.0 / (self.fan_in as f32).sqrt();
+                let n: usize = dims.iter().product();
+                let values: Vec<f32> = (0..n).map(|_| self.rng.random_range(-bound..bound)).collect();
+                let fresh = Tensor::<D>::from_data(TensorData::new(values, dims), &value.device());
+                if value.is_require_grad() { fresh.require_grad() } else { fresh }
+            }
+            _ => value,
+        };
+        Param::from_mapped_value(id, value, mapper)
+    }
+}
+
 /// Everything about a batch of scenes that does not depend on the noise level: per-object
 /// shape + moved/fixed tokens and per-block environment keys/values.
 #[derive(Clone, Debug)]
@@ -236,6 +275,17 @@ impl PoseModel {
             head: LinearConfig::new(d, 9).init(device),
             time_frequencies: config.time_frequencies,
         }
+    }
+
+    /// A freshly initialised model drawn from a private ChaCha stream of `seed`, so the result
+    /// does not depend on the backend's global RNG (or on other threads using it).
+    ///
+    /// Every `Linear` gets burn's default `U(-1/√fan_in, 1/√fan_in)` for weight and bias;
+    /// layer norms keep `γ = 1, β = 0`.
+    pub fn seeded(config: &ModelConfig, device: &Device, seed: u64) -> PoseModel {
+        let model = PoseModel::new(config, device);
+        let mut init = SeededInit { rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed), path: Vec::new(), fan_in: 1 };
+        model.map(&mut init)
     }
 
     /// The device holding the parameters.
@@ -366,5 +416,24 @@ mod tests {
                 assert!((of[n * 9 + c] - or[(2 - n) * 9 + c]).abs() < 1e-4);
             }
         }
+    }
+
+    #[test]
+    fn seeded_init_is_reproducible_and_seed_dependent() {
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        let sc = scene(2, 1, &cfg);
+        let run = |m: &PoseModel| -> Vec<f32> {
+            let batch = SceneBatch::new(&[&sc], &[&[true, true]], &cfg, &device).unwrap();
+            let x = Tensor::<3>::zeros([1, 2, 9], &device);
+            m.denoise(&m.encode(&batch), x, Tensor::from_floats([0.5], &device)).into_data().iter::<f32>().collect()
+        };
+        device.seed(1);
+        let a = run(&PoseModel::seeded(&cfg, &device, 7));
+        device.seed(2);
+        let b = run(&PoseModel::seeded(&cfg, &device, 7));
+        let c = run(&PoseModel::seeded(&cfg, &device, 8));
+        assert_eq!(a, b);
+        assert_ne!(a, c);
     }
 }

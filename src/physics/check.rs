@@ -56,6 +56,9 @@ pub const MARGIN_CAP_M: f32 = 0.05;
 pub const RESTING_FACE_DEG: f32 = 10.0;
 /// Tolerance on `RᵀR = I`, `det R = 1` and the bottom row of a transform.
 pub const RIGID_TOL: f32 = 1e-3;
+/// Lateral slack (m) when deciding whether an observed object already stands on a seen board
+/// or object (otherwise a hidden board is inferred under it).
+pub const INFER_BOARD_SLACK_M: f32 = 0.05;
 /// Floor of reported margins (m), keeping them finite.
 pub const MARGIN_FLOOR_M: f32 = -1.0;
 
@@ -287,7 +290,31 @@ impl SceneModel {
     /// objects candidates move, in candidate order. Each proxy is extended down to the board
     /// under it when its lowest points were hidden.
     pub fn build(scene: &Scene, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
-        let env = EnvModel::from_points(&scene.env_points())?;
+        let mut env = EnvModel::from_points_seen_from(&scene.env_points(), scene.camera.as_ref())?;
+        // Boards seen edge-on leave no horizontal layer; an object standing with nothing seen
+        // under it (no board within the snap range, no other object below) marks one.
+        let lows: Vec<(Point, f32)> = scene
+            .objects()
+            .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
+            .collect();
+        let mut hidden: Vec<f32> = Vec::new();
+        for (k, (c, z_min)) in lows.iter().enumerate() {
+            if !z_min.is_finite() {
+                continue;
+            }
+            let on_board = env
+                .board_under(c.x, c.y, *z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
+                .is_some_and(|b| z_min - env.boards[b].top_z <= SNAP_RANGE_M);
+            let on_object = scene.objects().enumerate().any(|(j, o)| {
+                j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
+            });
+            if !on_board && !on_object && !hidden.iter().any(|h| (h - z_min).abs() <= SUPPORT_TOL_M) {
+                hidden.push(*z_min);
+            }
+        }
+        for h in hidden {
+            env.add_inferred_board(h);
+        }
         let mut objects = Vec::new();
         for seg in scene.objects() {
             let c = seg.centroid();

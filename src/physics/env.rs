@@ -20,16 +20,18 @@
 use super::error::PhysicsError;
 use crate::geometry::{Aabb, Board, Point, Vec3};
 use parry3d::shape::Cuboid;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 
 /// Height bin (m) of the horizontal-layer histogram.
 pub const LAYER_BIN_M: f32 = 0.005;
-/// xy cell (m) for area coverage (and wall coverage in their plane).
-pub const COVER_CELL_M: f32 = 0.02;
-/// Fewest interior cells for a horizontal layer (40 cells = 160 cm²).
-pub const MIN_LAYER_CELLS: usize = 40;
-/// A layer bin needs this fraction of the best bin's coverage.
-pub const LAYER_PEAK_FRACTION: f32 = 0.25;
+/// xy cell (m) for area coverage (and wall coverage in their plane). Coarse enough that a
+/// board seen at a grazing angle (pixel rows a few cm apart) still fills its cells.
+pub const COVER_CELL_M: f32 = 0.04;
+/// Fewest interior cells for a horizontal layer (10 cells = 160 cm²).
+pub const MIN_LAYER_CELLS: usize = 10;
+/// A layer bin needs this fraction of the best bin's coverage (walls have none, so this only
+/// guards against stray points).
+pub const LAYER_PEAK_FRACTION: f32 = 0.05;
 /// Layers closer than this (m) belong to the same board; also the front-edge search range.
 pub const MAX_BOARD_THICKNESS_M: f32 = 0.05;
 /// Assumed thickness (m) of a board seen as a single surface.
@@ -48,8 +50,8 @@ pub const EDGE_PERCENTILE: f32 = 0.005;
 pub const WALL_BAND_M: f32 = 0.06;
 /// Bin (m) along a wall's normal.
 pub const WALL_BIN_M: f32 = 0.01;
-/// Fewest interior cells (in the wall's plane) for a wall.
-pub const WALL_MIN_CELLS: usize = 50;
+/// Fewest interior cells (in the wall's plane) for a wall (15 cells = 240 cm²).
+pub const WALL_MIN_CELLS: usize = 15;
 /// A wall spans at least this fraction of the env's height.
 pub const WALL_MIN_HEIGHT_FRACTION: f32 = 0.5;
 /// Outward depth (m) of wall and floor colliders.
@@ -119,6 +121,8 @@ pub struct EnvModel {
     pub boards: Vec<Board>,
     /// Bottom (underside) height of each board's slab, same order.
     pub board_bottoms: Vec<f32>,
+    /// Whether each board was inferred (from objects standing on it) rather than seen.
+    pub inferred: Vec<bool>,
     /// Detected walls.
     pub walls: Vec<Wall>,
     /// Collision geometry (board slabs, walls).
@@ -143,8 +147,15 @@ fn cell(v: f32, size: f32) -> i64 {
 }
 
 impl EnvModel {
-    /// Estimates boards, walls and colliders from the environment points (module docs).
+    /// Estimates boards, walls and colliders from the environment points (module docs),
+    /// without knowing the viewpoint: a board seen as a single surface is taken as a top.
     pub fn from_points(points: &[Point]) -> Result<EnvModel, PhysicsError> {
+        EnvModel::from_points_seen_from(points, None)
+    }
+
+    /// As [`EnvModel::from_points`], knowing the camera: a board seen as a single surface
+    /// above the camera is its underside, so its top is [`DEFAULT_BOARD_THICKNESS_M`] higher.
+    pub fn from_points_seen_from(points: &[Point], camera: Option<&Point>) -> Result<EnvModel, PhysicsError> {
         let pts: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
         let bounds = Aabb::from_points(&pts).ok_or(PhysicsError::EmptyEnvironment)?;
         let layers = horizontal_layers(&pts);
@@ -189,10 +200,27 @@ impl EnvModel {
                 lo = lo.min(percentile(&mut edge, EDGE_PERCENTILE));
                 hi = hi.max(percentile(&mut edge, 1.0 - EDGE_PERCENTILE));
             }
-            let bottom = if hi - lo < MIN_BOARD_THICKNESS_M { hi - DEFAULT_BOARD_THICKNESS_M } else { lo };
-            slabs.push((Board { top_z: hi, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
+            let (bottom, top) = if hi - lo >= MIN_BOARD_THICKNESS_M {
+                (lo, hi)
+            } else if camera.is_some_and(|c| c.z < lo) {
+                (lo, lo + DEFAULT_BOARD_THICKNESS_M)
+            } else {
+                (hi - DEFAULT_BOARD_THICKNESS_M, hi)
+            };
+            slabs.push((Board { top_z: top, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
         }
-        slabs.sort_by(|a, b| a.0.top_z.total_cmp(&b.0.top_z));
+        let walls: Vec<Wall> = [WallSide::Back, WallSide::Left, WallSide::Right].into_iter().filter_map(|s| find_wall(&pts, &bounds, s)).collect();
+        let inferred = vec![false; slabs.len()];
+        Ok(EnvModel::assemble(slabs, inferred, walls, bounds))
+    }
+
+    /// Boards sorted by height, their clearances, and the colliders, from board slabs
+    /// `(board, bottom_z)` and walls.
+    fn assemble(slabs: Vec<(Board, f32)>, inferred: Vec<bool>, walls: Vec<Wall>, bounds: Aabb) -> EnvModel {
+        let mut slabs: Vec<((Board, f32), bool)> = slabs.into_iter().zip(inferred).collect();
+        slabs.sort_by(|a, b| a.0 .0.top_z.total_cmp(&b.0 .0.top_z));
+        let (slabs, inferred): (Vec<(Board, f32)>, Vec<bool>) = slabs.into_iter().unzip();
+        let mut slabs = slabs;
         // Clearance: up to the underside of the next overlapping board above.
         for i in 0..slabs.len() {
             let b = slabs[i].0;
@@ -201,11 +229,8 @@ impl EnvModel {
                 .filter(|(o, bot)| *bot > b.top_z && o.min_xy[0] < b.max_xy[0] && o.max_xy[0] > b.min_xy[0] && o.min_xy[1] < b.max_xy[1] && o.max_xy[1] > b.min_xy[1])
                 .map(|(_, bot)| *bot)
                 .fold(f32::INFINITY, f32::min);
-            if above.is_finite() {
-                slabs[i].0.clearance = above - b.top_z;
-            }
+            slabs[i].0.clearance = if above.is_finite() { above - b.top_z } else { OPEN_TOP_CLEARANCE_M };
         }
-        let walls: Vec<Wall> = [WallSide::Back, WallSide::Left, WallSide::Right].into_iter().filter_map(|s| find_wall(&pts, &bounds, s)).collect();
         let mut colliders = Vec::new();
         for (i, (b, bottom)) in slabs.iter().enumerate() {
             let z0 = if i == 0 { bottom.min(b.top_z - COLLIDER_PAD_M) } else { *bottom };
@@ -233,13 +258,29 @@ impl EnvModel {
             };
             colliders.push(ShelfCollider::new(ColliderKind::Wall(w.side), min, max));
         }
-        Ok(EnvModel {
+        EnvModel {
             boards: slabs.iter().map(|s| s.0).collect(),
             board_bottoms: slabs.iter().map(|s| s.1).collect(),
+            inferred,
             walls,
             colliders,
             bounds,
-        })
+        }
+    }
+
+    /// Adds a board that was not seen (e.g. viewed edge-on) but that an object stands on:
+    /// top at `top_z`, the xy rectangle of the seen board nearest in height,
+    /// [`DEFAULT_BOARD_THICKNESS_M`] thick. Board indices may change (boards stay sorted).
+    pub fn add_inferred_board(&mut self, top_z: f32) {
+        let Some(like) = self.boards.iter().min_by(|a, b| (a.top_z - top_z).abs().total_cmp(&(b.top_z - top_z).abs())).copied() else {
+            return;
+        };
+        let board = Board { top_z, clearance: OPEN_TOP_CLEARANCE_M, ..like };
+        let mut slabs: Vec<(Board, f32)> = self.boards.iter().copied().zip(self.board_bottoms.iter().copied()).collect();
+        slabs.push((board, top_z - DEFAULT_BOARD_THICKNESS_M));
+        let mut inferred = self.inferred.clone();
+        inferred.push(true);
+        *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
 
     /// The highest board whose rectangle contains `(x, y)` (shrunk by `margin`) and whose top
@@ -254,13 +295,15 @@ impl EnvModel {
     }
 }
 
-/// Horizontal layers: `(z_lo, z_hi, indices of their points)`, ascending.
+/// Horizontal layers: `(z_lo, z_hi, indices of their points)`, ascending. The z range is read
+/// from the points in interior cells only (a wall cut by the bin above a board's top would
+/// otherwise raise it); the member list holds every point of the layer's bins.
 fn horizontal_layers(pts: &[Point]) -> Vec<(f32, f32, Vec<usize>)> {
-    let keys: Vec<(i64, i64, i64)> = pts.iter().map(|p| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_M), cell(p.y, COVER_CELL_M))).collect();
-    let coverage = interior_coverage(keys);
-    let best = coverage.values().copied().max().unwrap_or(0);
+    let key = |p: &Point| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_M), cell(p.y, COVER_CELL_M));
+    let interior = interior_coverage(pts.iter().map(key).collect());
+    let best = interior.values().map(|c| c.len()).max().unwrap_or(0);
     let thr = MIN_LAYER_CELLS.max((LAYER_PEAK_FRACTION * best as f32).ceil() as usize);
-    let bins: Vec<i64> = coverage.iter().filter(|(_, &c)| c >= thr).map(|(&b, _)| b).collect();
+    let bins: Vec<i64> = interior.iter().filter(|(_, c)| c.len() >= thr).map(|(&b, _)| b).collect();
     // Runs of qualifying bins (a one-bin gap is tolerated).
     let mut runs: Vec<(i64, i64)> = Vec::new();
     for b in bins {
@@ -272,29 +315,32 @@ fn horizontal_layers(pts: &[Point]) -> Vec<(f32, f32, Vec<usize>)> {
     // A run taller than a board is not a horizontal surface.
     runs.retain(|r| ((r.1 - r.0 + 1) as f32) * LAYER_BIN_M <= MAX_BOARD_THICKNESS_M);
     let mut members: Vec<Vec<usize>> = vec![Vec::new(); runs.len()];
+    let mut z_range: Vec<(f32, f32)> = vec![(f32::INFINITY, f32::NEG_INFINITY); runs.len()];
     for (i, p) in pts.iter().enumerate() {
-        let b = cell(p.z, LAYER_BIN_M);
+        let (b, cx, cy) = key(p);
         // runs are sorted and disjoint: binary search by start.
         let k = runs.partition_point(|r| r.0 <= b);
         if k > 0 && b <= runs[k - 1].1 {
             members[k - 1].push(i);
+            if interior.get(&b).is_some_and(|c| c.contains(&(cx, cy))) {
+                let r = &mut z_range[k - 1];
+                r.0 = r.0.min(p.z);
+                r.1 = r.1.max(p.z);
+            }
         }
     }
-    runs.iter()
-        .zip(members)
-        .filter(|(_, m)| !m.is_empty())
-        .map(|(_, m)| {
-            let lo = m.iter().map(|&i| pts[i].z).fold(f32::INFINITY, f32::min);
-            let hi = m.iter().map(|&i| pts[i].z).fold(f32::NEG_INFINITY, f32::max);
-            (lo, hi, m)
-        })
+    members
+        .into_iter()
+        .zip(z_range)
+        .filter(|(m, r)| !m.is_empty() && r.0.is_finite())
+        .map(|(m, r)| (r.0, r.1, m))
         .collect()
 }
 
 /// Per bin, the number of *interior* cells: occupied cells whose four in-plane neighbours are
 /// occupied too. A surface seen face-on has many; a surface cut edge-on (a line of cells one
 /// or two wide) has none, which is what separates boards from walls in a height bin.
-fn interior_coverage(mut keys: Vec<(i64, i64, i64)>) -> BTreeMap<i64, usize> {
+fn interior_coverage(mut keys: Vec<(i64, i64, i64)>) -> BTreeMap<i64, HashSet<(i64, i64)>> {
     keys.sort_unstable();
     keys.dedup();
     let mut out = BTreeMap::new();
@@ -302,11 +348,12 @@ fn interior_coverage(mut keys: Vec<(i64, i64, i64)>) -> BTreeMap<i64, usize> {
     while start < keys.len() {
         let bin = keys[start].0;
         let end = start + keys[start..].partition_point(|k| k.0 == bin);
-        let cells: std::collections::HashSet<(i64, i64)> = keys[start..end].iter().map(|k| (k.1, k.2)).collect();
-        let interior = cells
+        let cells: HashSet<(i64, i64)> = keys[start..end].iter().map(|k| (k.1, k.2)).collect();
+        let interior: HashSet<(i64, i64)> = cells
             .iter()
-            .filter(|&&(a, b)| cells.contains(&(a - 1, b)) && cells.contains(&(a + 1, b)) && cells.contains(&(a, b - 1)) && cells.contains(&(a, b + 1)))
-            .count();
+            .copied()
+            .filter(|&(a, b)| cells.contains(&(a - 1, b)) && cells.contains(&(a + 1, b)) && cells.contains(&(a, b - 1)) && cells.contains(&(a, b + 1)))
+            .collect();
         out.insert(bin, interior);
         start = end;
     }

@@ -182,7 +182,21 @@ pub(crate) mod tests {
                 let Some(proxy) = model.objects.iter().find(|o| o.segment == k as u32 + 1) else { continue };
                 let iou = volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose);
                 let cov = surface_inside_share(proxy, &p.catalog().mesh, &p.pose);
-                eprintln!("seed {seed} {:>16}: iou {iou:.2} cover {cov:.2} depth_prior {}", p.catalog().name, proxy.depth_from_prior);
+                let tb = mesh_bounds(&p.catalog().mesh, &p.pose).unwrap();
+                let seg = scene.by_id(k as u32 + 1).unwrap();
+                let ob = seg.bounds().unwrap();
+                eprintln!(
+                    "seed {seed} {:>16}: iou {iou:.2} cover {cov:.2} prior {} n {} true {:?}..{:?} proxy {:?}..{:?} seen {:?}..{:?}",
+                    p.catalog().name,
+                    proxy.depth_from_prior,
+                    seg.points.len(),
+                    tb.min.coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                    tb.max.coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                    (proxy.centroid + proxy.local_bounds.min.coords).coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                    (proxy.centroid + proxy.local_bounds.max.coords).coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                    ob.min.coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                    ob.max.coords.as_slice().iter().map(|v| (v * 1000.0).round()).collect::<Vec<_>>(),
+                );
                 ious.push(iou);
                 cover.push(cov);
             }
@@ -193,5 +207,28 @@ pub(crate) mod tests {
         eprintln!("median IoU {:.3} over {} objects; median surface cover {:.3}", med(&ious), ious.len(), med(&cover));
         eprintln!("board height errors: {board_err:?}");
         assert!(!ious.is_empty());
+    }
+}
+
+#[cfg(test)]
+mod debug_tests {
+    use super::tests::random_scene;
+    use crate::physics::env::EnvModel;
+
+    #[test]
+    fn debug_boards() {
+        for seed in 0..8u64 {
+            let Some((shelf, _placed, scene)) = random_scene(seed, 4) else { continue };
+            let env = EnvModel::from_points_seen_from(&scene.env_points(), scene.camera.as_ref()).unwrap();
+            let truth: Vec<(f32, f32)> = shelf.boards.iter().map(|b| (b.top_z, b.clearance)).collect();
+            let thick: Vec<String> = shelf.boxes.iter().map(|b| format!("{}:{:.3}", b.name, 2.0 * b.half_extents[2])).collect();
+            eprintln!("seed {seed} cam {:?}\n truth {truth:?}\n boxes {thick:?}", scene.camera.map(|c| c.z));
+            for (b, bot) in env.boards.iter().zip(&env.board_bottoms) {
+                eprintln!("  found top {:.4} bottom {:.4} x {:.3}..{:.3} y {:.3}..{:.3} clear {:.3}", b.top_z, bot, b.min_xy[0], b.max_xy[0], b.min_xy[1], b.max_xy[1], b.clearance);
+            }
+            for w in &env.walls {
+                eprintln!("  wall {:?} inner {:.3}", w.side, w.inner);
+            }
+        }
     }
 }

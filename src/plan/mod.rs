@@ -1,1 +1,380 @@
-//! plan (in progress)
+//! The planning pipeline: scene + goal → ranked, physically checked transforms.
+//!
+//! `plan` composes the other modules and owns no math of its own: parse the goal
+//! (`language`), build collision proxies and the shelf model (`physics`), encode the scene
+//! once and sample guided candidates (`model`, `diffusion`, `guidance` with the
+//! `relations` loss), check every candidate (`physics`), judge the goal on the checked
+//! geometry (`relations`), rank, and describe the result (`output`).
+
+pub mod output;
+
+pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
+
+use crate::diffusion::sampler::{sample, Hold, SampleOptions, SamplerConfig, SamplerKind, Trace};
+use crate::geometry::pose::observed_to_target;
+use crate::geometry::{Iso, Point};
+use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
+use crate::language::{self, Goal, LanguageError};
+use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
+use crate::physics::{check_candidates, settle, CheckReport, PhysicsError, SceneModel};
+use crate::relations::{self, ObjectGeometry, RelationError, RelationalLoss};
+use crate::scene::{Scene, SceneError};
+use burn::tensor::{Device, Tensor};
+use nalgebra::{Matrix4, Translation3};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+use thiserror::Error;
+
+/// Default number of candidates sampled per plan.
+pub const DEFAULT_SAMPLES: usize = 32;
+/// Default shipped model weights.
+pub const DEFAULT_MODEL: &str = "models/pose-ddpm/model.bpk";
+
+/// Which loss steers sampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GuidanceMode {
+    /// Hard-coded relational losses (default).
+    Relational,
+    /// Unguided sampling; the goal only ranks candidates.
+    None,
+}
+
+/// Everything that decides a plan besides the scene and the goal.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PlanConfig {
+    /// Model weights (`.bpk`, with its `.json` config beside it).
+    pub model: PathBuf,
+    /// Candidates sampled.
+    pub samples: usize,
+    /// Sampler kind, steps, eta, seed.
+    pub sampler: SamplerConfig,
+    /// Which loss guides.
+    pub guidance: GuidanceMode,
+    /// Universal Guidance settings.
+    pub guidance_config: GuidanceConfig,
+    /// Labels to move; `None` = the objects the goal names.
+    pub move_labels: Option<Vec<String>>,
+    /// How many ranked plans to return (the best plus `top_k - 1` alternatives).
+    pub top_k: usize,
+    /// Confirm the chosen plan with a rapier3d settle.
+    pub settle: bool,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// Keep the sampler's per-step trace (for visualisation).
+    pub trace: bool,
+}
+
+impl Default for PlanConfig {
+    fn default() -> Self {
+        PlanConfig {
+            model: PathBuf::from(DEFAULT_MODEL),
+            samples: DEFAULT_SAMPLES,
+            sampler: SamplerConfig::default(),
+            guidance: GuidanceMode::Relational,
+            guidance_config: GuidanceConfig::default(),
+            move_labels: None,
+            top_k: 1,
+            settle: false,
+            seed: 0,
+            trace: false,
+        }
+    }
+}
+
+/// Why a plan could not be made (as opposed to a plan that is infeasible).
+#[derive(Debug, Error)]
+pub enum PlanError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error("goal: {0}")]
+    Goal(#[from] LanguageError),
+    #[error("goal: {0}")]
+    Relation(#[from] RelationError),
+    #[error("model: {0}")]
+    Model(#[from] ModelError),
+    #[error("physics: {0}")]
+    Physics(#[from] PhysicsError),
+    #[error("sampler: {0}")]
+    Sampler(String),
+    #[error("{0}")]
+    Config(String),
+}
+
+/// A finished plan: the JSON document plus what visualisation needs.
+pub struct Plan {
+    /// The plan document (also written as JSON).
+    pub output: PlanOutput,
+    /// The parsed goal.
+    pub goal: Goal,
+    /// Per-step sampler record, when `PlanConfig::trace`.
+    pub trace: Option<Trace>,
+    /// Every candidate's transforms (after the snap), scene object order; for visualisation.
+    pub candidates: Vec<Vec<Matrix4<f32>>>,
+    /// Every candidate's check report.
+    pub reports: Vec<CheckReport>,
+    /// Whether each candidate satisfied every relation.
+    pub goal_met: Vec<bool>,
+    /// Index of the chosen candidate.
+    pub chosen: usize,
+}
+
+/// Parses `goal` against the scene's objects.
+pub fn parse_goal(scene: &Scene, goal: &str) -> Result<Goal, PlanError> {
+    let objects = language::objects_from_scene(scene);
+    Ok(language::parse(goal, &objects)?)
+}
+
+/// Labels the plan moves: `--move` labels (checked against the scene) or the goal's objects.
+pub fn moved_labels(scene: &Scene, goal: &Goal, requested: Option<&[String]>) -> Result<Vec<String>, PlanError> {
+    let labels = scene.object_labels();
+    match requested {
+        Some(req) if !req.is_empty() => {
+            for r in req {
+                if !labels.contains(r) {
+                    return Err(PlanError::Config(format!("--move {r}: no such object (scene objects: {})", labels.join(", "))));
+                }
+            }
+            Ok(req.to_vec())
+        }
+        _ => {
+            let mut out: Vec<String> = Vec::new();
+            for rel in &goal.relations {
+                for a in &rel.args {
+                    if !out.contains(a) {
+                        out.push(a.clone());
+                    }
+                }
+            }
+            Ok(out)
+        }
+    }
+}
+
+/// Plans `goal` on `scene` (see the module docs for the steps).
+pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfig) -> Result<Plan, PlanError> {
+    let mut timing = BTreeMap::new();
+    let t_all = Instant::now();
+    let lap = |t: &mut Instant| {
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        *t = Instant::now();
+        ms
+    };
+    let mut t = Instant::now();
+    if config.samples == 0 {
+        return Err(PlanError::Config("--samples must be at least 1".into()));
+    }
+    scene.validate()?;
+    let goal = parse_goal(scene, goal_text)?;
+    let move_labels = moved_labels(scene, &goal, config.move_labels.as_deref())?;
+    let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
+    let labels: Vec<String> = objects.iter().map(|s| s.label.clone()).collect();
+    let moved: Vec<bool> = labels.iter().map(|l| move_labels.contains(l)).collect();
+    let moved_ids: Vec<u32> = objects.iter().zip(&moved).filter(|(_, m)| **m).map(|(s, _)| s.id).collect();
+    timing.insert("parse".to_string(), lap(&mut t));
+
+    let scene_model = SceneModel::build(scene, &moved_ids)?;
+    let boards = scene_model.env.boards.clone();
+    let local_points: Vec<Vec<Point>> = scene_model.objects.iter().map(|p| p.proxy_points()).collect();
+    timing.insert("perception".to_string(), lap(&mut t));
+
+    let guided = config.guidance != GuidanceMode::None && !goal.relations.is_empty();
+    let device = if guided { Device::flex().autodiff() } else { Device::flex() };
+    let (model, model_config) = load_model_on(&config.model, &device)?;
+    if model_config.objective != config.sampler.kind.objective() {
+        return Err(PlanError::Config(format!(
+            "sampler {:?} needs a {:?} model but {} was trained with {:?}",
+            config.sampler.kind,
+            config.sampler.kind.objective(),
+            config.model.display(),
+            model_config.objective
+        )));
+    }
+    let env = scene.env_points();
+    let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
+    let prepared = PreparedScene::new(&env, &clouds, &model_config, config.seed)?;
+    let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
+    timing.insert("load_and_encode".to_string(), lap(&mut t));
+
+    let norm = &prepared.normalizer;
+    let loss = RelationalLoss::new(&goal, &labels, &local_points, &boards, norm.center, norm.half_extent)?;
+    let b = config.samples;
+    let n = objects.len();
+    let hold = Hold::new(&moved, &prepared.observed_poses, b, &device).map_err(|e| PlanError::Sampler(e.to_string()))?;
+    let mut sampler = config.sampler.clone();
+    sampler.seed = config.seed;
+    let options = SampleOptions {
+        hold: Some(&hold),
+        guidance: guided.then_some(Guidance { config: &config.guidance_config, loss: &loss }),
+        trace: config.trace,
+    };
+    let out = sample(&denoiser, &sampler, [b, n, 9], &device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
+    let x0: Vec<f32> = out.x0.clone().try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))?;
+    timing.insert("sample".to_string(), lap(&mut t));
+
+    // Normalised poses → the transform contract, moved objects only (candidate order).
+    let candidates_moved: Vec<Vec<Matrix4<f32>>> = (0..b)
+        .map(|c| {
+            scene_model
+                .moved
+                .iter()
+                .map(|&i| {
+                    let mut v = [0f32; 9];
+                    v.copy_from_slice(&x0[(c * n + i) * 9..(c * n + i + 1) * 9]);
+                    let pose = norm.to_world(&v);
+                    observed_to_target(&prepared.centroids[i], &pose.rotation(), &Point::from(pose.translation()))
+                })
+                .collect()
+        })
+        .collect();
+    let reports = check_candidates(&scene_model, &candidates_moved);
+    timing.insert("checks".to_string(), lap(&mut t));
+
+    // Full per-object transforms after the snap (identity for fixed objects).
+    let full: Vec<Vec<Matrix4<f32>>> = reports
+        .iter()
+        .map(|r| {
+            let mut all = vec![Matrix4::identity(); n];
+            for (k, &i) in scene_model.moved.iter().enumerate() {
+                if let Some(m) = r.transforms.get(k) {
+                    all[i] = *m;
+                }
+            }
+            all
+        })
+        .collect();
+    let bound = loss.relations();
+    let sorted_boards = loss.boards();
+    let relation_flags: Vec<Vec<bool>> = full
+        .iter()
+        .map(|ts| {
+            let geom = geometries(&scene_model, &local_points, ts);
+            bound.iter().map(|r| geom.as_ref().is_some_and(|g| relations::holds(r, g, sorted_boards))).collect()
+        })
+        .collect();
+    let goal_met: Vec<bool> = relation_flags.iter().map(|f| f.iter().all(|&x| x)).collect();
+    // Goal loss of the snapped candidates, for ranking.
+    let goal_loss = snapped_goal_loss(&loss, &full, &prepared, &device)?;
+
+    let mut order: Vec<usize> = (0..b).collect();
+    let key = |i: usize| {
+        let r = &reports[i];
+        (!(r.passed && goal_met[i]), !r.passed, !goal_met[i])
+    };
+    order.sort_by(|&i, &j| {
+        key(i)
+            .cmp(&key(j))
+            .then(goal_loss[i].total_cmp(&goal_loss[j]))
+            .then(reports[j].margin_m.total_cmp(&reports[i].margin_m))
+            .then(i.cmp(&j))
+    });
+    let chosen = order[0];
+    timing.insert("rank".to_string(), lap(&mut t));
+
+    let settle_report = if config.settle { Some(settle(&scene_model, &reports[chosen].transforms)?) } else { None };
+    let settle_ok = settle_report.as_ref().is_none_or(|s| s.passed);
+    timing.insert("settle".to_string(), lap(&mut t));
+
+    let feasible = reports[chosen].passed && goal_met[chosen] && settle_ok;
+    let mut counts = CandidateCounts { sampled: b, ..CandidateCounts::default() };
+    for (r, g) in reports.iter().zip(&goal_met) {
+        counts.passed_checks += (r.passed && *g) as usize;
+        counts.failed_penetration += (!r.collision_free) as usize;
+        counts.failed_support += (!r.supported) as usize;
+        counts.failed_stability += (!r.stable) as usize;
+        counts.failed_bounds += (!r.in_bounds) as usize;
+        counts.failed_goal += (!g) as usize;
+        counts.snapped += r.snapped as usize;
+    }
+    counts.failed_settle = (!settle_ok) as usize;
+    let describe = |ts: &[Matrix4<f32>]| -> Vec<ObjectOutcome> {
+        objects.iter().zip(&moved).zip(ts).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect()
+    };
+    let relations_out = goal
+        .relations
+        .iter()
+        .zip(&relation_flags[chosen])
+        .map(|(r, ok)| RelationOutcome { relation: r.relation.name().to_string(), args: relation_args(r), satisfied: *ok })
+        .collect();
+    let rc = &reports[chosen];
+    let checks = ChecksOutcome {
+        max_penetration_m: rc.max_penetration_m,
+        supported: rc.supported,
+        stable: rc.stable,
+        in_bounds: rc.in_bounds,
+        snapped: rc.snapped,
+        settle_displacement_m: settle_report.as_ref().map(|s| s.max_displacement_m),
+    };
+    let alternatives = order.iter().skip(1).take(config.top_k.saturating_sub(1)).map(|&i| describe(&full[i])).collect();
+    timing.insert("total".to_string(), t_all.elapsed().as_secs_f64() * 1e3);
+    let output = PlanOutput {
+        version: PLAN_VERSION,
+        scene: scene_name.to_string(),
+        goal: goal_text.to_string(),
+        feasible,
+        relations: relations_out,
+        objects: describe(&full[chosen]),
+        checks,
+        candidates: counts,
+        alternatives,
+        config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
+        timing_ms: timing,
+    };
+    Ok(Plan { output, goal, trace: out.trace, candidates: full, reports, goal_met, chosen })
+}
+
+/// The relation's arguments as printed: object labels, plus the level for `on_shelf`.
+fn relation_args(r: &language::Relation) -> Vec<String> {
+    let mut args = r.args.clone();
+    if let Some(level) = &r.level {
+        args.push(serde_json::to_value(level).ok().and_then(|v| match v {
+            serde_json::Value::String(s) => Some(s),
+            other => Some(other.to_string()),
+        }).unwrap_or_default());
+    }
+    args
+}
+
+/// World geometry of every object's proxy points under per-object transforms `ts`
+/// (contract: observed point `p` ↦ `T p`; proxy points are centred on the observed centroid).
+fn geometries(model: &SceneModel, local: &[Vec<Point>], ts: &[Matrix4<f32>]) -> Option<Vec<ObjectGeometry>> {
+    model
+        .objects
+        .iter()
+        .zip(local)
+        .zip(ts)
+        .map(|((proxy, pts), t)| {
+            let pose = crate::geometry::pose::iso_from_matrix(t) * Iso::from_parts(Translation3::from(proxy.centroid.coords), Default::default());
+            ObjectGeometry::of_points(pts, &pose)
+        })
+        .collect()
+}
+
+/// Goal loss of the final (snapped) transforms, converted back to normalised poses.
+fn snapped_goal_loss(loss: &RelationalLoss, full: &[Vec<Matrix4<f32>>], prepared: &PreparedScene, device: &Device) -> Result<Vec<f32>, PlanError> {
+    let b = full.len();
+    let n = prepared.num_objects();
+    let mut v = Vec::with_capacity(b * n * 9);
+    for ts in full {
+        for (i, t) in ts.iter().enumerate() {
+            let iso = crate::geometry::pose::iso_from_matrix(t);
+            let centre = iso * prepared.centroids[i];
+            let rot = iso.rotation.to_rotation_matrix();
+            let pose = crate::geometry::Pose9::from_rt(&rot, &centre.coords);
+            v.extend_from_slice(&prepared.normalizer.to_normalized(&pose));
+        }
+    }
+    let x = Tensor::<3>::from_data(burn::tensor::TensorData::new(v, [b, n, 9]), &device.clone().inner());
+    let l = loss.loss(x);
+    l.try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))
+}
+
+/// Default sampler for a model objective.
+pub fn default_sampler_for(objective: crate::diffusion::Objective) -> SamplerKind {
+    match objective {
+        crate::diffusion::Objective::Ddpm => SamplerKind::Ddim,
+        crate::diffusion::Objective::Flow => SamplerKind::FlowEuler,
+    }
+}

@@ -393,11 +393,19 @@ fn banana() -> Shape {
         // Arc centred on (0, -arc_r): the banana bows towards +y.
         Point::new(arc_r * a.sin(), arc_r * a.cos() - arc_r, 0.0)
     };
-    let centre: Vec<Point> = (0..n).map(|i| point_at(i as f32 / (n - 1) as f32)).collect();
     let radii: Vec<f32> = (0..n)
         .map(|i| {
             let s = i as f32 / (n - 1) as f32;
             (thick * (PI * s).sin().powf(0.5)).max(4.0 * MM)
+        })
+        .collect();
+    // Raise the thinner sections so every ring's bottom facet (at r·cos(π/16) below its centre,
+    // see the half-segment offset of `swept_tube`) lies in one plane: the banana lies flat.
+    let flat = (PI / 16.0).cos();
+    let centre: Vec<Point> = (0..n)
+        .map(|i| {
+            let p = point_at(i as f32 / (n - 1) as f32);
+            Point::new(p.x, p.y, (radii[i] - thick) * flat)
         })
         .collect();
     let tip = |a: Point, b: Point, len: f32| a + (a - b).normalize() * len;
@@ -471,7 +479,6 @@ mod tests {
         let bowl = lookup("bowl").unwrap();
         let (lo, _) = bowl.mesh.bounds();
         let p = Vector::new(0.0, 0.0, lo.z + 0.027);
-        use parry3d::query::PointQuery;
         assert!(!bowl.collider.contains_point(&Pose::identity(), p));
         assert!(lookup("mustard_bottle").unwrap().convex);
     }

@@ -315,25 +315,3 @@ mod tests {
         assert_eq!(go(), go());
     }
 }
-#[cfg(test)]
-mod debug_tests {
-    use super::*;
-    use rand::SeedableRng;
-    use rand_chacha::ChaCha8Rng;
-    #[test]
-    fn debug_settle() {
-        for o in 0..catalog().len() {
-            let name = catalog()[o].name;
-            let mut rng = ChaCha8Rng::seed_from_u64(1);
-            let shelf = Shelf::random(&mut rng);
-            let mut ok = 0; let mut fails = vec![];
-            let t0 = std::time::Instant::now();
-            for _ in 0..40 {
-                let Some(p) = place_once(&mut rng, &shelf, &[o], &[]) else { println!("{name}: no place"); continue };
-                let r = settle(&shelf, &p);
-                if r.stable { ok += 1 } else { fails.push((catalog()[o].stable_poses.iter().position(|sp| (p[0].pose.rotation * sp.normal).z < -0.999), r.max_shift, r.max_turn)) }
-            }
-            println!("{name}: ok {ok}/40 poses {} {:?} fails {:?}", catalog()[o].stable_poses.len(), t0.elapsed() / 40, &fails[..fails.len().min(4)]);
-        }
-    }
-}

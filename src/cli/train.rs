@@ -1,0 +1,91 @@
+//! `rearrange train`: trains the pose model on a dataset written by `gen-data`.
+
+use super::CliError;
+use crate::diffusion::{train, Objective, TrainConfig};
+use crate::sim::dataset::read_examples;
+use std::path::PathBuf;
+
+/// Flags of `rearrange train`.
+#[derive(clap::Args, Debug)]
+pub struct TrainArgs {
+    /// Dataset folder holding train.bin and val.bin (from `rearrange gen-data`).
+    #[arg(long)]
+    pub data: PathBuf,
+    /// Output folder for weights (model.bpk + model.json), loss curve and checkpoints.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Training objective.
+    #[arg(long, value_enum, default_value = "ddpm")]
+    pub objective: ObjectiveArg,
+    /// Stop cleanly after this many minutes (the learning-rate decay ends there).
+    #[arg(long)]
+    pub minutes: Option<f64>,
+    /// Passes over the training set (upper bound when --minutes is given).
+    #[arg(long, default_value_t = 1000)]
+    pub epochs: usize,
+    /// Hard cap on optimiser steps.
+    #[arg(long)]
+    pub max_steps: Option<usize>,
+    /// Scenes per optimiser step.
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Peak learning rate.
+    #[arg(long)]
+    pub lr: Option<f64>,
+    /// Use the tiny test architecture (seconds to train; for smoke tests only).
+    #[arg(long)]
+    pub tiny: bool,
+    /// Use at most this many training scenes.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Start afresh even when the output folder holds a checkpoint.
+    #[arg(long)]
+    pub no_resume: bool,
+}
+
+/// `--objective` values.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum ObjectiveArg {
+    Ddpm,
+    Flow,
+}
+
+/// Runs training and prints the report's headline.
+pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
+    let read = |name: &str| {
+        let path = args.data.join(name);
+        read_examples(&path).map_err(|e| CliError::input(format!("{}: {e}", path.display())))
+    };
+    let mut train_set = read("train.bin")?;
+    let val_set = read("val.bin")?;
+    if let Some(n) = args.limit {
+        train_set.truncate(n);
+    }
+    let mut config = TrainConfig::default();
+    if args.tiny {
+        config.model = crate::model::ModelConfig::tiny();
+    }
+    config.model.objective = match args.objective {
+        ObjectiveArg::Ddpm => Objective::Ddpm,
+        ObjectiveArg::Flow => Objective::Flow,
+    };
+    config.epochs = args.epochs;
+    config.time_budget_minutes = args.minutes;
+    config.max_steps = args.max_steps;
+    if let Some(b) = args.batch_size {
+        config.batch_size = b;
+    }
+    if let Some(lr) = args.lr {
+        config.lr = lr;
+    }
+    config.seed = args.seed;
+    config.resume = !args.no_resume;
+    config.progress = true;
+    eprintln!("training on {} scenes, validating on {}", train_set.len(), val_set.len());
+    let report = train(&config, &train_set, &val_set, &args.out).map_err(|e| CliError::input(e.to_string()))?;
+    println!("{}", serde_json::to_string_pretty(&report).map_err(|e| CliError::input(e.to_string()))?);
+    Ok(0)
+}

@@ -1,0 +1,456 @@
+//! Samplers: DDPM (ancestral, all T steps), DDIM (any step count, configurable η) and flow
+//! matching (Euler, Heun; any step count), each unguided or with Universal Guidance
+//! ([`crate::guidance`]). Fixed objects are held at their given pose throughout.
+//!
+//! DDPM step `t -> t-1` (posterior `q(z_{t-1} | z_t, x̂0)`, `β_t = 1 - ᾱ_t/ᾱ_{t-1}`):
+//! `μ = √ᾱ_{t-1} β_t/(1-ᾱ_t) x̂0 + √(1-β_t)(1-ᾱ_{t-1})/(1-ᾱ_t) z_t`,
+//! `σ² = β_t (1-ᾱ_{t-1})/(1-ᾱ_t)`, `z_{t-1} = μ + σ ξ`.
+//!
+//! DDIM step `t -> s` over `S` evenly spaced steps (`τ_i = round(i T / S)`):
+//! `σ = η √((1-ᾱ_s)/(1-ᾱ_t)) √(1 - ᾱ_t/ᾱ_s)`,
+//! `z_s = √ᾱ_s x̂0 + √(1-ᾱ_s-σ²) ε̂ + σ ξ` (η = 1 with `S = T` is DDPM; η = 0 deterministic).
+//!
+//! Flow, `t` from 1 to 0 in `S` equal steps, `x_s = x_t - (t - s) v`; Heun averages
+//! `v(x_t, t)` and `v(x_t - (t-s) v, s)`, except on the last step to `s = 0` (Euler there,
+//! where the velocity at pure data is not evaluated).
+//!
+//! Randomness: all noise comes from a ChaCha8 generator seeded with `seed`, drawn in a fixed
+//! order, so the same inputs and seed give the same samples.
+
+use super::{CosineSchedule, Denoiser, Objective};
+use crate::guidance::{guided_prediction, renoise_ddpm, renoise_flow, Guidance, Param};
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Pose vector length.
+pub const POSE_DIM: usize = 9;
+/// Default DDIM / flow step count.
+pub const DEFAULT_STEPS: usize = 50;
+
+/// Which sampler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SamplerKind {
+    /// Ancestral DDPM over all T training steps (`steps` and `eta` ignored).
+    Ddpm,
+    /// DDIM over `steps` steps with stochasticity `eta`.
+    Ddim,
+    /// Flow matching, Euler steps.
+    FlowEuler,
+    /// Flow matching, Heun (second-order) steps.
+    FlowHeun,
+}
+
+impl SamplerKind {
+    /// The training objective this sampler needs.
+    pub fn objective(self) -> Objective {
+        match self {
+            SamplerKind::Ddpm | SamplerKind::Ddim => Objective::Ddpm,
+            SamplerKind::FlowEuler | SamplerKind::FlowHeun => Objective::Flow,
+        }
+    }
+}
+
+/// Sampler settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SamplerConfig {
+    /// Which sampler (default DDIM).
+    pub kind: SamplerKind,
+    /// Steps for DDIM and flow ([`DEFAULT_STEPS`]); DDIM clamps to T.
+    pub steps: usize,
+    /// DDIM η (0 = deterministic, 1 = DDPM-like); default 0.
+    pub eta: f64,
+    /// Seed of all sampling noise.
+    pub seed: u64,
+}
+
+impl Default for SamplerConfig {
+    fn default() -> SamplerConfig {
+        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0 }
+    }
+}
+
+/// Sampler failures (all from settings or shapes, never from data values).
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum SamplerError {
+    /// The sampler needs a network trained with another objective.
+    #[error("sampler {kind:?} needs a {needs:?} network, but the network was trained for {has:?}")]
+    ObjectiveMismatch {
+        /// Requested sampler.
+        kind: SamplerKind,
+        /// Objective it needs.
+        needs: Objective,
+        /// The network's objective.
+        has: Objective,
+    },
+    /// Zero steps requested, or a DDPM network with T = 0.
+    #[error("the sampler needs at least one step")]
+    ZeroSteps,
+    /// η outside [0, 1] or not finite.
+    #[error("DDIM eta must be in [0, 1], got {0}")]
+    BadEta(f64),
+    /// Unusable guidance settings.
+    #[error("{0}")]
+    BadGuidance(String),
+    /// Shapes that do not fit `[B, N, 9]`.
+    #[error("shape error: {0}")]
+    Shape(String),
+}
+
+/// Fixed objects: `moved` `[B, N, 1]` (1 = sampled, 0 = held) and their poses `[B, N, 9]`.
+#[derive(Clone, Debug)]
+pub struct Hold {
+    /// 1 for objects the sampler moves, 0 for held ones, `[B, N, 1]`.
+    pub moved: Tensor<3>,
+    /// Poses of the held objects (normalised), `[B, N, 9]`.
+    pub poses: Tensor<3>,
+}
+
+impl Hold {
+    /// Hold from per-object flags and one `[N, 9]` pose set, broadcast to `batch` candidates.
+    pub fn new(moved: &[bool], poses: &[[f32; POSE_DIM]], batch: usize, device: &Device) -> Result<Hold, SamplerError> {
+        let n = moved.len();
+        if poses.len() != n {
+            return Err(SamplerError::Shape(format!("{n} moved flags but {} poses", poses.len())));
+        }
+        let m: Vec<f32> = (0..batch).flat_map(|_| moved.iter().map(|&f| if f { 1.0 } else { 0.0 })).collect();
+        let p: Vec<f32> = (0..batch).flat_map(|_| poses.iter().flatten().copied()).collect();
+        Ok(Hold {
+            moved: Tensor::from_data(TensorData::new(m, [batch, n, 1]), device),
+            poses: Tensor::from_data(TensorData::new(p, [batch, n, POSE_DIM]), device),
+        })
+    }
+
+    /// `x ⊙ moved + poses ⊙ (1 - moved)`.
+    pub fn apply(&self, x: Tensor<3>) -> Tensor<3> {
+        let keep = self.moved.clone().neg().add_scalar(1.0);
+        x * self.moved.clone() + self.poses.clone() * keep
+    }
+
+    /// Zeroes the rows of held objects (for gradients and Δ).
+    pub fn mask_moved(&self, g: Tensor<3>) -> Tensor<3> {
+        g * self.moved.clone()
+    }
+}
+
+/// One recorded step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TraceStep {
+    /// Step index, 0 = first (noisiest).
+    pub step: usize,
+    /// Noise level: DDPM step t or flow time t.
+    pub level: f64,
+    /// x0 estimate `[B, N, 9]`, row-major.
+    pub x0_hat: Vec<f32>,
+    /// Guidance loss per candidate of the network's x0 estimate, when guided.
+    pub loss: Option<Vec<f32>>,
+}
+
+/// Per-step record of a sampling run (for visualisation).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Trace {
+    /// `[B, N, 9]`.
+    pub shape: [usize; 3],
+    /// Steps in sampling order.
+    pub steps: Vec<TraceStep>,
+}
+
+/// Optional parts of a sampling run.
+#[derive(Clone, Copy, Default)]
+pub struct SampleOptions<'a> {
+    /// Fixed objects.
+    pub hold: Option<&'a Hold>,
+    /// Universal Guidance; `None` samples unguided.
+    pub guidance: Option<Guidance<'a>>,
+    /// Record a [`Trace`].
+    pub trace: bool,
+}
+
+/// Result of a sampling run.
+pub struct SampleOutput {
+    /// Clean normalised poses `[B, N, 9]`.
+    pub x0: Tensor<3>,
+    /// Per-step record, when asked for.
+    pub trace: Option<Trace>,
+}
+
+/// Seeded standard-normal noise into tensors.
+struct NoiseSource {
+    rng: ChaCha8Rng,
+    shape: [usize; 3],
+    device: Device,
+}
+
+impl NoiseSource {
+    fn next(&mut self) -> Tensor<3> {
+        let count = self.shape.iter().product();
+        let v: Vec<f32> = (0..count).map(|_| StandardNormal.sample(&mut self.rng)).collect();
+        Tensor::from_data(TensorData::new(v, self.shape), &self.device)
+    }
+}
+
+/// Descending DDIM timesteps from T to 0 over `steps` steps: `round(i T / S)`, deduplicated.
+pub fn ddim_timesteps(train_steps: usize, steps: usize) -> Vec<usize> {
+    let s = steps.clamp(1, train_steps.max(1));
+    let mut ts: Vec<usize> = (0..=s).rev().map(|i| ((i as f64) * train_steps as f64 / s as f64).round() as usize).collect();
+    ts.dedup();
+    ts
+}
+
+/// DDIM update `t -> s` from the x0 estimate and noise prediction (see module docs).
+pub fn ddim_step(z_t: Tensor<3>, x0: Tensor<3>, eps: Tensor<3>, ab_t: f64, ab_s: f64, eta: f64, noise: Option<Tensor<3>>) -> Tensor<3> {
+    let _ = z_t;
+    let sigma = ddim_sigma(ab_t, ab_s, eta);
+    let dir = (1.0 - ab_s - sigma * sigma).max(0.0).sqrt();
+    let mut z = x0.mul_scalar(ab_s.sqrt()) + eps.mul_scalar(dir);
+    if let (Some(n), true) = (noise, sigma > 0.0) {
+        z = z + n.mul_scalar(sigma);
+    }
+    z
+}
+
+/// DDIM noise scale `σ = η √((1-ᾱ_s)/(1-ᾱ_t)) √(1 - ᾱ_t/ᾱ_s)`.
+pub fn ddim_sigma(ab_t: f64, ab_s: f64, eta: f64) -> f64 {
+    let r = ((1.0 - ab_s) / (1.0 - ab_t).max(1e-12)).max(0.0);
+    eta * r.sqrt() * (1.0 - ab_t / ab_s).max(0.0).sqrt()
+}
+
+/// DDPM ancestral update `t -> s` (posterior mean and variance, see module docs).
+pub fn ddpm_step(z_t: Tensor<3>, x0: Tensor<3>, ab_t: f64, ab_s: f64, noise: Option<Tensor<3>>) -> Tensor<3> {
+    let beta = (1.0 - ab_t / ab_s).clamp(0.0, 1.0);
+    let denom = (1.0 - ab_t).max(1e-12);
+    let c0 = ab_s.sqrt() * beta / denom;
+    let ct = (1.0 - beta).sqrt() * (1.0 - ab_s) / denom;
+    let var = beta * (1.0 - ab_s) / denom;
+    let mut z = x0.mul_scalar(c0) + z_t.mul_scalar(ct);
+    if let (Some(n), true) = (noise, var > 0.0) {
+        z = z + n.mul_scalar(var.sqrt());
+    }
+    z
+}
+
+fn level_tensor(value: f64, batch: usize, device: &Device) -> Tensor<1> {
+    Tensor::full([batch], value as f32, device)
+}
+
+fn to_vec3(t: &Tensor<3>) -> Vec<f32> {
+    t.clone().try_into_vec_as::<f32>().unwrap_or_default()
+}
+
+fn to_vec1(t: &Tensor<1>) -> Vec<f32> {
+    t.clone().try_into_vec_as::<f32>().unwrap_or_default()
+}
+
+/// Samples `shape = [B, N, 9]` clean normalised poses with `denoiser`.
+pub fn sample(
+    denoiser: &dyn Denoiser,
+    config: &SamplerConfig,
+    shape: [usize; 3],
+    device: &Device,
+    options: SampleOptions<'_>,
+) -> Result<SampleOutput, SamplerError> {
+    let kind = config.kind;
+    if denoiser.objective() != kind.objective() {
+        return Err(SamplerError::ObjectiveMismatch { kind, needs: kind.objective(), has: denoiser.objective() });
+    }
+    if shape[2] != POSE_DIM || shape[0] == 0 || shape[1] == 0 {
+        return Err(SamplerError::Shape(format!("poses must be [B, N, 9] with B, N > 0, got {shape:?}")));
+    }
+    if let Some(h) = options.hold {
+        if h.moved.dims() != [shape[0], shape[1], 1] || h.poses.dims() != shape {
+            return Err(SamplerError::Shape(format!(
+                "hold is {:?}/{:?}, expected [{}, {}, 1]/{shape:?}",
+                h.moved.dims(),
+                h.poses.dims(),
+                shape[0],
+                shape[1]
+            )));
+        }
+    }
+    if !(0.0..=1.0).contains(&config.eta) {
+        return Err(SamplerError::BadEta(config.eta));
+    }
+    if let Some(g) = options.guidance {
+        g.config.validate().map_err(SamplerError::BadGuidance)?;
+    }
+    let recurrence = options.guidance.map(|g| g.config.recurrence).unwrap_or(1).max(1);
+    let mut noise = NoiseSource { rng: ChaCha8Rng::seed_from_u64(config.seed), shape, device: device.clone() };
+    let held = |x: Tensor<3>| match options.hold {
+        Some(h) => h.apply(x),
+        None => x,
+    };
+    let mut trace = options.trace.then(|| Trace { shape, steps: Vec::new() });
+    let batch = shape[0];
+    let mut z = held(noise.next());
+    let mut record = |step: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
+        if let Some(tr) = trace.as_mut() {
+            tr.steps.push(TraceStep { step, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
+        }
+    };
+    match kind {
+        SamplerKind::Ddpm | SamplerKind::Ddim => {
+            let t_max = denoiser.train_steps();
+            if t_max == 0 || (kind == SamplerKind::Ddim && config.steps == 0) {
+                return Err(SamplerError::ZeroSteps);
+            }
+            let sched = CosineSchedule::new(t_max);
+            let ts: Vec<usize> = if kind == SamplerKind::Ddpm { (0..=t_max).rev().collect() } else { ddim_timesteps(t_max, config.steps) };
+            for (i, w) in ts.windows(2).enumerate() {
+                let (t, s) = (w[0], w[1]);
+                let (ab_t, ab_s) = (sched.alpha_bar(t), sched.alpha_bar(s));
+                let param = Param::Eps { alpha_bar: ab_t };
+                for r in 0..recurrence {
+                    let gp = guided_prediction(denoiser, z.clone(), level_tensor(t as f64, batch, device), param, options.guidance, options.hold);
+                    let step_noise = if s > 0 { Some(noise.next()) } else { None };
+                    let z_s = match kind {
+                        SamplerKind::Ddpm => ddpm_step(z.clone(), gp.x0.clone(), ab_t, ab_s, step_noise),
+                        _ => {
+                            // ε consistent with the held x0 estimate.
+                            let eps = param.pred_from_x0(z.clone(), gp.x0.clone());
+                            ddim_step(z.clone(), gp.x0.clone(), eps, ab_t, ab_s, config.eta, step_noise)
+                        }
+                    };
+                    let z_s = held(z_s);
+                    if r + 1 == recurrence {
+                        record(i, t as f64, &gp.x0, &gp.loss);
+                        z = z_s;
+                    } else {
+                        z = held(renoise_ddpm(z_s, ab_t, ab_s, noise.next()));
+                    }
+                }
+            }
+        }
+        SamplerKind::FlowEuler | SamplerKind::FlowHeun => {
+            if config.steps == 0 {
+                return Err(SamplerError::ZeroSteps);
+            }
+            let n = config.steps;
+            for i in 0..n {
+                let t = 1.0 - i as f64 / n as f64;
+                let s = 1.0 - (i + 1) as f64 / n as f64;
+                let s = if i + 1 == n { 0.0 } else { s };
+                let dt = t - s;
+                for r in 0..recurrence {
+                    let gp = guided_prediction(denoiser, z.clone(), level_tensor(t, batch, device), Param::Velocity { t }, options.guidance, options.hold);
+                    let v1 = Param::Velocity { t }.pred_from_x0(z.clone(), gp.x0.clone());
+                    let euler = z.clone() - v1.clone().mul_scalar(dt);
+                    let x_s = if kind == SamplerKind::FlowHeun && s > 0.0 {
+                        let pred = held(euler);
+                        let gp2 = guided_prediction(denoiser, pred.clone(), level_tensor(s, batch, device), Param::Velocity { t: s }, options.guidance, options.hold);
+                        let v2 = Param::Velocity { t: s }.pred_from_x0(pred, gp2.x0);
+                        z.clone() - (v1 + v2).mul_scalar(0.5 * dt)
+                    } else {
+                        euler
+                    };
+                    let x_s = held(x_s);
+                    if r + 1 == recurrence {
+                        record(i, t, &gp.x0, &gp.loss);
+                        z = x_s;
+                    } else {
+                        z = held(renoise_flow(x_s, t, s, noise.next()));
+                    }
+                }
+            }
+        }
+    }
+    Ok(SampleOutput { x0: held(z).detach(), trace })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::guidance::analytic::GaussianMixturePrior;
+
+    fn prior(objective: Objective) -> GaussianMixturePrior {
+        let mut m1 = vec![0.0f32; 18];
+        m1[1] = 0.5;
+        let mut m2 = vec![0.0f32; 18];
+        m2[1] = -0.5;
+        GaussianMixturePrior { means: vec![m1, m2], weights: vec![0.5, 0.5], std: 0.1, objects: 2, objective, steps: 100 }
+    }
+
+    fn moments(x: &Tensor<3>) -> (f32, f32) {
+        // Mean |y0| and std of coordinate 0 across the batch (means are ±0.5 on y, σ 0.1).
+        let v = to_vec3(x);
+        let b = v.len() / 18;
+        let ys: Vec<f32> = (0..b).map(|i| v[i * 18 + 1].abs()).collect();
+        let xs: Vec<f32> = (0..b).map(|i| v[i * 18]).collect();
+        let my = ys.iter().sum::<f32>() / b as f32;
+        let mx = xs.iter().sum::<f32>() / b as f32;
+        let sx = (xs.iter().map(|x| (x - mx).powi(2)).sum::<f32>() / b as f32).sqrt();
+        (my, sx)
+    }
+
+    #[test]
+    fn every_sampler_recovers_the_prior() {
+        let device = Device::flex();
+        for (kind, steps, eta) in [
+            (SamplerKind::Ddpm, 0, 0.0),
+            (SamplerKind::Ddim, 50, 0.0),
+            (SamplerKind::Ddim, 50, 1.0),
+            (SamplerKind::FlowEuler, 50, 0.0),
+            (SamplerKind::FlowHeun, 10, 0.0),
+        ] {
+            let p = prior(kind.objective());
+            let cfg = SamplerConfig { kind, steps, eta, seed: 3 };
+            let out = sample(&p, &cfg, [256, 2, 9], &device, SampleOptions::default()).unwrap();
+            let (my, sx) = moments(&out.x0);
+            assert!((my - 0.5).abs() < 0.05, "{kind:?}: mean |y| {my}");
+            // Few-step discretisation shrinks the narrow modes a little (analytically 0.079..0.087
+            // for these DDPM/DDIM settings), so the bound is loose.
+            assert!((sx - 0.1).abs() < 0.03, "{kind:?}: std {sx}");
+        }
+    }
+
+    #[test]
+    fn deterministic_by_seed_and_holds_fixed_objects() {
+        let device = Device::flex();
+        let p = prior(Objective::Ddpm);
+        let fixed = [[0.3f32, 0.2, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0; 9]];
+        let hold = Hold::new(&[false, true], &fixed, 8, &device).unwrap();
+        let cfg = SamplerConfig { kind: SamplerKind::Ddim, steps: 10, eta: 0.5, seed: 11 };
+        let opts = SampleOptions { hold: Some(&hold), guidance: None, trace: true };
+        let a = sample(&p, &cfg, [8, 2, 9], &device, opts).unwrap();
+        let b = sample(&p, &cfg, [8, 2, 9], &device, opts).unwrap();
+        assert_eq!(to_vec3(&a.x0), to_vec3(&b.x0));
+        let c = sample(&p, &SamplerConfig { seed: 12, ..cfg.clone() }, [8, 2, 9], &device, opts).unwrap();
+        assert_ne!(to_vec3(&a.x0), to_vec3(&c.x0));
+        let v = to_vec3(&a.x0);
+        for bi in 0..8 {
+            assert_eq!(&v[bi * 18..bi * 18 + 9], &fixed[0]);
+        }
+        let tr = a.trace.unwrap();
+        assert_eq!(tr.steps.len(), 10);
+        assert_eq!(tr.steps[0].x0_hat.len(), 8 * 18);
+    }
+
+    #[test]
+    fn ddpm_step_equals_ddim_eta_one_and_bad_configs_error() {
+        let device = Device::flex();
+        let s = CosineSchedule::new(100);
+        let z: Tensor<3> = Tensor::from_data(TensorData::new(vec![0.3f32, -1.0, 2.0], [1, 1, 3]), &device);
+        let x0: Tensor<3> = Tensor::from_data(TensorData::new(vec![0.1f32, 0.2, -0.3], [1, 1, 3]), &device);
+        let n: Tensor<3> = Tensor::from_data(TensorData::new(vec![0.5f32, -0.5, 1.5], [1, 1, 3]), &device);
+        let (ab_t, ab_s) = (s.alpha_bar(40), s.alpha_bar(39));
+        let eps = Param::Eps { alpha_bar: ab_t }.pred_from_x0(z.clone(), x0.clone());
+        let a = to_vec3(&ddpm_step(z.clone(), x0.clone(), ab_t, ab_s, Some(n.clone())));
+        let b = to_vec3(&ddim_step(z, x0, eps, ab_t, ab_s, 1.0, Some(n)));
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() < 1e-4, "{a:?} vs {b:?}");
+        }
+        let p = prior(Objective::Flow);
+        let cfg = SamplerConfig { kind: SamplerKind::Ddim, ..SamplerConfig::default() };
+        assert!(matches!(sample(&p, &cfg, [1, 2, 9], &device, SampleOptions::default()), Err(SamplerError::ObjectiveMismatch { .. })));
+        let cfg = SamplerConfig { kind: SamplerKind::FlowEuler, steps: 0, ..SamplerConfig::default() };
+        assert!(matches!(sample(&p, &cfg, [1, 2, 9], &device, SampleOptions::default()), Err(SamplerError::ZeroSteps)));
+        let cfg = SamplerConfig { kind: SamplerKind::FlowEuler, ..SamplerConfig::default() };
+        assert!(matches!(sample(&p, &cfg, [1, 2, 8], &device, SampleOptions::default()), Err(SamplerError::Shape(_))));
+        assert_eq!(ddim_timesteps(100, 4), vec![100, 75, 50, 25, 0]);
+        assert_eq!(ddim_timesteps(10, 50).len(), 11);
+    }
+}
