@@ -2,6 +2,9 @@
 //! logic a library user would need lives in the library modules.
 
 mod inspect;
+mod parse;
+mod plan;
+mod train;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -19,6 +22,8 @@ pub const EXIT_INTERNAL: i32 = 4;
 pub struct Cli {
     #[command(subcommand)]
     pub command: Option<Command>,
+    #[command(flatten)]
+    pub plan: plan::PlanArgs,
 }
 
 /// Subcommands besides planning.
@@ -29,6 +34,10 @@ pub enum Command {
         /// Scene PLY file.
         file: PathBuf,
     },
+    /// Train the pose model on a dataset from `gen-data`.
+    Train(train::TrainArgs),
+    /// Print the relations a goal parses to, as JSON.
+    Parse(parse::ParseArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -57,7 +66,12 @@ pub fn run() -> i32 {
     };
     let result = match cli.command {
         Some(Command::Inspect { file }) => inspect::run(&file),
-        None => Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)")),
+        Some(Command::Train(args)) => train::run(&args),
+        Some(Command::Parse(args)) => parse::run(&args),
+        None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
+            Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
+        }
+        None => plan::run(&cli.plan),
     };
     match result {
         Ok(code) => code,

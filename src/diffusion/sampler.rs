@@ -203,8 +203,7 @@ pub fn ddim_timesteps(train_steps: usize, steps: usize) -> Vec<usize> {
 }
 
 /// DDIM update `t -> s` from the x0 estimate and noise prediction (see module docs).
-pub fn ddim_step(z_t: Tensor<3>, x0: Tensor<3>, eps: Tensor<3>, ab_t: f64, ab_s: f64, eta: f64, noise: Option<Tensor<3>>) -> Tensor<3> {
-    let _ = z_t;
+pub fn ddim_step(x0: Tensor<3>, eps: Tensor<3>, ab_t: f64, ab_s: f64, eta: f64, noise: Option<Tensor<3>>) -> Tensor<3> {
     let sigma = ddim_sigma(ab_t, ab_s, eta);
     let dir = (1.0 - ab_s - sigma * sigma).max(0.0).sqrt();
     let mut z = x0.mul_scalar(ab_s.sqrt()) + eps.mul_scalar(dir);
@@ -312,7 +311,7 @@ pub fn sample(
                         _ => {
                             // ε consistent with the held x0 estimate.
                             let eps = param.pred_from_x0(z.clone(), gp.x0.clone());
-                            ddim_step(z.clone(), gp.x0.clone(), eps, ab_t, ab_s, config.eta, step_noise)
+                            ddim_step(gp.x0.clone(), eps, ab_t, ab_s, config.eta, step_noise)
                         }
                     };
                     let z_s = held(z_s);
@@ -439,7 +438,7 @@ mod tests {
         let (ab_t, ab_s) = (s.alpha_bar(40), s.alpha_bar(39));
         let eps = Param::Eps { alpha_bar: ab_t }.pred_from_x0(z.clone(), x0.clone());
         let a = to_vec3(&ddpm_step(z.clone(), x0.clone(), ab_t, ab_s, Some(n.clone())));
-        let b = to_vec3(&ddim_step(z, x0, eps, ab_t, ab_s, 1.0, Some(n)));
+        let b = to_vec3(&ddim_step(x0, eps, ab_t, ab_s, 1.0, Some(n)));
         for (x, y) in a.iter().zip(&b) {
             assert!((x - y).abs() < 1e-4, "{a:?} vs {b:?}");
         }

@@ -204,7 +204,7 @@ fn forward_gradient_goes_through_the_network() {
     // ε̂ - ε equals ∇_z ℓ(x̂0(z)) (constant s = 1, no clipping), checked by central differences.
     let prior = two_mode_prior(Objective::Ddpm);
     let q = Quadratic { target: normal(18, 10) };
-    let cfg = GuidanceConfig { forward_scale: 1.0, scale_schedule: ScaleSchedule::Constant, backward_steps: 0, recurrence: 1, max_grad_norm: 0.0 };
+    let cfg = GuidanceConfig { forward_scale: 1.0, scale_schedule: ScaleSchedule::Constant, backward_steps: 0, recurrence: 1, max_grad_norm: 0.0, backward_lr: 0.0 };
     let t = 30usize;
     let ab = CosineSchedule::new(100).alpha_bar(t);
     let p = Param::Eps { alpha_bar: ab };

@@ -898,7 +898,7 @@ pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
             if unordered(r) == unordered(o) {
                 return Err(LanguageError::Unsatisfiable(format!(
                     "{} must be both next_to and {} {}",
-                    r.args[0],
+                    r.args.first().map(String::as_str).unwrap_or(""),
                     o.relation.name(),
                     r.args.get(1).map(String::as_str).unwrap_or("")
                 )));
@@ -921,7 +921,10 @@ pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
     }
     for r in relations.iter().filter(|r| r.relation == LeftSide) {
         if relations.iter().any(|o| o.relation == RightSide && o.args == r.args) {
-            return Err(LanguageError::Unsatisfiable(format!("{} cannot be on both the left and the right side", r.args[0])));
+            return Err(LanguageError::Unsatisfiable(format!(
+                "{} cannot be on both the left and the right side",
+                r.args.first().map(String::as_str).unwrap_or("")
+            )));
         }
     }
     Ok(())

@@ -372,7 +372,7 @@ fn find_wall(pts: &[Point], bounds: &Aabb, side: WallSide) -> Option<Wall> {
     let (a, b) = if axis == 0 { (1, 2) } else { (0, 2) };
     let band: Vec<&Point> = pts.iter().filter(|p| (extreme - p[axis]) * sign <= WALL_BAND_M).collect();
     let keys: Vec<(i64, i64, i64)> = band.iter().map(|p| (cell(p[axis], WALL_BIN_M), cell(p[a], COVER_CELL_M), cell(p[b], COVER_CELL_M))).collect();
-    let coverage = interior_coverage(keys);
+    let coverage: BTreeMap<i64, usize> = interior_coverage(keys).into_iter().map(|(k, c)| (k, c.len())).collect();
     let best = coverage.values().copied().max().unwrap_or(0);
     if best < WALL_MIN_CELLS {
         return None;

@@ -10,13 +10,16 @@
 //!   `s = (p - c)·v` and a lateral offset `t = (p - c)·u`.
 //! * The lateral silhouette extremes (`t_min`, `t_max`) of a half-turn-symmetric object are a
 //!   symmetric pair, so the axis has `t_c = (t_min + t_max) / 2`, and its depth is the mean of
-//!   the depths seen at the two extremes (within [`SILHOUETTE_BAND_M`] of each extreme: the
-//!   deepest `s`, or its mid-range when the top face is seen): a cylinder's tangent points lie
-//!   level with its axis, a yawed box's left/right corners are opposite corners.
+//!   the depths read within [`SILHOUETTE_BAND_M`] of each extreme: the deepest `s` there (a
+//!   round object's tangent points lie level with its axis, a yawed box's side corners are
+//!   opposite corners) — or, when a *flat top* is seen from above (points within
+//!   [`FLAT_TOP_BAND_M`] of the highest spanning most of the width: a box or can lid, a bowl
+//!   rim), the mid-range of `s` there, since the lid's edge spans the band symmetrically about
+//!   the axis while its deepest point is the back edge.
 //! * That estimate collapses when a box is seen face-on (both extremes are front corners). In
-//!   that case, if the camera is above the object (its top face is seen) the seen depth
-//!   extent is the depth; otherwise the depth is assumed equal to the width (a conservative
-//!   prior: a larger proxy errs towards "collides", never towards "valid").
+//!   that case, with a flat top seen the seen depth extent is the depth; otherwise the depth
+//!   is assumed equal to the width (a conservative prior: a larger proxy errs towards
+//!   "collides", never towards "valid").
 //! * Mirror every point: `(s, t, z) -> (2 s_c - s, 2 t_c - t, z)`.
 //!
 //! The proxy is the convex hull of observed ∪ mirrored points (extended down to the board
@@ -34,7 +37,13 @@ use std::collections::HashSet;
 /// Fewest finite points an object cloud needs for a proxy.
 pub const MIN_PROXY_POINTS: usize = 4;
 /// Lateral band (m) at each silhouette extreme used to read the symmetry axis depth.
-pub const SILHOUETTE_BAND_M: f32 = 0.01;
+pub const SILHOUETTE_BAND_M: f32 = 0.006;
+/// Points within this (m) of the highest one form the seen top.
+pub const FLAT_TOP_BAND_M: f32 = 0.005;
+/// A seen top at least this fraction of the seen width is a flat top (lid, rim), not a cap.
+pub const FLAT_TOP_WIDTH_FRACTION: f32 = 0.8;
+/// Fewest points of a flat top.
+pub const FLAT_TOP_MIN_POINTS: usize = 10;
 /// Below this (m) behind the front, silhouette depths count as "face-on" (no axis cue).
 pub const FACE_ON_EPS_M: f32 = 0.01;
 /// The camera must be this much (m) above an object's top for its top face to count as seen.
@@ -105,9 +114,20 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
     let width = t_max - t_min;
     let seen_depth = s_max - s_min;
     let top_seen = camera.is_some_and(|cam| cam.z > z_max + TOP_VIEW_MARGIN_M);
-    // Depth of the axis read at each lateral extreme: with the top seen, the mid-range of s
-    // in the band (the top face spans the band symmetrically about the axis); without it,
-    // the deepest s in the band (a cylinder's tangent point, a yawed box's side corner).
+    // A flat top (box lid, can lid, bowl rim) seen from above spans the object's whole width
+    // and shows its back edge: the seen depth extent is the depth.
+    let (mut top_t_min, mut top_t_max, mut top_n) = (f32::INFINITY, f32::NEG_INFINITY, 0usize);
+    for (p, &(_, t)) in points.iter().zip(&st) {
+        if p.z >= z_max - FLAT_TOP_BAND_M {
+            top_t_min = top_t_min.min(t);
+            top_t_max = top_t_max.max(t);
+            top_n += 1;
+        }
+    }
+    let flat_top = top_seen && top_n >= FLAT_TOP_MIN_POINTS && top_t_max - top_t_min >= FLAT_TOP_WIDTH_FRACTION * width;
+    // The axis depth is read at each lateral extreme: below a flat top, the mid-range of s in
+    // the band (the lid's rim spans it symmetrically about the axis); otherwise the deepest s
+    // (a round object's tangent point, a yawed box's side corner).
     let band_depth = |pick: &dyn Fn(f32) -> bool| {
         let (mut lo, mut hi) = (f32::INFINITY, f32::NEG_INFINITY);
         for &(s, t) in &st {
@@ -116,7 +136,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
                 hi = hi.max(s);
             }
         }
-        if top_seen { 0.5 * (lo + hi) } else { hi }
+        if flat_top { 0.5 * (lo + hi) } else { hi }
     };
     let s_right = band_depth(&|t| t <= t_min + SILHOUETTE_BAND_M);
     let s_left = band_depth(&|t| t >= t_max - SILHOUETTE_BAND_M);
@@ -124,7 +144,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
     let (mut depth, from_prior) = if axis_cue {
         // s_c = (s_left + s_right)/2, so depth = 2 (s_c - s_min).
         ((s_left + s_right - 2.0 * s_min).max(seen_depth), false)
-    } else if top_seen {
+    } else if flat_top {
         (seen_depth, false)
     } else {
         (seen_depth.max(width), width > seen_depth)

@@ -170,7 +170,8 @@ impl RelationalLoss {
         &self.labels
     }
 
-    /// World extents `[B, N, 3]` of normalised poses `x` `[B, N, 9]`.
+    /// World extents `[B, N, 3]` of normalised poses `x` `[B, N, 9]`; `N` must equal the number
+    /// of labels this loss was built with (the sampler's object order).
     pub fn extents(&self, x: &Tensor<3>) -> Extents {
         let device = x.device();
         let [b, n, _] = x.dims();

@@ -84,7 +84,7 @@ impl CameraConfig {
 
     /// Cheap settings for training data (clouds are subsampled to 512/2048 points anyway).
     pub fn dataset() -> CameraConfig {
-        CameraConfig { width: 64, height: 48, object_spacing: 0.004, max_object_rays: 1200, noise_sigma: DEPTH_NOISE }
+        CameraConfig { width: 96, height: 72, object_spacing: 0.004, max_object_rays: 2500, noise_sigma: DEPTH_NOISE }
     }
 }
 

@@ -209,12 +209,6 @@ pub(crate) fn iso_to_pose(iso: &Iso) -> Pose {
     Pose::from_parts(Vector::new(t.x, t.y, t.z), Rotation::from_xyzw(q.x, q.y, q.z, q.w).normalize())
 }
 
-/// parry pose -> nalgebra isometry.
-pub(crate) fn pose_to_iso(p: &Pose) -> Iso {
-    let q = p.rotation;
-    let uq = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z));
-    Iso::from_parts(nalgebra::Translation3::new(p.translation.x, p.translation.y, p.translation.z), uq)
-}
 
 #[cfg(test)]
 mod tests {

@@ -290,4 +290,52 @@ mod tests {
         assert!((sum - 1.0).abs() < 1e-5);
         assert!(poses.iter().all(|p| p.margin > 0.0));
     }
+
+    /// Agreement with trimesh's `compute_stable_poses` (fixture made by
+    /// scripts/trimesh_stable_poses.py): per resting normal, probabilities within 0.05.
+    #[test]
+    fn matches_trimesh_fixture() {
+        #[derive(serde::Deserialize)]
+        struct Pose {
+            normal: [f32; 3],
+            probability: f32,
+        }
+        #[derive(serde::Deserialize)]
+        struct FixtureShape {
+            name: String,
+            vertices: Vec<[f32; 3]>,
+            triangles: Vec<[u32; 3]>,
+            poses: Vec<Pose>,
+        }
+        #[derive(serde::Deserialize)]
+        struct Fixture {
+            shapes: Vec<FixtureShape>,
+        }
+        const TOLERANCE: f32 = 0.05;
+        let fx: Fixture = serde_json::from_str(include_str!("../../tests/fixtures/trimesh_stable_poses.json")).unwrap();
+        assert_eq!(fx.shapes.len(), 3);
+        for s in &fx.shapes {
+            let mesh = Mesh { vertices: s.vertices.iter().map(|v| Point::from(*v)).collect(), triangles: s.triangles.clone() };
+            let ours = stable_poses(&mesh, &mesh.center_of_mass());
+            let prob_of = |n: &Vec3, poses: &mut dyn Iterator<Item = (Vec3, f32)>| -> f32 {
+                poses.filter(|(m, _)| m.dot(n) > 0.999).map(|(_, p)| p).sum()
+            };
+            for p in &s.poses {
+                let n = Vec3::from(p.normal);
+                let mine = prob_of(&n, &mut ours.iter().map(|q| (q.normal, q.probability)));
+                assert!((mine - p.probability).abs() < TOLERANCE, "{}: normal {:?} trimesh {} ours {}", s.name, p.normal, p.probability, mine);
+            }
+            for q in &ours {
+                let theirs = prob_of(&q.normal, &mut s.poses.iter().map(|p| (Vec3::from(p.normal), p.probability)));
+                assert!((theirs - q.probability).abs() < TOLERANCE, "{}: normal {:?} ours {} trimesh {}", s.name, q.normal, q.probability, theirs);
+            }
+        }
+        // The fixture's mustard bottle is the catalog's.
+        let fm = fx.shapes.iter().find(|s| s.name == "mustard_bottle").unwrap();
+        let cat = crate::sim::lookup("mustard_bottle").unwrap();
+        assert_eq!(fm.vertices.len(), cat.mesh.vertices.len());
+        for (a, b) in fm.vertices.iter().zip(&cat.mesh.vertices) {
+            assert!((Point::from(*a) - b).norm() < 1e-5);
+        }
+    }
 }

@@ -1,0 +1,197 @@
+//! `rearrange --scene FILE --goal TEXT`: plan, print a summary, write JSON / PLY.
+
+use super::{CliError, EXIT_INFEASIBLE, EXIT_INPUT};
+use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
+use crate::plan::{plan, GuidanceMode, Plan, PlanConfig, PlanError, DEFAULT_MODEL, DEFAULT_SAMPLES};
+use crate::scene::{ply_bytes, read_ply, write_atomically, PlyEncoding, Scene};
+use std::path::{Path, PathBuf};
+
+/// Flags of the planning command.
+#[derive(clap::Args, Debug, Default)]
+pub struct PlanArgs {
+    /// Scene PLY file (segmented single-view cloud, DESIGN.md convention).
+    #[arg(long)]
+    pub scene: Option<PathBuf>,
+    /// Goal in English, e.g. "mustard left of can".
+    #[arg(long)]
+    pub goal: Option<String>,
+    /// Candidates sampled.
+    #[arg(long, default_value_t = DEFAULT_SAMPLES)]
+    pub samples: usize,
+    /// Sampler: ddpm (full T), ddim, flow (Euler) or flow-heun.
+    #[arg(long, value_enum)]
+    pub sampler: Option<SamplerArg>,
+    /// Sampler steps (DDIM and flow).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Which loss steers sampling.
+    #[arg(long, value_enum, default_value = "relational")]
+    pub guidance: GuidanceArg,
+    /// Seed of every random choice.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Objects to move (labels); default: the objects the goal names.
+    #[arg(long = "move", num_args = 1..)]
+    pub move_labels: Vec<String>,
+    /// Ranked plans to report (best first).
+    #[arg(long, default_value_t = 1)]
+    pub top: usize,
+    /// Write the plan JSON to this file.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the plan JSON to stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the rearranged scene as a segmented PLY.
+    #[arg(long)]
+    pub out_ply: Option<PathBuf>,
+    /// Confirm the plan with a 1 s rapier3d simulation.
+    #[arg(long)]
+    pub settle: bool,
+    /// Model weights.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    pub model: PathBuf,
+}
+
+/// `--sampler` values.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum SamplerArg {
+    Ddpm,
+    Ddim,
+    Flow,
+    FlowHeun,
+}
+
+/// `--guidance` values.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, Default)]
+pub enum GuidanceArg {
+    #[default]
+    Relational,
+    Sbert,
+    None,
+}
+
+impl PlanArgs {
+    /// The library configuration these flags describe.
+    pub fn config(&self) -> Result<PlanConfig, CliError> {
+        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: self.settle, ..PlanConfig::default() };
+        let kind = match self.sampler {
+            None => None,
+            Some(SamplerArg::Ddpm) => Some(SamplerKind::Ddpm),
+            Some(SamplerArg::Ddim) => Some(SamplerKind::Ddim),
+            Some(SamplerArg::Flow) => Some(SamplerKind::FlowEuler),
+            Some(SamplerArg::FlowHeun) => Some(SamplerKind::FlowHeun),
+        };
+        c.sampler = SamplerConfig { kind: kind.unwrap_or(c.sampler.kind), steps: self.steps.unwrap_or(c.sampler.steps), ..c.sampler };
+        if kind.is_none() {
+            // Pick the sampler that matches the model's objective.
+            if let Ok(mc) = crate::model::io::load_config(&self.model) {
+                c.sampler.kind = crate::plan::default_sampler_for(mc.objective);
+            }
+        }
+        c.guidance = match self.guidance {
+            GuidanceArg::Relational => GuidanceMode::Relational,
+            GuidanceArg::None => GuidanceMode::None,
+            GuidanceArg::Sbert => {
+                return Err(CliError::input("--guidance sbert: the Sentence-BERT mapper is not available in this build yet; use --guidance relational"))
+            }
+        };
+        if !self.move_labels.is_empty() {
+            c.move_labels = Some(self.move_labels.clone());
+        }
+        Ok(c)
+    }
+}
+
+/// Runs the planner; exit 0 when feasible, 3 when no candidate passed.
+pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
+    let (Some(scene_path), Some(goal)) = (&args.scene, &args.goal) else {
+        return Err(CliError::input("planning needs both --scene FILE and --goal TEXT"));
+    };
+    let config = args.config()?;
+    let scene = read_ply(scene_path).map_err(|e| CliError::input(format!("{}: {e}", scene_path.display())))?;
+    for w in &scene.warnings {
+        eprintln!("warning: {w}");
+    }
+    let plan = plan(&scene, &scene_path.display().to_string(), goal, &config).map_err(|e| plan_error(e, scene_path))?;
+    let json = serde_json::to_string_pretty(&plan.output).map_err(|e| CliError::input(e.to_string()))? + "\n";
+    if let Some(out) = &args.out {
+        write_atomically(out, json.as_bytes()).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    }
+    if let Some(out) = &args.out_ply {
+        let moved = rearranged_scene(&scene, &plan);
+        write_atomically(out, &ply_bytes(&moved, PlyEncoding::BinaryLittleEndian)).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    }
+    if args.json {
+        print!("{json}");
+    } else {
+        print_summary(&plan);
+    }
+    Ok(if plan.output.feasible { 0 } else { EXIT_INFEASIBLE })
+}
+
+fn plan_error(e: PlanError, scene: &Path) -> CliError {
+    match e {
+        PlanError::Scene(e) => CliError::input(format!("{}: {e}", scene.display())),
+        other => CliError { code: EXIT_INPUT, message: other.to_string() },
+    }
+}
+
+/// The scene with every object segment moved by its planned transform.
+pub fn rearranged_scene(scene: &Scene, plan: &Plan) -> Scene {
+    let mut out = scene.clone();
+    for seg in out.segments.iter_mut().filter(|s| !s.is_env) {
+        if let Some(o) = plan.output.objects.iter().find(|o| o.segment == seg.id) {
+            let t = crate::geometry::pose::matrix_from_rows(&o.transform);
+            for p in seg.points.iter_mut() {
+                *p = t.transform_point(p);
+            }
+        }
+    }
+    out.warnings.clear();
+    out
+}
+
+fn print_summary(plan: &Plan) {
+    let o = &plan.output;
+    println!("goal: {}", o.goal);
+    for r in &o.relations {
+        println!("  {:<5} {}({})", if r.satisfied { "pass" } else { "FAIL" }, r.relation, r.args.join(", "));
+    }
+    println!("objects:");
+    for obj in o.objects.iter().filter(|x| x.moved) {
+        let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(obj.quaternion_xyzw[3], obj.quaternion_xyzw[0], obj.quaternion_xyzw[1], obj.quaternion_xyzw[2]));
+        let (roll, pitch, yaw) = q.euler_angles();
+        println!(
+            "  {:<22} move by ({:+.3}, {:+.3}, {:+.3}) m, rotate rpy ({:+.1}, {:+.1}, {:+.1}) deg",
+            obj.label,
+            obj.position[0],
+            obj.position[1],
+            obj.position[2],
+            roll.to_degrees(),
+            pitch.to_degrees(),
+            yaw.to_degrees()
+        );
+    }
+    let fixed: Vec<&str> = o.objects.iter().filter(|x| !x.moved).map(|x| x.label.as_str()).collect();
+    if !fixed.is_empty() {
+        println!("  fixed: {}", fixed.join(", "));
+    }
+    let c = &o.checks;
+    println!(
+        "checks: penetration {:.1} mm, supported {}, stable {}, in bounds {}{}{}",
+        c.max_penetration_m * 1e3,
+        c.supported,
+        c.stable,
+        c.in_bounds,
+        if c.snapped { ", snapped" } else { "" },
+        c.settle_displacement_m.map(|d| format!(", settle moved {:.1} mm", d * 1e3)).unwrap_or_default()
+    );
+    let k = &o.candidates;
+    println!(
+        "candidates: {} sampled, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {})",
+        k.sampled, k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal
+    );
+    println!("time: {:.0} ms", o.timing_ms.get("total").copied().unwrap_or(0.0));
+    println!("{}", if o.feasible { "feasible" } else { "INFEASIBLE: no candidate passed every check; the best one is shown" });
+}
