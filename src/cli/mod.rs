@@ -1,6 +1,7 @@
 //! The command-line front end: flag parsing, printing and exit codes only. Every piece of
 //! logic a library user would need lives in the library modules.
 
+mod generate;
 mod inspect;
 mod parse;
 mod plan;
@@ -38,6 +39,10 @@ pub enum Command {
     Train(train::TrainArgs),
     /// Print the relations a goal parses to, as JSON.
     Parse(parse::ParseArgs),
+    /// Generate a simulated shelf scene (PLY + truth sidecar).
+    GenScene(generate::GenSceneArgs),
+    /// Generate a training dataset.
+    GenData(generate::GenDataArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -68,6 +73,8 @@ pub fn run() -> i32 {
         Some(Command::Inspect { file }) => inspect::run(&file),
         Some(Command::Train(args)) => train::run(&args),
         Some(Command::Parse(args)) => parse::run(&args),
+        Some(Command::GenScene(args)) => generate::gen_scene(&args),
+        Some(Command::GenData(args)) => generate::gen_data(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

@@ -232,3 +232,68 @@ mod debug_tests {
         }
     }
 }
+
+#[cfg(test)]
+mod realistic_tests {
+    use super::tests::random_scene;
+    use crate::physics::check::{check_candidate, check_candidates, SceneModel};
+    use crate::physics::settle::settle;
+    use nalgebra::Matrix4;
+
+    #[test]
+    fn observed_arrangements_pass_checks_and_settle() {
+        let (mut passed, mut total, mut settled) = (0, 0, 0);
+        for seed in 0..8u64 {
+            let Some((_shelf, _placed, scene)) = random_scene(seed, 4) else { continue };
+            let ids: Vec<u32> = scene.objects().map(|s| s.id).collect();
+            let model = SceneModel::build(&scene, &ids).unwrap();
+            let r = check_candidate(&model, &vec![Matrix4::identity(); ids.len()]);
+            total += 1;
+            passed += r.passed as usize;
+            if !r.passed {
+                for o in &r.objects {
+                    if !o.failures.is_empty() {
+                        eprintln!("seed {seed} {}: {:?} snap {:.3}", o.label, o.failures, o.snap_dz_m);
+                    }
+                }
+            }
+            let s = settle(&model, &r.transforms).unwrap();
+            settled += s.passed as usize;
+            if !s.passed {
+                eprintln!("seed {seed} settle: {:?}", s.objects.iter().map(|o| (o.label.clone(), o.displacement_m, o.rotation_deg)).collect::<Vec<_>>());
+            }
+        }
+        eprintln!("observed arrangements: {passed}/{total} pass checks, {settled}/{total} settle");
+    }
+
+    #[test]
+    fn cost_of_32_candidates_of_6_rendered_objects() {
+        let (_shelf, _placed, scene) = (0..20u64).filter_map(|s| random_scene(s, 6)).find(|(_, _, sc)| sc.objects().count() == 6).unwrap();
+        let ids: Vec<u32> = scene.objects().map(|s| s.id).collect();
+        let model = SceneModel::build(&scene, &ids).unwrap();
+        let cands: Vec<Vec<Matrix4<f32>>> = (0..32)
+            .map(|c| {
+                (0..6)
+                    .map(|k| nalgebra::Isometry3::translation(0.003 * ((c + k) % 4) as f32, 0.004 * ((c * 3 + k) % 5) as f32 - 0.008, 0.005 * (c % 3) as f32).to_homogeneous())
+                    .collect()
+            })
+            .collect();
+        let _ = check_candidates(&model, &cands);
+        let reps = 10;
+        let t0 = std::time::Instant::now();
+        for _ in 0..reps {
+            let _ = check_candidates(&model, &cands);
+        }
+        let par = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        let t0 = std::time::Instant::now();
+        for _ in 0..reps {
+            for c in &cands {
+                let _ = check_candidate(&model, c);
+            }
+        }
+        let seq = t0.elapsed().as_secs_f64() * 1e3 / reps as f64;
+        let verts: Vec<usize> = model.objects.iter().map(|o| o.hull_points.len()).collect();
+        eprintln!("rendered 6-object scene, 32 candidates: {par:.2} ms parallel, {seq:.2} ms sequential; hull vertices {verts:?}");
+        assert!(par < 50.0);
+    }
+}

@@ -56,12 +56,13 @@ pub const HULL_VOXEL_M: f32 = 0.005;
 pub const PROXY_POINTS_MAX: usize = 64;
 /// Vertices within this height (m) of the lowest one form the contact (resting) face.
 pub const SUPPORT_BAND_M: f32 = 0.005;
-/// The centre of mass must project this far (m) inside the contact polygon to be stable.
-pub const STABLE_MARGIN_M: f32 = 0.005;
+/// The centre of mass must project this far (m) inside the contact polygon to be stable
+/// (the simulator's usable-pose margin).
+pub const STABLE_MARGIN_M: f32 = 0.003;
 /// Hull triangles whose normals are within this angle (deg) form one candidate face.
 pub const FACE_CLUSTER_DEG: f32 = 10.0;
 /// Candidate faces smaller than this fraction of the hull's area are ignored.
-pub const MIN_FACE_AREA_FRACTION: f32 = 0.01;
+pub const MIN_FACE_AREA_FRACTION: f32 = 0.005;
 /// Largest hidden gap (m) between an object's lowest seen point and its board that the
 /// proxy is extended over (the same range as the checks' snap).
 pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.03;

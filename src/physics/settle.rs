@@ -6,10 +6,17 @@
 //! each moved object's centre of mass and its rotation angle `2·acos|w|` of `q_end·q_start⁻¹`
 //! are reported; an object fails when it moved more than [`SETTLE_MAX_DISPLACEMENT_M`] or
 //! turned more than [`SETTLE_MAX_ROTATION_DEG`].
+//!
+//! Contact generation in parry keeps at most four vertices of a face, so a hull with a
+//! many-sided bottom (a can's lid) would rest on four clustered vertices and rock. A dynamic
+//! proxy therefore enters the simulation as a compound of tetrahedra: the hull of its
+//! [`ObjectProxy::proxy_points`] (≤ 64 vertices) plus its whole resting face, fanned from an interior point over each hull
+//! triangle. Every piece face is a triangle, and the union is exactly that hull.
 
 use super::check::SceneModel;
 use super::convert::{to_glam, to_iso, to_pose};
 use super::error::PhysicsError;
+use super::proxy::{ObjectProxy, SUPPORT_BAND_M};
 use crate::geometry::pose::iso_from_matrix;
 use nalgebra::{Matrix4, Translation3};
 use parry3d::shape::SharedShape;
@@ -29,6 +36,8 @@ pub const SETTLE_FRICTION: f32 = 0.6;
 pub const SETTLE_DENSITY: f32 = 500.0;
 /// Standard gravity (m/s²).
 pub const GRAVITY: f32 = 9.81;
+/// Smallest tetrahedron volume (m³) kept in a settle collider.
+pub const MIN_PIECE_VOLUME_M3: f32 = 1e-10;
 
 /// Settle outcome of one moved object.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
@@ -86,7 +95,8 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
         let o = &model.objects[i];
         let start = iso_from_matrix(&transforms[k]) * Translation3::from(o.centroid.coords);
         let body = RigidBodyBuilder::dynamic().pose(to_pose(&start));
-        let collider = ColliderBuilder::new(SharedShape::new(o.hull.clone())).friction(SETTLE_FRICTION).density(SETTLE_DENSITY);
+        let down_local = start.rotation.inverse() * -crate::geometry::Vec3::z();
+        let collider = ColliderBuilder::new(settle_collider(o, &down_local)).friction(SETTLE_FRICTION).density(SETTLE_DENSITY);
         let (h, _) = world.insert(body, collider);
         handles.push((h, start));
     }
@@ -117,6 +127,38 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
     let max_rotation_deg = objects.iter().map(|o| o.rotation_deg).fold(0.0, f32::max);
     let passed = objects.iter().all(|o| !o.failed);
     Ok(SettleReport { objects, max_displacement_m, max_rotation_deg, passed })
+}
+
+/// The tetrahedral fan of a proxy's simplified hull (module docs); the plain hull when the
+/// fan cannot be built.
+fn settle_collider(o: &ObjectProxy, down_local: &crate::geometry::Vec3) -> SharedShape {
+    let mut local = o.proxy_points();
+    // Keep the whole resting face: every vertex within the support band of the lowest one.
+    let h = o.hull_points.iter().map(|p| p.coords.dot(down_local)).fold(f32::NEG_INFINITY, f32::max);
+    local.extend(o.hull_points.iter().filter(|p| p.coords.dot(down_local) >= h - SUPPORT_BAND_M));
+    let pts: Vec<parry3d::math::Vector> = local.iter().map(to_glam).collect();
+    let Ok((verts, tris)) = parry3d::transformation::try_convex_hull(&pts) else {
+        return SharedShape::new(o.hull.clone());
+    };
+    let n = verts.len().max(1) as f32;
+    let apex = verts.iter().fold(parry3d::math::Vector::ZERO, |a, v| a + *v) / n;
+    let mut pieces = Vec::with_capacity(tris.len());
+    for t in &tris {
+        let (Some(&a), Some(&b), Some(&c)) = (verts.get(t[0] as usize), verts.get(t[1] as usize), verts.get(t[2] as usize)) else {
+            continue;
+        };
+        let vol = (a - apex).dot((b - apex).cross(c - apex)).abs() / 6.0;
+        if vol < MIN_PIECE_VOLUME_M3 {
+            continue;
+        }
+        if let Some(tet) = SharedShape::convex_hull(&[apex, a, b, c]) {
+            pieces.push((parry3d::math::Pose::IDENTITY, tet));
+        }
+    }
+    if pieces.is_empty() {
+        return SharedShape::new(o.hull.clone());
+    }
+    SharedShape::compound(pieces)
 }
 
 #[cfg(test)]

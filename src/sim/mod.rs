@@ -169,22 +169,65 @@ pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
 /// What can go wrong while simulating scenes or reading/writing simulator files.
 #[derive(Debug, Error)]
 pub enum SimError {
+    /// `generate_scene` was asked for no objects or too many.
     #[error("object count {requested} is out of range (1..={max})")]
-    ObjectCount { requested: usize, max: usize },
+    ObjectCount {
+        /// Requested count.
+        requested: usize,
+        /// Largest accepted count.
+        max: usize,
+    },
+    /// A name that is not in the catalog.
     #[error("unknown catalog object `{0}`")]
     UnknownObject(String),
+    /// No valid (collision-free, settled, visible) arrangement was found.
     #[error("could not place {objects} objects on the shelf after {attempts} attempts (seed {seed})")]
-    PlacementFailed { objects: usize, attempts: usize, seed: u64 },
+    PlacementFailed {
+        /// Objects to place.
+        objects: usize,
+        /// Attempts made.
+        attempts: usize,
+        /// Scene seed.
+        seed: u64,
+    },
+    /// A file could not be read or written.
     #[error("cannot access {path}: {source}")]
-    Io { path: String, source: std::io::Error },
+    Io {
+        /// The file.
+        path: String,
+        /// The OS error.
+        source: std::io::Error,
+    },
+    /// A dataset file without the `RRDS` magic.
     #[error("{path}: not a rearrange dataset (bad magic)")]
-    BadMagic { path: String },
-    #[error("{path}: unsupported dataset version {version}")]
-    BadVersion { path: String, version: u32 },
+    BadMagic {
+        /// The file.
+        path: String,
+    },
+    /// A dataset or sidecar of an unsupported version.
+    #[error("{path}: unsupported version {version}")]
+    BadVersion {
+        /// The file.
+        path: String,
+        /// Version found.
+        version: u32,
+    },
+    /// A dataset file whose body does not match its header.
     #[error("{path}: corrupt dataset: {what}")]
-    Corrupt { path: String, what: String },
+    Corrupt {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        what: String,
+    },
+    /// A truth sidecar that is not valid JSON of the schema.
     #[error("{path}: bad truth sidecar: {source}")]
-    Json { path: String, source: serde_json::Error },
+    Json {
+        /// The file.
+        path: String,
+        /// The parse error.
+        source: serde_json::Error,
+    },
 }
 
 /// nalgebra point -> parry vector.
