@@ -2,7 +2,7 @@
 
 use super::CliError;
 use crate::scene::{write_ply, PlyEncoding};
-use crate::sim::{dataset::write_dataset, generate_scene};
+use crate::sim::{dataset::write_dataset, generate_scene, generate_scene_of, CameraConfig};
 use std::path::PathBuf;
 
 /// Flags of `rearrange gen-scene`.
@@ -14,6 +14,9 @@ pub struct GenSceneArgs {
     /// Number of objects on the shelf.
     #[arg(long, default_value_t = 4)]
     pub objects: usize,
+    /// Place exactly these catalog objects (overrides --objects).
+    #[arg(long = "with", num_args = 1..)]
+    pub with: Vec<String>,
     /// Output PLY; the truth sidecar goes beside it as NAME.truth.json.
     #[arg(long)]
     pub out: PathBuf,
@@ -43,7 +46,12 @@ pub fn truth_path(scene: &std::path::Path) -> PathBuf {
 
 /// Writes one simulated scene and its truth.
 pub fn gen_scene(args: &GenSceneArgs) -> Result<i32, CliError> {
-    let (scene, truth) = generate_scene(args.seed, args.objects).map_err(CliError::input)?;
+    let generated = if args.with.is_empty() {
+        generate_scene(args.seed, args.objects)
+    } else {
+        generate_scene_of(args.seed, &args.with, &CameraConfig::scene())
+    };
+    let (scene, truth) = generated.map_err(CliError::input)?;
     let enc = if args.ascii { PlyEncoding::Ascii } else { PlyEncoding::BinaryLittleEndian };
     write_ply(&args.out, &scene, enc).map_err(CliError::input)?;
     let tp = truth_path(&args.out);

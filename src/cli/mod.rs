@@ -5,6 +5,7 @@ mod generate;
 mod inspect;
 mod parse;
 mod plan;
+mod sample;
 mod train;
 
 use clap::{Parser, Subcommand};
@@ -43,6 +44,8 @@ pub enum Command {
     GenScene(generate::GenSceneArgs),
     /// Generate a training dataset.
     GenData(generate::GenDataArgs),
+    /// Draw unguided samples of the learned prior (every object moved, unchecked).
+    Sample(sample::SampleArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -75,6 +78,7 @@ pub fn run() -> i32 {
         Some(Command::Parse(args)) => parse::run(&args),
         Some(Command::GenScene(args)) => generate::gen_scene(&args),
         Some(Command::GenData(args)) => generate::gen_data(&args),
+        Some(Command::Sample(args)) => sample::run(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

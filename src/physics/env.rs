@@ -6,9 +6,11 @@
 //! coverage is the number of distinct [`COVER_CELL_M`] xy cells it touches: bins with at least
 //! [`LAYER_PEAK_FRACTION`] of the best bin's coverage (and [`MIN_LAYER_CELLS`]) are horizontal
 //! layers. Adjacent layers closer than [`MAX_BOARD_THICKNESS_M`] are one board (a top seen from
-//! above and an underside seen from below). The board's front edge — a vertical strip at its
-//! front x — spans its thickness, so the slab's z range is widened by the front-edge points;
-//! a board seen as a single surface gets [`DEFAULT_BOARD_THICKNESS_M`] below its top.
+//! above and an underside seen from below). A face's height is the median of its points
+//! (robust to depth noise). Whether it is a top or an underside follows from the camera height
+//! (or, without a camera, from which side of it the board's front edge lies); the front edge —
+//! a vertical strip at the board's front x — spans the thickness, and a board whose edge is
+//! not seen gets [`DEFAULT_BOARD_THICKNESS_M`].
 //!
 //! **Walls.** Near each extreme of the env bounds (back: max x; left: max y; right: min y) the
 //! points are binned along the wall's normal; a wall is a bin whose coverage in the other two
@@ -38,6 +40,13 @@ pub const MAX_BOARD_THICKNESS_M: f32 = 0.05;
 pub const DEFAULT_BOARD_THICKNESS_M: f32 = 0.018;
 /// Below this slab thickness (m) a board counts as seen from one side only.
 pub const MIN_BOARD_THICKNESS_M: f32 = 0.005;
+/// A layer whose interior heights spread (10th to 90th percentile) more than this (m) is a
+/// slab seen through its thickness, not one face (2 mm depth noise spreads a face ~5 mm).
+pub const VOLUME_SPREAD_M: f32 = 0.008;
+/// Front-edge points this far (m) below/above a face tell a top from an underside.
+pub const EDGE_OFFSET_M: f32 = 0.004;
+/// Fewest front-edge points used to measure a board's thickness.
+pub const EDGE_MIN_POINTS: usize = 5;
 /// Depth (m) behind a board's front x searched for its front-edge points.
 pub const FRONT_EDGE_DEPTH_M: f32 = 0.015;
 /// Lateral inset (m) from the board's sides when reading its front edge (skips side walls).
@@ -159,53 +168,63 @@ impl EnvModel {
         let pts: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
         let bounds = Aabb::from_points(&pts).ok_or(PhysicsError::EmptyEnvironment)?;
         let layers = horizontal_layers(&pts);
-        // Merge layers into boards.
-        let mut groups: Vec<(f32, f32, Vec<usize>)> = Vec::new(); // (z_lo, z_hi, point idx)
-        for (lo, hi, idx) in layers {
+        // Merge layers into boards: (z_lo, z_hi, member points, interior-cell heights).
+        let mut groups: Vec<Layer> = Vec::new();
+        for l in layers {
             match groups.last_mut() {
-                Some(g) if lo - g.1 <= MAX_BOARD_THICKNESS_M => {
-                    g.1 = g.1.max(hi);
-                    g.2.extend(idx);
+                Some(g) if l.z_lo - g.z_hi <= MAX_BOARD_THICKNESS_M => {
+                    g.z_hi = g.z_hi.max(l.z_hi);
+                    g.members.extend(l.members);
+                    g.heights.extend(l.heights);
                 }
-                _ => groups.push((lo, hi, idx)),
+                _ => groups.push(l),
             }
         }
         if groups.is_empty() {
             return Err(PhysicsError::NoBoards { points: pts.len() });
         }
         let mut slabs: Vec<(Board, f32)> = Vec::new();
-        for (z_lo, z_hi, idx) in &groups {
-            let mut xs: Vec<f32> = idx.iter().map(|&i| pts[i].x).collect();
-            let mut ys: Vec<f32> = idx.iter().map(|&i| pts[i].y).collect();
+        for g in &mut groups {
+            let mut xs: Vec<f32> = g.members.iter().map(|&i| pts[i].x).collect();
+            let mut ys: Vec<f32> = g.members.iter().map(|&i| pts[i].y).collect();
             let x0 = percentile(&mut xs, EDGE_PERCENTILE);
             let x1 = percentile(&mut xs, 1.0 - EDGE_PERCENTILE);
             let y0 = percentile(&mut ys, EDGE_PERCENTILE);
             let y1 = percentile(&mut ys, 1.0 - EDGE_PERCENTILE);
-            let (mut lo, mut hi) = (*z_lo, *z_hi);
+            let h = &mut g.heights;
+            let (p02, p10, p50, p90, p98) = (percentile(h, 0.02), percentile(h, 0.1), percentile(h, 0.5), percentile(h, 0.9), percentile(h, 0.98));
             // Front edge: a vertical strip at the board's front x spanning its thickness.
             let inset = FRONT_EDGE_INSET_M.min(0.25 * (y1 - y0));
-            let mut edge: Vec<f32> = pts
+            let edge: Vec<f32> = pts
                 .iter()
                 .filter(|p| {
                     p.x >= x0 - LAYER_BIN_M
                         && p.x <= x0 + FRONT_EDGE_DEPTH_M
                         && p.y >= y0 + inset
                         && p.y <= y1 - inset
-                        && p.z >= z_lo - MAX_BOARD_THICKNESS_M
-                        && p.z <= z_hi + MAX_BOARD_THICKNESS_M
+                        && (p.z - p50).abs() <= MAX_BOARD_THICKNESS_M
                 })
                 .map(|p| p.z)
                 .collect();
-            if edge.len() >= 10 {
-                lo = lo.min(percentile(&mut edge, EDGE_PERCENTILE));
-                hi = hi.max(percentile(&mut edge, 1.0 - EDGE_PERCENTILE));
-            }
-            let (bottom, top) = if hi - lo >= MIN_BOARD_THICKNESS_M {
-                (lo, hi)
-            } else if camera.is_some_and(|c| c.z < lo) {
-                (lo, lo + DEFAULT_BOARD_THICKNESS_M)
+            let mut below: Vec<f32> = edge.iter().copied().filter(|z| *z < p50 - EDGE_OFFSET_M).collect();
+            let mut above: Vec<f32> = edge.iter().copied().filter(|z| *z > p50 + EDGE_OFFSET_M).collect();
+            let (bottom, top) = if p90 - p10 > VOLUME_SPREAD_M {
+                // Points through the slab's thickness (or both faces seen).
+                (p02, p98)
             } else {
-                (hi - DEFAULT_BOARD_THICKNESS_M, hi)
+                // One face seen, at the median height: a top seen from above (its front edge
+                // hangs below it) or an underside seen from below (its edge rises above it).
+                let from_above = match camera {
+                    Some(c) => c.z > p50,
+                    None => below.len() >= above.len(),
+                };
+                if from_above {
+                    let b = if below.len() >= EDGE_MIN_POINTS { percentile(&mut below, 0.05) } else { p50 - DEFAULT_BOARD_THICKNESS_M };
+                    (b.min(p50 - MIN_BOARD_THICKNESS_M), p50)
+                } else {
+                    let t = if above.len() >= EDGE_MIN_POINTS { percentile(&mut above, 0.95) } else { p50 + DEFAULT_BOARD_THICKNESS_M };
+                    (p50, t.max(p50 + MIN_BOARD_THICKNESS_M))
+                }
             };
             slabs.push((Board { top_z: top, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
         }
@@ -295,10 +314,22 @@ impl EnvModel {
     }
 }
 
-/// Horizontal layers: `(z_lo, z_hi, indices of their points)`, ascending. The z range is read
-/// from the points in interior cells only (a wall cut by the bin above a board's top would
-/// otherwise raise it); the member list holds every point of the layer's bins.
-fn horizontal_layers(pts: &[Point]) -> Vec<(f32, f32, Vec<usize>)> {
+/// A horizontal layer (or a board's merged layers).
+struct Layer {
+    /// Lowest height of an interior-cell point.
+    z_lo: f32,
+    /// Highest height of an interior-cell point.
+    z_hi: f32,
+    /// Every point of the layer's bins (for the xy extents).
+    members: Vec<usize>,
+    /// Heights of the points in interior cells (walls cut by the bins excluded).
+    heights: Vec<f32>,
+}
+
+/// Horizontal layers, ascending. Heights are read from the points in interior cells only (a
+/// wall cut by the bin above a board's top would otherwise raise it); the member list holds
+/// every point of the layer's bins.
+fn horizontal_layers(pts: &[Point]) -> Vec<Layer> {
     let key = |p: &Point| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_M), cell(p.y, COVER_CELL_M));
     let interior = interior_coverage(pts.iter().map(key).collect());
     let best = interior.values().map(|c| c.len()).max().unwrap_or(0);
@@ -314,27 +345,23 @@ fn horizontal_layers(pts: &[Point]) -> Vec<(f32, f32, Vec<usize>)> {
     }
     // A run taller than a board is not a horizontal surface.
     runs.retain(|r| ((r.1 - r.0 + 1) as f32) * LAYER_BIN_M <= MAX_BOARD_THICKNESS_M);
-    let mut members: Vec<Vec<usize>> = vec![Vec::new(); runs.len()];
-    let mut z_range: Vec<(f32, f32)> = vec![(f32::INFINITY, f32::NEG_INFINITY); runs.len()];
+    let mut layers: Vec<Layer> = runs.iter().map(|_| Layer { z_lo: f32::INFINITY, z_hi: f32::NEG_INFINITY, members: Vec::new(), heights: Vec::new() }).collect();
     for (i, p) in pts.iter().enumerate() {
         let (b, cx, cy) = key(p);
         // runs are sorted and disjoint: binary search by start.
         let k = runs.partition_point(|r| r.0 <= b);
         if k > 0 && b <= runs[k - 1].1 {
-            members[k - 1].push(i);
+            let l = &mut layers[k - 1];
+            l.members.push(i);
             if interior.get(&b).is_some_and(|c| c.contains(&(cx, cy))) {
-                let r = &mut z_range[k - 1];
-                r.0 = r.0.min(p.z);
-                r.1 = r.1.max(p.z);
+                l.z_lo = l.z_lo.min(p.z);
+                l.z_hi = l.z_hi.max(p.z);
+                l.heights.push(p.z);
             }
         }
     }
-    members
-        .into_iter()
-        .zip(z_range)
-        .filter(|(m, r)| !m.is_empty() && r.0.is_finite())
-        .map(|(m, r)| (r.0, r.1, m))
-        .collect()
+    layers.retain(|l| !l.heights.is_empty());
+    layers
 }
 
 /// Per bin, the number of *interior* cells: occupied cells whose four in-plane neighbours are

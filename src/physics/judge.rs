@@ -89,75 +89,39 @@ pub fn mesh_bounds(mesh: &Mesh, pose: &Iso) -> Option<Aabb> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::geometry::Vec3;
     use crate::physics::check::SceneModel;
     use crate::scene::{Scene, Segment};
     use crate::sim::catalog::catalog;
     use crate::sim::place::{arrange, Placed};
     use crate::sim::shelf::Shelf;
-    use parry3d::query::{Ray, RayCast};
+    use crate::sim::camera::{render, Camera, CameraConfig};
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
-    /// A pinhole depth camera for tests: casts `w × h` rays from `cam` towards `target` over a
-    /// horizontal field of view `fov_deg` and returns the segmented scene (segment 0 = shelf,
-    /// segment k+1 = object k, labelled `<name>_<k>`).
-    pub(crate) fn render(shelf: &Shelf, placed: &[Placed], cam: Point, target: Point, w: usize, h: usize, fov_deg: f32) -> Scene {
-        let fwd = (target - cam).normalize();
-        let left = Vec3::z().cross(&fwd).normalize();
-        let up = fwd.cross(&left);
-        let half = (fov_deg.to_radians() / 2.0).tan();
-        let shelf_cols: Vec<_> = shelf.boxes.iter().map(|b| b.collider()).collect();
-        let objs: Vec<_> = placed.iter().map(|p| (super::super::convert::to_pose(&p.pose), p.catalog())).collect();
-        let mut pts: Vec<Vec<Point>> = vec![Vec::new(); placed.len() + 1];
-        for r in 0..h {
-            for c in 0..w {
-                let u = (c as f32 + 0.5) / w as f32 * 2.0 - 1.0;
-                let v = (r as f32 + 0.5) / h as f32 * 2.0 - 1.0;
-                let d = (fwd - left * (u * half) - up * (v * half * h as f32 / w as f32)).normalize();
-                let ray = Ray::new(to_glam(&cam), to_glam(&Point::from(d)));
-                let mut best = (f32::INFINITY, usize::MAX);
-                for (pose, cub) in &shelf_cols {
-                    if let Some(t) = cub.cast_ray(pose, &ray, 5.0, true) {
-                        if t < best.0 {
-                            best = (t, 0);
-                        }
-                    }
-                }
-                for (k, (pose, obj)) in objs.iter().enumerate() {
-                    if let Some(t) = obj.trimesh.cast_ray(pose, &ray, 5.0, true) {
-                        if t < best.0 {
-                            best = (t, k + 1);
-                        }
-                    }
-                }
-                if best.1 != usize::MAX {
-                    pts[best.1].push(cam + d * best.0);
-                }
-            }
-        }
-        let mut segments = Vec::new();
-        for (k, p) in pts.into_iter().enumerate() {
-            let (label, is_env) = if k == 0 { ("shelf".to_string(), true) } else { (format!("{}_{}", placed[k - 1].catalog().name, k - 1), false) };
-            segments.push(Segment { id: k as u32, label, is_env, points: p, colors: None });
-        }
-        Scene { segments, camera: Some(cam), warnings: Vec::new() }
-    }
-
-    /// A random shelf with objects, and the camera used for it.
-    pub(crate) fn random_scene(seed: u64, n_objects: usize) -> Option<(Shelf, Vec<Placed>, Scene)> {
+    /// A random shelf with objects, seen by the simulator's camera (`dense`: the example-scene
+    /// settings, else the sparser dataset settings). Segment 0 is the shelf, segment k+1 object
+    /// k (objects seen with too few points are left out).
+    pub(crate) fn random_scene_with(seed: u64, n_objects: usize, dense: bool) -> Option<(Shelf, Vec<Placed>, Scene)> {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let shelf = Shelf::random(&mut rng);
         let n = catalog().len();
         let objs: Vec<usize> = (0..n_objects).map(|k| ((seed as usize) * 7 + k * 5) % n).collect();
         let placed = arrange(&mut rng, &shelf, &objs, &[], seed).ok()?;
-        let (lo, hi) = shelf.bounds();
-        let mid_z = 0.5 * (lo.z + hi.z);
-        let cam = Point::new(lo.x - 0.9, 0.0, mid_z + 0.25);
-        let target = Point::new(0.5 * (lo.x + hi.x), 0.0, mid_z);
-        let mut scene = render(&shelf, &placed, cam, target, 320, 240, 70.0);
-        scene.segments.retain(|s| s.is_env || s.points.len() >= crate::scene::MIN_OBJECT_POINTS);
-        Some((shelf, placed, scene))
+        let (w, h, cfg) = if dense { (200, 150, CameraConfig::scene()) } else { (96, 72, CameraConfig::dataset()) };
+        let cam = Camera::random(&mut rng, &shelf, w, h);
+        let obs = render(&mut rng, &cam, &shelf, &placed, &cfg);
+        let mut segments = vec![Segment { id: 0, label: "shelf".into(), is_env: true, points: obs.env, colors: None }];
+        for (k, pts) in obs.objects.into_iter().enumerate() {
+            if pts.len() >= crate::scene::MIN_OBJECT_POINTS {
+                segments.push(Segment { id: k as u32 + 1, label: format!("{}_{}", placed[k].catalog().name, k), is_env: false, points: pts, colors: None });
+            }
+        }
+        Some((shelf, placed, Scene { segments, camera: Some(cam.origin()), warnings: Vec::new() }))
+    }
+
+    /// [`random_scene_with`], dense settings.
+    pub(crate) fn random_scene(seed: u64, n_objects: usize) -> Option<(Shelf, Vec<Placed>, Scene)> {
+        random_scene_with(seed, n_objects, true)
     }
 
     #[test]
@@ -212,13 +176,13 @@ pub(crate) mod tests {
 
 #[cfg(test)]
 mod debug_tests {
-    use super::tests::random_scene;
+    use super::tests::random_scene_with;
     use crate::physics::env::EnvModel;
 
     #[test]
     fn debug_boards() {
-        for seed in 0..8u64 {
-            let Some((shelf, _placed, scene)) = random_scene(seed, 4) else { continue };
+        for seed in 0..16u64 {
+            let Some((shelf, _placed, scene)) = random_scene_with(seed / 2, 4, seed % 2 == 0) else { continue };
             let env = EnvModel::from_points_seen_from(&scene.env_points(), scene.camera.as_ref()).unwrap();
             let truth: Vec<(f32, f32)> = shelf.boards.iter().map(|b| (b.top_z, b.clearance)).collect();
             let thick: Vec<String> = shelf.boxes.iter().map(|b| format!("{}:{:.3}", b.name, 2.0 * b.half_extents[2])).collect();

@@ -16,9 +16,9 @@
 //!   [`FLAT_TOP_BAND_M`] of the highest spanning most of the width: a box or can lid, a bowl
 //!   rim), the mid-range of `s` there, since the lid's edge spans the band symmetrically about
 //!   the axis while its deepest point is the back edge.
-//! * That estimate collapses when a box is seen face-on (both extremes are front corners). In
-//!   that case, with a flat top seen the seen depth extent is the depth; otherwise the depth
-//!   is assumed equal to the width (a conservative prior: a larger proxy errs towards
+//! * That estimate collapses when a box is seen face-on (both extremes are front corners), or
+//!   an elongated object lies across the view. In that case, with the top seen from above the
+//!   seen depth extent is the depth; otherwise the depth is assumed equal to the width (a conservative prior: a larger proxy errs towards
 //!   "collides", never towards "valid").
 //! * Mirror every point: `(s, t, z) -> (2 s_c - s, 2 t_c - t, z)`.
 //!
@@ -145,7 +145,9 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
     let (mut depth, from_prior) = if axis_cue {
         // s_c = (s_left + s_right)/2, so depth = 2 (s_c - s_min).
         ((s_left + s_right - 2.0 * s_min).max(seen_depth), false)
-    } else if flat_top {
+    } else if top_seen {
+        // Seen from above (a flat lid, or the curved top of a lying object): the seen depth
+        // extent reaches the back.
         (seen_depth, false)
     } else {
         (seen_depth.max(width), width > seen_depth)

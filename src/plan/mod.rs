@@ -153,6 +153,107 @@ pub fn moved_labels(scene: &Scene, goal: &Goal, requested: Option<&[String]>) ->
     }
 }
 
+/// A scene made ready for sampling: proxies, shelf model, the model bound to the scene.
+pub struct PreparedPlan {
+    /// Object segments in scene order (the pose order of the sampler).
+    pub labels: Vec<String>,
+    /// Segment id per object.
+    pub segment_ids: Vec<u32>,
+    /// Which objects the sampler moves.
+    pub moved: Vec<bool>,
+    /// Proxies and shelf model for the checks.
+    pub scene_model: SceneModel,
+    /// Per object, the proxy points (centred on the observed centroid) the losses use.
+    pub local_points: Vec<Vec<Point>>,
+    /// Network inputs, normaliser and observed centroids.
+    pub prepared: PreparedScene,
+    /// The model bound to the scene.
+    pub denoiser: SceneDenoiser,
+    /// Device the model runs on (autodiff when guided).
+    pub device: Device,
+}
+
+impl PreparedPlan {
+    /// Loads the model and builds everything sampling needs for `scene`, moving `moved_labels`.
+    pub fn new(scene: &Scene, moved_labels: &[String], config: &PlanConfig, guided: bool) -> Result<PreparedPlan, PlanError> {
+        scene.validate()?;
+        let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
+        let labels: Vec<String> = objects.iter().map(|s| s.label.clone()).collect();
+        let moved: Vec<bool> = labels.iter().map(|l| moved_labels.contains(l)).collect();
+        let segment_ids: Vec<u32> = objects.iter().map(|s| s.id).collect();
+        let moved_ids: Vec<u32> = segment_ids.iter().zip(&moved).filter(|(_, m)| **m).map(|(id, _)| *id).collect();
+        let scene_model = SceneModel::build(scene, &moved_ids)?;
+        let local_points: Vec<Vec<Point>> = scene_model.objects.iter().map(|p| p.proxy_points()).collect();
+        let device = if guided { Device::flex().autodiff() } else { Device::flex() };
+        let (model, model_config) = load_model_on(&config.model, &device)?;
+        if model_config.objective != config.sampler.kind.objective() {
+            return Err(PlanError::Config(format!(
+                "sampler {:?} needs a {:?} model but {} was trained with {:?}",
+                config.sampler.kind,
+                config.sampler.kind.objective(),
+                config.model.display(),
+                model_config.objective
+            )));
+        }
+        let env = scene.env_points();
+        let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
+        let prepared = PreparedScene::new(&env, &clouds, &model_config, config.seed)?;
+        let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
+        Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
+    }
+
+    /// Draws `config.samples` candidates (clean normalised poses `[B·N·9]`), guided by `loss` when given.
+    pub fn draw(&self, config: &PlanConfig, loss: Option<&dyn GuidanceLoss>) -> Result<(Vec<f32>, Option<Trace>), PlanError> {
+        let b = config.samples;
+        let n = self.labels.len();
+        let hold = Hold::new(&self.moved, &self.prepared.observed_poses, b, &self.device).map_err(|e| PlanError::Sampler(e.to_string()))?;
+        let mut sampler = config.sampler.clone();
+        sampler.seed = config.seed;
+        let options = SampleOptions {
+            hold: Some(&hold),
+            guidance: loss.map(|loss| Guidance { config: &config.guidance_config, loss }),
+            trace: config.trace,
+        };
+        let out = sample(&self.denoiser, &sampler, [b, n, 9], &self.device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
+        let x0: Vec<f32> = out.x0.try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))?;
+        Ok((x0, out.trace))
+    }
+
+    /// Transforms (DESIGN.md contract) of candidate `c` of `x0`, one per object in scene
+    /// order; fixed objects get the identity.
+    pub fn transforms(&self, x0: &[f32], c: usize) -> Vec<Matrix4<f32>> {
+        let n = self.labels.len();
+        (0..n)
+            .map(|i| {
+                if !self.moved[i] {
+                    return Matrix4::identity();
+                }
+                let mut v = [0f32; 9];
+                v.copy_from_slice(&x0[(c * n + i) * 9..(c * n + i + 1) * 9]);
+                let pose = self.prepared.normalizer.to_world(&v);
+                observed_to_target(&self.prepared.centroids[i], &pose.rotation(), &Point::from(pose.translation()))
+            })
+            .collect()
+    }
+}
+
+/// Draws unguided samples of the prior with every object moved and no checks
+/// (`rearrange sample`): per sample, one transform per object in scene order.
+pub fn sample_prior(scene: &Scene, config: &PlanConfig) -> Result<Vec<Vec<ObjectOutcome>>, PlanError> {
+    let labels = scene.object_labels();
+    let p = PreparedPlan::new(scene, &labels, config, false)?;
+    let (x0, _) = p.draw(config, None)?;
+    Ok((0..config.samples)
+        .map(|c| {
+            p.transforms(&x0, c)
+                .iter()
+                .enumerate()
+                .map(|(i, t)| ObjectOutcome::new(p.segment_ids[i], &p.labels[i], true, t))
+                .collect()
+        })
+        .collect())
+}
+
 /// Plans `goal` on `scene` (see the module docs for the steps).
 pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfig) -> Result<Plan, PlanError> {
     let mut timing = BTreeMap::new();
@@ -170,66 +271,28 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let goal = parse_goal(scene, goal_text)?;
     let move_labels = moved_labels(scene, &goal, config.move_labels.as_deref())?;
     let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
-    let labels: Vec<String> = objects.iter().map(|s| s.label.clone()).collect();
-    let moved: Vec<bool> = labels.iter().map(|l| move_labels.contains(l)).collect();
-    let moved_ids: Vec<u32> = objects.iter().zip(&moved).filter(|(_, m)| **m).map(|(s, _)| s.id).collect();
     timing.insert("parse".to_string(), lap(&mut t));
 
-    let scene_model = SceneModel::build(scene, &moved_ids)?;
-    let boards = scene_model.env.boards.clone();
-    let local_points: Vec<Vec<Point>> = scene_model.objects.iter().map(|p| p.proxy_points()).collect();
-    timing.insert("perception".to_string(), lap(&mut t));
-
     let guided = config.guidance != GuidanceMode::None && !goal.relations.is_empty();
-    let device = if guided { Device::flex().autodiff() } else { Device::flex() };
-    let (model, model_config) = load_model_on(&config.model, &device)?;
-    if model_config.objective != config.sampler.kind.objective() {
-        return Err(PlanError::Config(format!(
-            "sampler {:?} needs a {:?} model but {} was trained with {:?}",
-            config.sampler.kind,
-            config.sampler.kind.objective(),
-            config.model.display(),
-            model_config.objective
-        )));
-    }
-    let env = scene.env_points();
-    let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
-    let prepared = PreparedScene::new(&env, &clouds, &model_config, config.seed)?;
-    let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
-    timing.insert("load_and_encode".to_string(), lap(&mut t));
+    let p = PreparedPlan::new(scene, &move_labels, config, guided)?;
+    let (scene_model, local_points, prepared, device, moved) = (&p.scene_model, &p.local_points, &p.prepared, &p.device, &p.moved);
+    let boards = scene_model.env.boards.clone();
+    timing.insert("prepare".to_string(), lap(&mut t));
 
     let norm = &prepared.normalizer;
-    let loss = RelationalLoss::new(&goal, &labels, &local_points, &boards, norm.center, norm.half_extent)?;
+    let loss = RelationalLoss::new(&goal, &p.labels, local_points, &boards, norm.center, norm.half_extent)?;
     let b = config.samples;
     let n = objects.len();
-    let hold = Hold::new(&moved, &prepared.observed_poses, b, &device).map_err(|e| PlanError::Sampler(e.to_string()))?;
-    let mut sampler = config.sampler.clone();
-    sampler.seed = config.seed;
-    let options = SampleOptions {
-        hold: Some(&hold),
-        guidance: guided.then_some(Guidance { config: &config.guidance_config, loss: &loss }),
-        trace: config.trace,
-    };
-    let out = sample(&denoiser, &sampler, [b, n, 9], &device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
-    let x0: Vec<f32> = out.x0.clone().try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))?;
+    let (x0, trace) = p.draw(config, guided.then_some(&loss as &dyn GuidanceLoss))?;
     timing.insert("sample".to_string(), lap(&mut t));
 
     // Normalised poses → the transform contract, moved objects only (candidate order).
-    let candidates_moved: Vec<Vec<Matrix4<f32>>> = (0..b)
-        .map(|c| {
-            scene_model
-                .moved
-                .iter()
-                .map(|&i| {
-                    let mut v = [0f32; 9];
-                    v.copy_from_slice(&x0[(c * n + i) * 9..(c * n + i + 1) * 9]);
-                    let pose = norm.to_world(&v);
-                    observed_to_target(&prepared.centroids[i], &pose.rotation(), &Point::from(pose.translation()))
-                })
-                .collect()
-        })
-        .collect();
-    let reports = check_candidates(&scene_model, &candidates_moved);
+    let candidates_moved: Vec<Vec<Matrix4<f32>>> =
+        (0..b).map(|c| {
+            let all = p.transforms(&x0, c);
+            scene_model.moved.iter().map(|&i| all[i]).collect()
+        }).collect();
+    let reports = check_candidates(scene_model, &candidates_moved);
     timing.insert("checks".to_string(), lap(&mut t));
 
     // Full per-object transforms after the snap (identity for fixed objects).
@@ -250,13 +313,13 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let relation_flags: Vec<Vec<bool>> = full
         .iter()
         .map(|ts| {
-            let geom = geometries(&scene_model, &local_points, ts);
+            let geom = geometries(scene_model, local_points, ts);
             bound.iter().map(|r| geom.as_ref().is_some_and(|g| relations::holds(r, g, sorted_boards))).collect()
         })
         .collect();
     let goal_met: Vec<bool> = relation_flags.iter().map(|f| f.iter().all(|&x| x)).collect();
     // Goal loss of the snapped candidates, for ranking.
-    let goal_loss = snapped_goal_loss(&loss, &full, &prepared, &device)?;
+    let goal_loss = snapped_goal_loss(&loss, &full, prepared, device)?;
 
     let mut order: Vec<usize> = (0..b).collect();
     let key = |i: usize| {
@@ -273,7 +336,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let chosen = order[0];
     timing.insert("rank".to_string(), lap(&mut t));
 
-    let settle_report = if config.settle { Some(settle(&scene_model, &reports[chosen].transforms)?) } else { None };
+    let settle_report = if config.settle { Some(settle(scene_model, &reports[chosen].transforms)?) } else { None };
     let settle_ok = settle_report.as_ref().is_none_or(|s| s.passed);
     timing.insert("settle".to_string(), lap(&mut t));
 
@@ -290,7 +353,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     }
     counts.failed_settle = (!settle_ok) as usize;
     let describe = |ts: &[Matrix4<f32>]| -> Vec<ObjectOutcome> {
-        objects.iter().zip(&moved).zip(ts).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect()
+        objects.iter().zip(moved).zip(ts).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect()
     };
     let relations_out = goal
         .relations
@@ -322,7 +385,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         timing_ms: timing,
     };
-    Ok(Plan { output, goal, trace: out.trace, candidates: full, reports, goal_met, chosen })
+    Ok(Plan { output, goal, trace, candidates: full, reports, goal_met, chosen })
 }
 
 /// The relation's arguments as printed: object labels, plus the level for `on_shelf`.

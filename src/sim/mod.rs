@@ -115,11 +115,29 @@ pub fn generate_scene_with(seed: u64, n_objects: usize, cfg: &CameraConfig) -> R
     }
     let mut rng = rng_for(seed);
     let objects = choose_objects(&mut rng, n_objects);
+    observe_objects(seed, rng, &objects, cfg)
+}
+
+/// A scene holding exactly the named catalog objects (e.g. for example scenes). Deterministic by seed.
+pub fn generate_scene_of(seed: u64, names: &[String], cfg: &CameraConfig) -> Result<(Scene, Truth), SimError> {
+    if names.is_empty() || names.len() > MAX_SCENE_OBJECTS {
+        return Err(SimError::ObjectCount { requested: names.len(), max: MAX_SCENE_OBJECTS });
+    }
+    let objects = names
+        .iter()
+        .map(|n| catalog::index_of(n).ok_or_else(|| SimError::UnknownObject(n.clone())))
+        .collect::<Result<Vec<usize>, SimError>>()?;
+    observe_objects(seed, rng_for(seed), &objects, cfg)
+}
+
+/// Tries fresh shelves until `objects` can be placed and all seen.
+fn observe_objects(seed: u64, mut rng: ChaCha8Rng, objects: &[usize], cfg: &CameraConfig) -> Result<(Scene, Truth), SimError> {
+    let n_objects = objects.len();
     // A fresh shelf per attempt: a small shelf may not hold many large objects.
     let mut last = None;
     for _ in 0..SCENE_ATTEMPTS {
         let shelf = Shelf::random(&mut rng);
-        match observe_arrangement(&mut rng, &shelf, &objects, cfg, seed) {
+        match observe_arrangement(&mut rng, &shelf, objects, cfg, seed) {
             Ok(obs) => return Ok(scene_and_truth(seed, &obs)),
             Err(e) => last = Some(e),
         }

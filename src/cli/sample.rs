@@ -1,0 +1,59 @@
+//! `rearrange sample --scene S --samples 32 --out FILE.json`: unguided samples of the prior.
+
+use super::CliError;
+use crate::plan::{sample_prior, PlanConfig, DEFAULT_MODEL};
+use crate::scene::{read_ply, write_atomically};
+use std::path::PathBuf;
+
+/// Flags of `rearrange sample`.
+#[derive(clap::Args, Debug)]
+pub struct SampleArgs {
+    /// Scene PLY.
+    #[arg(long)]
+    pub scene: PathBuf,
+    /// Number of samples.
+    #[arg(long, default_value_t = 32)]
+    pub samples: usize,
+    /// Sampler steps (DDIM / flow); DDPM's full-T sampler with --sampler ddpm.
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Sampler.
+    #[arg(long, value_enum)]
+    pub sampler: Option<super::plan::SamplerArg>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Model weights.
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    pub model: PathBuf,
+    /// Output JSON (`{"samples": [{"objects": [...]}]}`); stdout when absent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Writes the samples.
+pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
+    let plan_args = super::plan::PlanArgs {
+        samples: args.samples,
+        steps: args.steps,
+        sampler: args.sampler,
+        seed: args.seed,
+        model: args.model.clone(),
+        ..Default::default()
+    };
+    let config: PlanConfig = plan_args.config()?;
+    let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
+    let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
+    let doc = serde_json::json!({
+        "version": 1,
+        "scene": args.scene.display().to_string(),
+        "samples": samples.iter().map(|objects| serde_json::json!({ "objects": objects })).collect::<Vec<_>>(),
+        "config": config,
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(CliError::input)? + "\n";
+    match &args.out {
+        Some(out) => write_atomically(out, text.as_bytes()).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?,
+        None => print!("{text}"),
+    }
+    Ok(0)
+}
