@@ -11,15 +11,15 @@
 //! 2. **Support.** After the snap, `|gap| ≤ `[`SUPPORT_TOL_M`].
 //! 3. **Stability.** The contact polygon is the xy hull of the hull vertices within
 //!    [`SUPPORT_BAND_M`] of the lowest one, clipped by the support's region (the board rectangle
-//!    or the support object's top polygon). Stable when the resting face (the proxy's stable
-//!    face best aligned with −z) is within [`RESTING_FACE_DEG`] of −z and the centre of mass
+//!    or the support object's top polygon). Stable when the resting face (a hull face touching
+//!    the lowest band) is within [`RESTING_FACE_DEG`] of −z and the centre of mass
 //!    projects at least [`STABLE_MARGIN_M`] inside the contact polygon (signed distance to its
 //!    boundary). Tilted objects touch along an edge: their contact polygon is a sliver and
 //!    fails the margin.
 //! 4. **Interpenetration.** parry contact queries (GJK/EPA on convex hulls) of each moved
 //!    object against the other moved objects, the fixed objects and the shelf colliders, after
 //!    an AABB prefilter; the depth is `max(0, −signed distance)` and must not exceed
-//!    [`PENETRATION_TOL_M`].
+//!    [`PROXY_PENETRATION_TOL_M`].
 //! 5. **Bounds.** All hull vertices lie over the rectangle of the board the object (or the
 //!    stack it is on) rests on, within [`BOUNDS_TOL_M`], and below that board's clearance.
 //!
@@ -30,7 +30,7 @@ use super::convert::{to_glam, to_pose};
 use super::env::{ColliderKind, EnvModel};
 use super::error::PhysicsError;
 use super::polygon::{self, P2};
-use super::proxy::{ObjectProxy, STABLE_MARGIN_M, SUPPORT_BAND_M};
+use super::proxy::{ObjectProxy, MAX_BOTTOM_EXTENSION_M, STABLE_MARGIN_M, SUPPORT_BAND_M};
 use crate::geometry::pose::iso_from_matrix;
 use crate::geometry::{Aabb, Iso, Point};
 use crate::scene::Scene;
@@ -38,8 +38,11 @@ use nalgebra::{Matrix3, Matrix4, Translation3};
 use rayon::prelude::*;
 use serde::Serialize;
 
-/// Interpenetration deeper than this (m) fails a candidate.
+/// Interpenetration deeper than this (m) is invalid (the truth judge's tolerance).
 pub const PENETRATION_TOL_M: f32 = 0.005;
+/// Proxy interpenetration deeper than this (m) fails a candidate: tighter than
+/// [`PENETRATION_TOL_M`] because proxies can be a few mm smaller than the true object.
+pub const PROXY_PENETRATION_TOL_M: f32 = 0.003;
 /// After the snap, an object must be within this (m) of its support.
 pub const SUPPORT_TOL_M: f32 = 0.01;
 /// Objects floating or sunk by less than this (m) are snapped onto their support.
@@ -52,8 +55,9 @@ pub const TOP_BAND_M: f32 = SUPPORT_BAND_M;
 pub const BOUNDS_TOL_M: f32 = 0.01;
 /// Distances beyond this (m) are not measured (contact prediction); caps the margin.
 pub const MARGIN_CAP_M: f32 = 0.05;
-/// The resting face's normal must be within this angle (deg) of −z.
-pub const RESTING_FACE_DEG: f32 = 10.0;
+/// The resting face's normal must be within this angle (deg) of −z (an object resting
+/// tilted by more would rotate down by more than the settle test's 5°).
+pub const RESTING_FACE_DEG: f32 = 4.0;
 /// Tolerance on `RᵀR = I`, `det R = 1` and the bottom row of a transform.
 pub const RIGID_TOL: f32 = 1e-3;
 /// Lateral slack (m) when deciding whether an observed object already stands on a seen board
@@ -169,7 +173,7 @@ pub struct CheckReport {
     pub stable: bool,
     /// Every moved object is within the shelf's bounds.
     pub in_bounds: bool,
-    /// No interpenetration beyond [`PENETRATION_TOL_M`].
+    /// No interpenetration beyond [`PROXY_PENETRATION_TOL_M`].
     pub collision_free: bool,
     /// All checks pass.
     pub passed: bool,
@@ -297,14 +301,18 @@ impl SceneModel {
             .objects()
             .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
             .collect();
+        // An observed object stands on the highest seen board below its lowest seen point
+        // within MAX_BOTTOM_EXTENSION_M (its bottom may be hidden by the board's front edge or
+        // by objects in front); otherwise on an unseen board at its lowest point.
+        let support_of = |env: &EnvModel, c: &Point, z_min: f32| {
+            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M).filter(|&b| z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
+        };
         let mut hidden: Vec<f32> = Vec::new();
         for (k, (c, z_min)) in lows.iter().enumerate() {
             if !z_min.is_finite() {
                 continue;
             }
-            let on_board = env
-                .board_under(c.x, c.y, *z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
-                .is_some_and(|b| z_min - env.boards[b].top_z <= SNAP_RANGE_M);
+            let on_board = support_of(&env, c, *z_min).is_some();
             let on_object = scene.objects().enumerate().any(|(j, o)| {
                 j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
             });
@@ -319,7 +327,7 @@ impl SceneModel {
         for seg in scene.objects() {
             let c = seg.centroid();
             let z_min = seg.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min);
-            let support_z = env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, 0.0).map(|i| env.boards[i].top_z);
+            let support_z = support_of(&env, &c, z_min).map(|i| env.boards[i].top_z);
             objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z)?);
         }
         SceneModel::from_parts(env, objects, moved_ids)
@@ -448,7 +456,7 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
             failures.push(Failure::Unsupported { gap_m: gap.or(below[i]) });
         }
         // Stability.
-        let resting_face_ok = proxy.resting_face(&p.iso.rotation.to_rotation_matrix()).is_some_and(|(_, c)| c >= cos_face);
+        let resting_face_ok = resting_face_flat(proxy, p, cos_face);
         let contact = p.band_polygon(false, SUPPORT_BAND_M);
         let region: Vec<P2> = match support[i] {
             Some((Support::Board(b), _)) => {
@@ -502,7 +510,7 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
                 consider(Partner::Shelf(col.kind), c.dist);
             }
         }
-        if max_pen > PENETRATION_TOL_M {
+        if max_pen > PROXY_PENETRATION_TOL_M {
             if let Some(w) = worst {
                 failures.push(Failure::Penetration { with: w, depth_m: max_pen });
             }
@@ -536,10 +544,10 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
     let supported = objects.iter().all(|o| o.supported);
     let stable = objects.iter().all(|o| o.stable);
     let in_bounds = objects.iter().all(|o| o.in_bounds);
-    let collision_free = max_penetration_m <= PENETRATION_TOL_M;
+    let collision_free = max_penetration_m <= PROXY_PENETRATION_TOL_M;
     let margin_m = objects
         .iter()
-        .map(|o| if o.max_penetration_m > PENETRATION_TOL_M { -o.max_penetration_m } else { o.stability_margin_m.min(o.clearance_m) })
+        .map(|o| if o.max_penetration_m > PROXY_PENETRATION_TOL_M { -o.max_penetration_m } else { o.stability_margin_m.min(o.clearance_m) })
         .fold(MARGIN_CAP_M, f32::min)
         .max(MARGIN_FLOOR_M);
     let snap_count = model.moved.iter().filter(|&&i| snap_dz[i] != 0.0).count();
@@ -557,6 +565,25 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
         objects,
         malformed: None,
     }
+}
+
+/// Whether the placed hull rests on a face: some hull face touching the lowest band has its
+/// world normal within [`RESTING_FACE_DEG`] of −z (otherwise it stands on an edge or a
+/// vertex and would rotate down onto a face).
+fn resting_face_flat(proxy: &ObjectProxy, p: &Placed, cos_face: f32) -> bool {
+    let hull = &proxy.hull;
+    let pts = hull.points();
+    let adj = hull.vertices_adj_to_face();
+    hull.faces().iter().any(|f| {
+        let n = p.iso.rotation * crate::geometry::Vec3::new(f.normal.x, f.normal.y, f.normal.z);
+        if -n.z < cos_face {
+            return false;
+        }
+        let (a, k) = (f.first_vertex_or_edge as usize, f.num_vertices_or_edges as usize);
+        adj.get(a..a + k).is_some_and(|ids| {
+            ids.iter().filter_map(|&i| pts.get(i as usize)).any(|v| p.iso.transform_point(&Point::new(v.x, v.y, v.z)).z <= p.aabb.min.z + SUPPORT_BAND_M)
+        })
+    })
 }
 
 /// Whether two boxes are within `d` of each other.

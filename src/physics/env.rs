@@ -12,6 +12,10 @@
 //! a vertical strip at the board's front x — spans the thickness, and a board whose edge is
 //! not seen gets [`DEFAULT_BOARD_THICKNESS_M`].
 //!
+//! Boards seen edge-on (the camera level with them) show only their front edge: a horizontal
+//! strip of points at the boards' front x across the width, added as a board when no known
+//! board explains it. Board rectangles are extended to the walls they nearly reach.
+//!
 //! **Walls.** Near each extreme of the env bounds (back: max x; left: max y; right: min y) the
 //! points are binned along the wall's normal; a wall is a bin whose coverage in the other two
 //! coordinates is large ([`WALL_MIN_CELLS`]) and which spans most of the shelf's height.
@@ -24,12 +28,14 @@ use crate::geometry::{Aabb, Board, Point, Vec3};
 use parry3d::shape::Cuboid;
 use std::collections::{BTreeMap, HashSet};
 
-/// Height bin (m) of the horizontal-layer histogram.
-pub const LAYER_BIN_M: f32 = 0.005;
-/// xy cell (m) for area coverage (and wall coverage in their plane). Coarse enough that a
-/// board seen at a grazing angle (pixel rows a few cm apart) still fills its cells.
+/// Height bin (m) of the horizontal-layer histogram (2 mm depth noise keeps a face in 1-2 bins).
+pub const LAYER_BIN_M: f32 = 0.01;
+/// Cell (m) for area coverage (y for layers, both in-plane axes for walls).
 pub const COVER_CELL_M: f32 = 0.04;
-/// Fewest interior cells for a horizontal layer (10 cells = 160 cm²).
+/// Cell depth (m) along x for layer coverage: the camera looks along x, so a board seen at a
+/// grazing angle has pixel rows several cm apart in x but dense points along y.
+pub const COVER_CELL_X_M: f32 = 0.1;
+/// Fewest interior cells for a horizontal layer (10 cells = 400 cm²).
 pub const MIN_LAYER_CELLS: usize = 10;
 /// A layer bin needs this fraction of the best bin's coverage (walls have none, so this only
 /// guards against stray points).
@@ -63,6 +69,16 @@ pub const WALL_BIN_M: f32 = 0.01;
 pub const WALL_MIN_CELLS: usize = 15;
 /// A wall spans at least this fraction of the env's height.
 pub const WALL_MIN_HEIGHT_FRACTION: f32 = 0.5;
+/// A board's far edge or side is moved onto a wall within this distance (m).
+pub const WALL_REACH_M: f32 = 0.08;
+/// A front-edge strip must cover this fraction of the boards' width.
+pub const EDGE_STRIP_COVERAGE: f32 = 0.6;
+/// Points of a front-edge strip closer than this (m) in height belong to one pixel row.
+pub const EDGE_ROW_GAP_M: f32 = 0.002;
+/// Added (m) to the top of a board seen only as one row of its front edge.
+pub const EDGE_ONLY_TOP_MARGIN_M: f32 = 0.005;
+/// Height bin (m) of the front-edge strip search.
+pub const EDGE_STRIP_BIN_M: f32 = 0.005;
 /// Outward depth (m) of wall and floor colliders.
 pub const COLLIDER_PAD_M: f32 = 0.1;
 
@@ -228,7 +244,29 @@ impl EnvModel {
             };
             slabs.push((Board { top_z: top, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
         }
+        // The boards of one shelf share their front and back edges: the far part of a board
+        // is often hidden (behind objects, or beyond a grazing view), so each board gets the
+        // median front and the deepest back seen on any board.
+        let mut x0s: Vec<f32> = slabs.iter().map(|(b, _)| b.min_xy[0]).collect();
+        let front = percentile(&mut x0s, 0.5);
+        let back = slabs.iter().map(|(b, _)| b.max_xy[0]).fold(f32::NEG_INFINITY, f32::max);
+        for (b, _) in &mut slabs {
+            b.min_xy[0] = front;
+            b.max_xy[0] = back;
+        }
+        edge_only_boards(&pts, &mut slabs);
         let walls: Vec<Wall> = [WallSide::Back, WallSide::Left, WallSide::Right].into_iter().filter_map(|s| find_wall(&pts, &bounds, s)).collect();
+        // Boards reach the walls (their far part is often hidden behind objects).
+        for (b, _) in &mut slabs {
+            for w in &walls {
+                match w.side {
+                    WallSide::Back if w.inner > b.max_xy[0] && w.inner - b.max_xy[0] <= WALL_REACH_M => b.max_xy[0] = w.inner,
+                    WallSide::Left if w.inner > b.max_xy[1] && w.inner - b.max_xy[1] <= WALL_REACH_M => b.max_xy[1] = w.inner,
+                    WallSide::Right if w.inner < b.min_xy[1] && b.min_xy[1] - w.inner <= WALL_REACH_M => b.min_xy[1] = w.inner,
+                    _ => {}
+                }
+            }
+        }
         let inferred = vec![false; slabs.len()];
         Ok(EnvModel::assemble(slabs, inferred, walls, bounds))
     }
@@ -314,6 +352,67 @@ impl EnvModel {
     }
 }
 
+/// Boards seen edge-on (the camera level with them) leave no horizontal layer, but their front
+/// edge is a horizontal strip of points at the boards' front x spanning the shelf's width.
+/// Strips not explained by a known board are added as boards (top = the strip's top; the
+/// thickness of the strip, or [`DEFAULT_BOARD_THICKNESS_M`] when only one row was seen).
+fn edge_only_boards(pts: &[Point], slabs: &mut Vec<(Board, f32)>) {
+    let Some((like, _)) = slabs.first().copied() else { return };
+    let mut x0s: Vec<f32> = slabs.iter().map(|(b, _)| b.min_xy[0]).collect();
+    let x_front = percentile(&mut x0s, 0.5);
+    let (y0, y1) = slabs.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, (b, _)| (a.0.min(b.min_xy[1]), a.1.max(b.max_xy[1])));
+    let inset = FRONT_EDGE_INSET_M.min(0.25 * (y1 - y0));
+    let (ya, yb) = (y0 + inset, y1 - inset);
+    let strip: Vec<&Point> = pts.iter().filter(|p| p.x >= x_front - 2.0 * LAYER_BIN_M && p.x <= x_front + FRONT_EDGE_DEPTH_M && p.y >= ya && p.y <= yb).collect();
+    let mut keys: Vec<(i64, i64)> = strip.iter().map(|p| (cell(p.z, EDGE_STRIP_BIN_M), cell(p.y, COVER_CELL_M / 2.0))).collect();
+    keys.sort_unstable();
+    keys.dedup();
+    let mut cov: BTreeMap<i64, usize> = BTreeMap::new();
+    for k in &keys {
+        *cov.entry(k.0).or_default() += 1;
+    }
+    let need = (EDGE_STRIP_COVERAGE * (yb - ya) / (COVER_CELL_M / 2.0)).ceil() as usize;
+    let mut runs: Vec<(i64, i64)> = Vec::new();
+    for (&b, &c) in &cov {
+        if c < need.max(1) {
+            continue;
+        }
+        match runs.last_mut() {
+            Some(r) if b - r.1 <= 2 => r.1 = b,
+            _ => runs.push((b, b)),
+        }
+    }
+    for (lo_bin, hi_bin) in runs {
+        let mut zs: Vec<f32> = strip.iter().map(|p| p.z).filter(|z| cell(*z, EDGE_STRIP_BIN_M) >= lo_bin && cell(*z, EDGE_STRIP_BIN_M) <= hi_bin).collect();
+        if zs.is_empty() {
+            continue;
+        }
+        let (lo, hi) = (percentile(&mut zs, 0.02), percentile(&mut zs, 0.98));
+        if hi - lo > MAX_BOARD_THICKNESS_M {
+            continue;
+        }
+        // The camera's pixel rows cross the edge at discrete heights (depth noise moves points
+        // mostly along x here): the true top lies between the highest row and the next one,
+        // so half a row spacing is added (or EDGE_ONLY_TOP_MARGIN_M when one row was seen).
+        let mut rows: Vec<f32> = Vec::new();
+        for &z in zs.iter() {
+            match rows.last() {
+                Some(&r) if z - r <= EDGE_ROW_GAP_M => {}
+                _ => rows.push(z),
+            }
+        }
+        let gaps: Vec<f32> = rows.windows(2).map(|w| w[1] - w[0]).collect();
+        let half_row = if gaps.is_empty() { EDGE_ONLY_TOP_MARGIN_M } else { 0.5 * percentile(&mut gaps.clone(), 0.5) };
+        let hi = hi + half_row.min(EDGE_ONLY_TOP_MARGIN_M * 2.0);
+        let known = slabs.iter().any(|(b, bottom)| lo <= b.top_z + MAX_BOARD_THICKNESS_M && hi >= bottom - MAX_BOARD_THICKNESS_M);
+        if known {
+            continue;
+        }
+        let bottom = if hi - lo >= MIN_BOARD_THICKNESS_M { lo } else { hi - DEFAULT_BOARD_THICKNESS_M };
+        slabs.push((Board { top_z: hi, clearance: OPEN_TOP_CLEARANCE_M, ..like }, bottom));
+    }
+}
+
 /// A horizontal layer (or a board's merged layers).
 struct Layer {
     /// Lowest height of an interior-cell point.
@@ -330,7 +429,7 @@ struct Layer {
 /// wall cut by the bin above a board's top would otherwise raise it); the member list holds
 /// every point of the layer's bins.
 fn horizontal_layers(pts: &[Point]) -> Vec<Layer> {
-    let key = |p: &Point| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_M), cell(p.y, COVER_CELL_M));
+    let key = |p: &Point| (cell(p.z, LAYER_BIN_M), cell(p.x, COVER_CELL_X_M), cell(p.y, COVER_CELL_M));
     let interior = interior_coverage(pts.iter().map(key).collect());
     let best = interior.values().map(|c| c.len()).max().unwrap_or(0);
     let thr = MIN_LAYER_CELLS.max((LAYER_PEAK_FRACTION * best as f32).ceil() as usize);

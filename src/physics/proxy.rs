@@ -22,6 +22,7 @@
 //!   "collides", never towards "valid").
 //! * Mirror every point: `(s, t, z) -> (2 s_c - s, 2 t_c - t, z)`.
 //!
+//! Depth noise is removed first ([`denoise`]: projection onto local least-squares planes).
 //! The proxy is the convex hull of observed ∪ mirrored points (extended down to the board
 //! the object stands on when its lowest points were hidden), in the *centred frame* (world
 //! axes, origin at the observed centroid).
@@ -50,6 +51,17 @@ pub const FACE_ON_EPS_M: f32 = 0.01;
 pub const TOP_VIEW_MARGIN_M: f32 = 0.02;
 /// Smallest depth (m) a completed proxy is given.
 pub const MIN_DEPTH_M: f32 = 0.01;
+/// Radius (m) of the local plane fit that removes depth noise before completion.
+pub const DENOISE_RADIUS_M: f32 = 0.015;
+/// Fewest neighbours for a local plane fit.
+pub const DENOISE_MIN_NEIGHBOURS: usize = 8;
+/// A neighbourhood is planar when its smallest covariance eigenvalue is below this fraction
+/// of the middle one (edges and corners are left as they are).
+pub const DENOISE_PLANARITY: f32 = 0.15;
+/// Seen points at most this far (m) below the supporting board's top are lifted onto it.
+pub const MAX_SUNK_M: f32 = 0.03;
+/// The footprint laid on the board is that of the points within this (m) of the lowest.
+pub const BOTTOM_BAND_M: f32 = 0.01;
 /// Voxel edge (m) for thinning the completed cloud before the hull (bounds hull size).
 pub const HULL_VOXEL_M: f32 = 0.005;
 /// Most points [`ObjectProxy::proxy_points`] returns.
@@ -64,8 +76,8 @@ pub const FACE_CLUSTER_DEG: f32 = 10.0;
 /// Candidate faces smaller than this fraction of the hull's area are ignored.
 pub const MIN_FACE_AREA_FRACTION: f32 = 0.005;
 /// Largest hidden gap (m) between an object's lowest seen point and its board that the
-/// proxy is extended over (the same range as the checks' snap).
-pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.03;
+/// proxy is extended over (a board's front edge or an object in front can hide that much).
+pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
 
 /// The completed cloud and the symmetry estimate behind it.
 #[derive(Clone, Debug, PartialEq)]
@@ -213,8 +225,11 @@ pub struct ObjectProxy {
 
 impl ObjectProxy {
     /// Builds the proxy of an observed cloud. `camera` is the viewpoint (None: view along +x);
-    /// `support_z` is the top of the board under the object, if known: when the lowest seen
-    /// point is less than [`MAX_BOTTOM_EXTENSION_M`] above it, the hull is extended down to it.
+    /// `support_z` is the top of the board the object stands on, if known: the bottom is laid
+    /// flat on it — points below it (by at most [`MAX_SUNK_M`], depth noise) are lifted onto it,
+    /// and the footprint of the lowest [`BOTTOM_BAND_M`] of points is added at its height, which
+    /// also extends a hidden bottom (up to [`MAX_BOTTOM_EXTENSION_M`]: hidden by the board's
+    /// front edge or by an object in front) down to it.
     pub fn from_cloud(
         segment: u32,
         label: &str,
@@ -228,14 +243,21 @@ impl ObjectProxy {
         }
         let n = finite.len() as f32;
         let centroid = Point::from(finite.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
-        let completion = complete_by_symmetry(&finite, camera);
+        let denoised = denoise(&finite);
+        let completion = complete_by_symmetry(&denoised, camera);
         let mut cloud = completion.points;
-        // Hidden bottom: extend the footprint down to the board.
+        // Rest the bottom on the board: points sunk into it (depth noise) are lifted onto its
+        // top, and the footprint of the lowest seen band is laid on it (a hidden bottom is
+        // extruded down; a seen one becomes exactly flat).
         let z_min = cloud.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
         if let Some(top) = support_z.filter(|t| t.is_finite()) {
             let gap = z_min - top;
-            if gap > 0.0 && gap <= MAX_BOTTOM_EXTENSION_M {
-                let foot: Vec<[f32; 2]> = cloud.iter().map(|p| [p.x, p.y]).collect();
+            if gap >= -MAX_SUNK_M && gap <= MAX_BOTTOM_EXTENSION_M {
+                for p in &mut cloud {
+                    p.z = p.z.max(top);
+                }
+                let low = z_min.max(top) + BOTTOM_BAND_M;
+                let foot: Vec<[f32; 2]> = cloud.iter().filter(|p| p.z <= low).map(|p| [p.x, p.y]).collect();
                 for q in polygon::convex_hull(&foot) {
                     cloud.push(Point::new(q[0], q[1], top));
                 }
@@ -296,6 +318,54 @@ impl ObjectProxy {
             .map(|(i, f)| (i, f.normal.dot(&down_local)))
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
+}
+
+/// Removes depth noise: each point with a planar neighbourhood (within [`DENOISE_RADIUS_M`])
+/// is projected onto the neighbourhood's least-squares plane (through the neighbours' mean,
+/// normal = covariance eigenvector of the smallest eigenvalue). Without this, the hull of a
+/// noisy cloud bulges out by about three noise deviations on every side.
+pub fn denoise(points: &[Point]) -> Vec<Point> {
+    let r = DENOISE_RADIUS_M;
+    let key = |p: &Point| ((p.x / r).floor() as i64, (p.y / r).floor() as i64, (p.z / r).floor() as i64);
+    let mut grid: std::collections::HashMap<(i64, i64, i64), Vec<usize>> = std::collections::HashMap::new();
+    for (i, p) in points.iter().enumerate() {
+        grid.entry(key(p)).or_default().push(i);
+    }
+    let mut nbrs: Vec<usize> = Vec::new();
+    points
+        .iter()
+        .map(|p| {
+            let (kx, ky, kz) = key(p);
+            nbrs.clear();
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some(v) = grid.get(&(kx + dx, ky + dy, kz + dz)) {
+                            nbrs.extend(v.iter().copied().filter(|&j| (points[j] - p).norm_squared() <= r * r));
+                        }
+                    }
+                }
+            }
+            if nbrs.len() < DENOISE_MIN_NEIGHBOURS {
+                return *p;
+            }
+            let m = nbrs.iter().fold(Vec3::zeros(), |a, &j| a + points[j].coords) / nbrs.len() as f32;
+            let cov = nbrs.iter().fold(nalgebra::Matrix3::zeros(), |a, &j| {
+                let d = points[j].coords - m;
+                a + d * d.transpose()
+            }) / nbrs.len() as f32;
+            let eig = cov.symmetric_eigen();
+            let mut idx = [0usize, 1, 2];
+            idx.sort_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]));
+            let (l0, l1) = (eig.eigenvalues[idx[0]], eig.eigenvalues[idx[1]]);
+            if !(l0.is_finite() && l1.is_finite()) || l0 > DENOISE_PLANARITY * l1 {
+                return *p;
+            }
+            let n: Vec3 = eig.eigenvectors.column(idx[0]).into_owned();
+            let q = p - n * (p.coords - m).dot(&n);
+            if q.coords.iter().all(|v| v.is_finite()) { q } else { *p }
+        })
+        .collect()
 }
 
 /// Keeps the first point of every occupied voxel of edge `voxel` (input order preserved).

@@ -243,7 +243,7 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
             .collect(),
     };
     // Internal invariant: the standard deviation is a finite non-negative constant.
-    let noise = Normal::new(0.0f32, cfg.noise_sigma.max(0.0)).expect("valid noise sigma");
+    let noise = Normal::new(0.0f32, cfg.noise_sigma.max(0.0)).expect("valid noise sigma"); // invariant: sigma clamped to >= 0
     let origin = to_glam(&camera.origin());
     let rot = camera.rotation();
     // The environment grid may differ from the camera's nominal size: scale the intrinsics.

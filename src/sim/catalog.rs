@@ -149,7 +149,7 @@ fn build_object(spec: &Spec) -> CatalogObject {
     let convex = pieces.is_none();
     let collider = match &pieces {
         // Internal invariant: every catalog mesh is a non-degenerate solid, so its hull exists.
-        None => convex_collider(&verts).expect("catalog mesh has a convex hull"),
+        None => convex_collider(&verts).expect("catalog mesh has a convex hull"), // invariant: catalog meshes are built in code with volume
         Some(ps) => compound_of(ps),
     };
     let physics_collider = match &physics {
@@ -163,7 +163,7 @@ fn build_object(spec: &Spec) -> CatalogObject {
     let mass_properties =
         MassProperties::new(Vector::ZERO, mass, Vector::new(inertia[(0, 0)], inertia[(1, 1)], inertia[(2, 2)]));
     // Internal invariant: builders produce non-empty, index-valid meshes.
-    let trimesh = SharedShape::new(TriMesh::new(verts.clone(), mesh.triangles.clone()).expect("catalog mesh is a valid trimesh"));
+    let trimesh = SharedShape::new(TriMesh::new(verts.clone(), mesh.triangles.clone()).expect("catalog mesh is a valid trimesh")); // invariant: closed meshes built in code
     let stable = stable_poses(&mesh, &Point::origin());
     let bounding_radius = mesh.vertices.iter().map(|v| v.coords.norm()).fold(0.0, f32::max);
     CatalogObject {

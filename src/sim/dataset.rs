@@ -170,7 +170,7 @@ fn target_arrangement<R: Rng + ?Sized>(rng: &mut R, shelf: &Shelf, initial: &[Pl
             out.push(p.clone());
         } else {
             // Internal invariant: `arrange` returns one placement per moving object.
-            out.push(new.next().expect("one placement per moving object"));
+            out.push(new.next().expect("one placement per moving object")); // invariant: placement returns one pose per moving object
         }
     }
     Ok(out)

@@ -1,0 +1,257 @@
+//! Random, satisfiable goals for held-out scenes, phrased in English.
+//!
+//! A goal is drawn from a *witness*: one to three objects of the scene are re-placed by the
+//! simulator (random stable poses, collision-free, settled) with the others kept where they
+//! are, and the goal's relations are read off that witness arrangement on the true meshes.
+//! Every goal therefore has at least one physically valid solution. Relations false in the
+//! current arrangement are preferred, so that the planner has to move something. Every
+//! relation involves at least one re-placed object.
+
+use super::judge::{judge_relations, TruthScene};
+use super::EvalError;
+use crate::language::{self, Relation, RelationKind, ShelfLevel};
+use crate::sim::place::arrange;
+use rand::seq::SliceRandom;
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Most relations in a generated goal.
+pub const MAX_GOAL_RELATIONS: usize = 3;
+/// Most objects re-placed for a witness.
+pub const MAX_WITNESS_OBJECTS: usize = 3;
+/// Witness attempts before a scene's goal is given up.
+pub const WITNESS_ATTEMPTS: usize = 6;
+
+/// Relation kinds goals are drawn from (the ones a shelf arrangement produces on its own).
+pub const GOAL_KINDS: [RelationKind; 9] = [
+    RelationKind::LeftOf,
+    RelationKind::RightOf,
+    RelationKind::InFrontOf,
+    RelationKind::Behind,
+    RelationKind::NextTo,
+    RelationKind::FarFrom,
+    RelationKind::OnShelf,
+    RelationKind::LeftSide,
+    RelationKind::RightSide,
+];
+
+/// A generated goal: its English text, the intended relations and how it parses.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct GeneratedGoal {
+    /// The sentence given to the planner.
+    pub text: String,
+    /// The relations it is meant to express (what the judge evaluates).
+    pub relations: Vec<Relation>,
+    /// Whether `language::parse` returns exactly these relations (in any order).
+    pub parses_as_intended: bool,
+    /// Labels re-placed in the witness.
+    pub witness_moved: Vec<String>,
+}
+
+/// Human phrase for a label (`mustard_bottle` -> `the mustard bottle`).
+fn phrase(label: &str) -> String {
+    format!("the {}", label.replace('_', " "))
+}
+
+fn ordinal(n: u32) -> String {
+    match n {
+        1 => "first".into(),
+        2 => "second".into(),
+        3 => "third".into(),
+        4 => "fourth".into(),
+        5 => "fifth".into(),
+        k => format!("{k}th"),
+    }
+}
+
+/// One relation in English.
+pub fn phrase_relation(r: &Relation) -> String {
+    let a = r.args.first().map(|s| phrase(s)).unwrap_or_default();
+    let b = r.args.get(1).map(|s| phrase(s)).unwrap_or_default();
+    match r.relation {
+        RelationKind::LeftOf => format!("{a} left of {b}"),
+        RelationKind::RightOf => format!("{a} to the right of {b}"),
+        RelationKind::InFrontOf => format!("{a} in front of {b}"),
+        RelationKind::Behind => format!("{a} behind {b}"),
+        RelationKind::Above => format!("{a} above {b}"),
+        RelationKind::Below => format!("{a} below {b}"),
+        RelationKind::OnTopOf => format!("{a} on top of {b}"),
+        RelationKind::NextTo => format!("{a} next to {b}"),
+        RelationKind::NotNextTo => format!("{a} not next to {b}"),
+        RelationKind::FarFrom => format!("{a} far from {b}"),
+        RelationKind::Between => format!("{a} between {b} and {}", r.args.get(2).map(|s| phrase(s)).unwrap_or_default()),
+        RelationKind::OnShelf => match r.level {
+            Some(ShelfLevel::Number(n)) => format!("{a} on the {} shelf", ordinal(n)),
+            Some(ShelfLevel::Named(l)) => format!("{a} on the {} shelf", format!("{l:?}").to_lowercase()),
+            None => format!("{a} on the shelf"),
+        },
+        RelationKind::LeftSide => format!("{a} on the left side of the shelf"),
+        RelationKind::RightSide => format!("{a} on the right side of the shelf"),
+    }
+}
+
+/// A conjunction in English: "X", "X and Y", "X, Y and Z"; sometimes led by "put".
+pub fn phrase_goal(relations: &[Relation], put: bool) -> String {
+    let parts: Vec<String> = relations.iter().map(phrase_relation).collect();
+    let body = match parts.len() {
+        0 => String::new(),
+        1 => parts[0].clone(),
+        k => format!("{} and {}", parts[..k - 1].join(", "), parts[k - 1]),
+    };
+    if put {
+        format!("put {body}")
+    } else {
+        body
+    }
+}
+
+/// A canonical key so mirrored duplicates (`left_of(A,B)` / `right_of(B,A)`) count once.
+fn canonical(r: &Relation) -> (String, Vec<String>) {
+    let mut args = r.args.clone();
+    let kind = match r.relation {
+        RelationKind::RightOf => {
+            args.reverse();
+            RelationKind::LeftOf
+        }
+        RelationKind::Behind => {
+            args.reverse();
+            RelationKind::InFrontOf
+        }
+        RelationKind::NextTo | RelationKind::FarFrom => {
+            args.sort();
+            r.relation
+        }
+        k => k,
+    };
+    let level = match r.relation {
+        RelationKind::OnShelf | RelationKind::LeftSide | RelationKind::RightSide => "unary".to_string(),
+        _ => String::new(),
+    };
+    if !level.is_empty() {
+        // One board / side relation per object.
+        return (format!("place:{}", args[0]), args);
+    }
+    (kind.name().to_string(), args)
+}
+
+/// Candidate relations over the scene's labels, involving at least one of `moved`.
+fn candidates(scene: &TruthScene, moved: &[usize]) -> Vec<Relation> {
+    let n = scene.len();
+    let labels = &scene.labels;
+    let mut out = Vec::new();
+    for &i in moved {
+        for k in 0..scene.boards.len() {
+            let level = if k == 0 {
+                ShelfLevel::BOTTOM
+            } else if k + 1 == scene.boards.len() {
+                ShelfLevel::TOP
+            } else {
+                ShelfLevel::Number(k as u32 + 1)
+            };
+            out.push(Relation::on_shelf(&labels[i], level));
+        }
+        out.push(Relation::new(RelationKind::LeftSide, &[&labels[i]]));
+        out.push(Relation::new(RelationKind::RightSide, &[&labels[i]]));
+        for j in 0..n {
+            if j == i {
+                continue;
+            }
+            for kind in [RelationKind::LeftOf, RelationKind::RightOf, RelationKind::InFrontOf, RelationKind::Behind, RelationKind::NextTo, RelationKind::FarFrom] {
+                out.push(Relation::new(kind, &[&labels[i], &labels[j]]));
+            }
+        }
+    }
+    out
+}
+
+/// Draws a goal of `1..=MAX_GOAL_RELATIONS` relations for `scene` (see the module docs).
+pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64) -> Result<GeneratedGoal, EvalError> {
+    let n = scene.len();
+    if n < 2 {
+        return Err(EvalError::Goal(format!("scene {seed} has fewer than two objects")));
+    }
+    let want = rng.random_range(1..=MAX_GOAL_RELATIONS);
+    for _ in 0..WITNESS_ATTEMPTS {
+        let k = rng.random_range(1..=MAX_WITNESS_OBJECTS.min(n - 1));
+        let mut idx: Vec<usize> = (0..n).collect();
+        idx.shuffle(rng);
+        let mut moved: Vec<usize> = idx[..k].to_vec();
+        moved.sort();
+        let fixed: Vec<crate::sim::Placed> = (0..n).filter(|i| !moved.contains(i)).map(|i| scene.placed[i].clone()).collect();
+        let objects: Vec<usize> = moved.iter().map(|&i| scene.placed[i].object).collect();
+        let Ok(new) = arrange(rng, &scene.shelf, &objects, &fixed, seed) else { continue };
+        let mut witness = scene.placed.clone();
+        for (slot, p) in moved.iter().zip(new) {
+            witness[*slot] = p;
+        }
+        let wgeom = TruthScene::geometry(&witness);
+        let cgeom = TruthScene::geometry(&scene.placed);
+        let cands = candidates(scene, &moved);
+        let in_witness = judge_relations(scene, &wgeom, &cands);
+        let now = judge_relations(scene, &cgeom, &cands);
+        let mut fresh: Vec<Relation> = Vec::new();
+        let mut stale: Vec<Relation> = Vec::new();
+        for ((r, w), c) in cands.iter().zip(&in_witness).zip(&now) {
+            if w.holds {
+                if c.holds {
+                    stale.push(r.clone());
+                } else {
+                    fresh.push(r.clone());
+                }
+            }
+        }
+        fresh.shuffle(rng);
+        stale.shuffle(rng);
+        let mut chosen: Vec<Relation> = Vec::new();
+        let mut keys = Vec::new();
+        for r in fresh.into_iter().chain(stale) {
+            if chosen.len() == want {
+                break;
+            }
+            let key = canonical(&r);
+            if keys.contains(&key) {
+                continue;
+            }
+            keys.push(key);
+            chosen.push(r);
+        }
+        if chosen.is_empty() {
+            continue;
+        }
+        let put = rng.random_bool(0.5);
+        let text = phrase_goal(&chosen, put);
+        let objects = language::objects_from_labels(&scene.labels);
+        let parses_as_intended = match language::parse(&text, &objects) {
+            Ok(g) => g.relations.len() == chosen.len() && chosen.iter().all(|r| g.relations.contains(r)),
+            Err(_) => false,
+        };
+        return Ok(GeneratedGoal {
+            text,
+            relations: chosen,
+            parses_as_intended,
+            witness_moved: moved.iter().map(|&i| scene.labels[i].clone()).collect(),
+        });
+    }
+    Err(EvalError::Goal(format!("no witness arrangement found for scene {seed}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::judge::{judge, GeneratedScene};
+
+    #[test]
+    fn goals_parse_and_hold_in_their_witness_not_necessarily_now() {
+        let mut parsed = 0;
+        for s in 0..4u64 {
+            let g = GeneratedScene::generate(7_100_000 + s, 4).unwrap();
+            let mut rng = crate::sim::rng_for(s);
+            let goal = generate_goal(&mut rng, &g.judge, s).unwrap();
+            assert!((1..=MAX_GOAL_RELATIONS).contains(&goal.relations.len()));
+            parsed += goal.parses_as_intended as usize;
+            let v = judge(&g.judge, &g.judge.identity(), &goal.relations);
+            assert_eq!(v.relations.len(), goal.relations.len());
+        }
+        assert!(parsed >= 3, "only {parsed}/4 goals parse as intended");
+    }
+}

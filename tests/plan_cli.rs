@@ -1,0 +1,117 @@
+//! End-to-end tests of the planning command on the shipped model and example scene.
+
+use rearrange::geometry::pose::matrix_from_rows;
+use rearrange::plan::PlanOutput;
+use rearrange::sim::truth::Truth;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn rearrange(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rearrange")).current_dir(root()).args(args).output().unwrap()
+}
+
+fn plan_json(args: &[&str]) -> (i32, PlanOutput) {
+    let out = rearrange(args);
+    let code = out.status.code().unwrap_or(-1);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let plan: PlanOutput = serde_json::from_str(&text).unwrap_or_else(|e| panic!("bad JSON ({e}): {text}\nstderr: {}", String::from_utf8_lossy(&out.stderr)));
+    (code, plan)
+}
+
+/// World-frame y-interval of a true mesh after the plan's transform.
+fn true_y_interval(truth: &Truth, label: &str, plan: &PlanOutput) -> (f32, f32) {
+    let obj = truth.object(label).unwrap();
+    let pose = matrix_from_rows(&obj.pose);
+    let t = matrix_from_rows(&plan.objects.iter().find(|o| o.label == label).unwrap().transform);
+    let m = t * pose;
+    let ys: Vec<f32> = obj.mesh.vertices.iter().map(|v| m.transform_point(&nalgebra::Point3::new(v[0], v[1], v[2])).y).collect();
+    (ys.iter().copied().fold(f32::INFINITY, f32::min), ys.iter().copied().fold(f32::NEG_INFINITY, f32::max))
+}
+
+#[test]
+fn readme_command_puts_mustard_left_of_can_on_true_meshes() {
+    let (code, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--json"]);
+    assert_eq!(code, 0, "planner reported infeasible: {:?}", plan.candidates);
+    assert!(plan.feasible);
+    assert_eq!(plan.relations.len(), 1);
+    assert!(plan.relations[0].satisfied);
+    // Every object of the scene appears; only the two named objects move.
+    assert_eq!(plan.objects.len(), 4);
+    let moved: Vec<&str> = plan.objects.iter().filter(|o| o.moved).map(|o| o.label.as_str()).collect();
+    assert_eq!(moved, ["mustard_bottle", "tomato_soup_can"]);
+    for o in plan.objects.iter().filter(|o| !o.moved) {
+        assert_eq!(matrix_from_rows(&o.transform), nalgebra::Matrix4::identity());
+    }
+    // Judged on the truth sidecar: mustard's y-interval wholly above the can's.
+    let truth = Truth::read_json(root().join("scenes/shelf.truth.json")).unwrap();
+    let (m_lo, _) = true_y_interval(&truth, "mustard_bottle", &plan);
+    let (_, c_hi) = true_y_interval(&truth, "tomato_soup_can", &plan);
+    assert!(m_lo > c_hi, "mustard y from {m_lo} is not left of can up to {c_hi}");
+}
+
+#[test]
+fn same_seed_gives_identical_bytes() {
+    let run = || rearrange(&["--scene", "scenes/shelf.ply", "--goal", "apple right of cracker box", "--json", "--seed", "7", "--samples", "8"]);
+    let (a, b) = (run(), run());
+    let strip = |o: &std::process::Output| {
+        // Timing is the only field allowed to differ.
+        let mut v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["timing_ms"] = serde_json::Value::Null;
+        v.to_string()
+    };
+    assert_eq!(strip(&a), strip(&b));
+}
+
+#[test]
+fn unknown_object_is_one_clear_line_listing_the_scene() {
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "banana left of can"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    for label in ["mustard_bottle", "tomato_soup_can", "cracker_box", "apple"] {
+        assert!(err.contains(label), "{err}");
+    }
+}
+
+#[test]
+fn outputs_are_written_and_ply_moves_the_objects() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("plan.json");
+    let ply = dir.path().join("after.ply");
+    let out = rearrange(&[
+        "--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--out", json.to_str().unwrap(), "--out-ply", ply.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let plan: PlanOutput = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let before = rearrange::scene::read_ply(root().join("scenes/shelf.ply")).unwrap();
+    let after = rearrange::scene::read_ply(&ply).unwrap();
+    let mustard = plan.objects.iter().find(|o| o.label == "mustard_bottle").unwrap();
+    let t = matrix_from_rows(&mustard.transform);
+    let b = before.by_label("mustard_bottle").unwrap();
+    let a = after.by_label("mustard_bottle").unwrap();
+    for (p, q) in b.points.iter().zip(&a.points) {
+        assert!((t.transform_point(p) - q).norm() < 1e-5);
+    }
+    assert_eq!(before.by_label("shelf").unwrap().points, after.by_label("shelf").unwrap().points);
+}
+
+#[test]
+fn unwritable_output_leaves_no_file_and_fails_cleanly() {
+    let target = Path::new("/nonexistent-dir/plan.json");
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--out", target.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!target.exists());
+    assert!(String::from_utf8_lossy(&out.stderr).starts_with("error: /nonexistent-dir/plan.json"));
+}
+
+#[test]
+fn missing_weights_name_the_file() {
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--model", "models/none/model.bpk"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("models/none/model"), "{err}");
+}
