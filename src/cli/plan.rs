@@ -125,7 +125,7 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
     if args.json {
         print!("{json}");
     } else {
-        print_summary(&plan);
+        print_summary(&plan, &scene);
     }
     Ok(if plan.output.feasible { 0 } else { EXIT_INFEASIBLE })
 }
@@ -152,7 +152,7 @@ pub fn rearranged_scene(scene: &Scene, plan: &Plan) -> Scene {
     out
 }
 
-fn print_summary(plan: &Plan) {
+fn print_summary(plan: &Plan, scene: &Scene) {
     let o = &plan.output;
     println!("goal: {}", o.goal);
     for r in &o.relations {
@@ -162,12 +162,17 @@ fn print_summary(plan: &Plan) {
     for obj in o.objects.iter().filter(|x| x.moved) {
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(obj.quaternion_xyzw[3], obj.quaternion_xyzw[0], obj.quaternion_xyzw[1], obj.quaternion_xyzw[2]));
         let (roll, pitch, yaw) = q.euler_angles();
+        let from = scene.by_id(obj.segment).map(|s| s.centroid()).unwrap_or_else(nalgebra::Point3::origin);
+        let to = crate::geometry::pose::matrix_from_rows(&obj.transform).transform_point(&from);
         println!(
-            "  {:<22} move by ({:+.3}, {:+.3}, {:+.3}) m, rotate rpy ({:+.1}, {:+.1}, {:+.1}) deg",
+            "  {:<22} centre ({:.3}, {:.3}, {:.3}) -> ({:.3}, {:.3}, {:.3}) m, rotate rpy ({:+.1}, {:+.1}, {:+.1}) deg",
             obj.label,
-            obj.position[0],
-            obj.position[1],
-            obj.position[2],
+            from.x,
+            from.y,
+            from.z,
+            to.x,
+            to.y,
+            to.z,
             roll.to_degrees(),
             pitch.to_degrees(),
             yaw.to_degrees()
@@ -189,8 +194,8 @@ fn print_summary(plan: &Plan) {
     );
     let k = &o.candidates;
     println!(
-        "candidates: {} sampled, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {})",
-        k.sampled, k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal
+        "candidates: {} sampled, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {}; projection turned {} and dropped {} objects)",
+        k.sampled, k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal, k.projected_rotated, k.projected_dropped
     );
     println!("time: {:.0} ms", o.timing_ms.get("total").copied().unwrap_or(0.0));
     println!("{}", if o.feasible { "feasible" } else { "INFEASIBLE: no candidate passed every check; the best one is shown" });

@@ -16,9 +16,11 @@ pub mod env;
 pub mod check;
 pub mod settle;
 pub mod judge;
+pub mod project;
 
 pub use check::{check_candidate, check_candidates, CheckKind, CheckReport, Failure, ObjectCheck, Partner, SceneModel, Support};
 pub use env::{EnvModel, ShelfCollider, ColliderKind, Wall, WallSide};
 pub use error::PhysicsError;
 pub use proxy::{complete_by_symmetry, Completion, ObjectProxy, StableFace};
 pub use settle::{settle, ObjectSettle, SettleReport};
+pub use project::{rest_on_support, Projection};

@@ -16,7 +16,7 @@ use crate::geometry::{Iso, Point};
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
 use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
-use crate::physics::{check_candidates, settle, CheckReport, PhysicsError, SceneModel};
+use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, PhysicsError, Projection, SceneModel};
 use crate::relations::{self, ObjectGeometry, RelationError, RelationalLoss};
 use crate::scene::{Scene, SceneError};
 use burn::tensor::{Device, Tensor};
@@ -292,7 +292,10 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
             let all = p.transforms(&x0, c);
             scene_model.moved.iter().map(|&i| all[i]).collect()
         }).collect();
-    let reports = check_candidates(scene_model, &candidates_moved);
+    // Physics decides the exact contact: resting face down, dropped onto its support.
+    let projections: Vec<Projection> = candidates_moved.iter().map(|c| rest_on_support(scene_model, c)).collect();
+    let projected: Vec<Vec<Matrix4<f32>>> = projections.iter().map(|p| p.transforms.clone()).collect();
+    let reports = check_candidates(scene_model, &projected);
     timing.insert("checks".to_string(), lap(&mut t));
 
     // Full per-object transforms after the snap (identity for fixed objects).
@@ -352,6 +355,8 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         counts.snapped += r.snapped as usize;
     }
     counts.failed_settle = (!settle_ok) as usize;
+    counts.projected_rotated = projections.iter().map(|p| p.rotated).sum();
+    counts.projected_dropped = projections.iter().map(|p| p.dropped).sum();
     let describe = |ts: &[Matrix4<f32>]| -> Vec<ObjectOutcome> {
         objects.iter().zip(moved).zip(ts).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect()
     };

@@ -68,6 +68,10 @@ pub struct CandidateCounts {
     pub failed_goal: usize,
     pub failed_settle: usize,
     pub snapped: usize,
+    /// Objects (over all candidates) whose resting face the projection turned down.
+    pub projected_rotated: usize,
+    /// Objects (over all candidates) the projection dropped onto a support.
+    pub projected_dropped: usize,
 }
 
 /// The whole plan document.
