@@ -73,10 +73,10 @@ pub const WALL_MIN_HEIGHT_FRACTION: f32 = 0.5;
 pub const WALL_REACH_M: f32 = 0.08;
 /// A front-edge strip must cover this fraction of the boards' width.
 pub const EDGE_STRIP_COVERAGE: f32 = 0.6;
-/// Points of a front-edge strip closer than this (m) in height belong to one pixel row.
-pub const EDGE_ROW_GAP_M: f32 = 0.002;
-/// Added (m) to the top of a board seen only as one row of its front edge.
-pub const EDGE_ONLY_TOP_MARGIN_M: f32 = 0.005;
+/// Typical spacing (m) of the camera's pixel rows on a board's front edge (~0.35° at 1.5 m).
+pub const EDGE_ROW_SPACING_M: f32 = 0.008;
+/// Thinnest board (m) assumed when only its front edge was seen from below.
+pub const MIN_EDGE_THICKNESS_M: f32 = 0.015;
 /// Height bin (m) of the front-edge strip search.
 pub const EDGE_STRIP_BIN_M: f32 = 0.005;
 /// Outward depth (m) of wall and floor colliders.
@@ -146,7 +146,8 @@ pub struct EnvModel {
     pub boards: Vec<Board>,
     /// Bottom (underside) height of each board's slab, same order.
     pub board_bottoms: Vec<f32>,
-    /// Whether each board was inferred (from objects standing on it) rather than seen.
+    /// Whether each board's height is uncertain: inferred from its front edge only or from
+    /// objects standing on it, rather than seen as a surface.
     pub inferred: Vec<bool>,
     /// Detected walls.
     pub walls: Vec<Wall>,
@@ -238,8 +239,9 @@ impl EnvModel {
                     let b = if below.len() >= EDGE_MIN_POINTS { percentile(&mut below, 0.05) } else { p50 - DEFAULT_BOARD_THICKNESS_M };
                     (b.min(p50 - MIN_BOARD_THICKNESS_M), p50)
                 } else {
-                    let t = if above.len() >= EDGE_MIN_POINTS { percentile(&mut above, 0.95) } else { p50 + DEFAULT_BOARD_THICKNESS_M };
-                    (p50, t.max(p50 + MIN_BOARD_THICKNESS_M))
+                    // The edge's top row lies up to a row spacing below the true top.
+                    let t = if above.len() >= EDGE_MIN_POINTS { percentile(&mut above, 0.95) + 0.75 * EDGE_ROW_SPACING_M } else { p50 + DEFAULT_BOARD_THICKNESS_M };
+                    (p50, t.max(p50 + MIN_EDGE_THICKNESS_M))
                 }
             };
             slabs.push((Board { top_z: top, min_xy: [x0, y0], max_xy: [x1, y1], clearance: OPEN_TOP_CLEARANCE_M }, bottom));
@@ -254,7 +256,8 @@ impl EnvModel {
             b.min_xy[0] = front;
             b.max_xy[0] = back;
         }
-        edge_only_boards(&pts, &mut slabs);
+        let seen = slabs.len();
+        let edge_only = edge_only_boards(&pts, &mut slabs, camera);
         let walls: Vec<Wall> = [WallSide::Back, WallSide::Left, WallSide::Right].into_iter().filter_map(|s| find_wall(&pts, &bounds, s)).collect();
         // Boards reach the walls (their far part is often hidden behind objects).
         for (b, _) in &mut slabs {
@@ -267,7 +270,7 @@ impl EnvModel {
                 }
             }
         }
-        let inferred = vec![false; slabs.len()];
+        let inferred: Vec<bool> = (0..seen + edge_only).map(|i| i >= seen).collect();
         Ok(EnvModel::assemble(slabs, inferred, walls, bounds))
     }
 
@@ -325,6 +328,17 @@ impl EnvModel {
         }
     }
 
+    /// Moves board `i`'s top (and slab) to `top_z`, e.g. onto the bottoms of the objects seen
+    /// standing on it; boards stay sorted, so indices may change.
+    pub fn set_board_top(&mut self, i: usize, top_z: f32) {
+        let mut slabs: Vec<(Board, f32)> = self.boards.iter().copied().zip(self.board_bottoms.iter().copied()).collect();
+        let Some(s) = slabs.get_mut(i) else { return };
+        let dz = top_z - s.0.top_z;
+        s.0.top_z = top_z;
+        s.1 += dz;
+        *self = EnvModel::assemble(slabs, self.inferred.clone(), self.walls.clone(), self.bounds);
+    }
+
     /// Adds a board that was not seen (e.g. viewed edge-on) but that an object stands on:
     /// top at `top_z`, the xy rectangle of the seen board nearest in height,
     /// [`DEFAULT_BOARD_THICKNESS_M`] thick. Board indices may change (boards stay sorted).
@@ -356,8 +370,9 @@ impl EnvModel {
 /// edge is a horizontal strip of points at the boards' front x spanning the shelf's width.
 /// Strips not explained by a known board are added as boards (top = the strip's top; the
 /// thickness of the strip, or [`DEFAULT_BOARD_THICKNESS_M`] when only one row was seen).
-fn edge_only_boards(pts: &[Point], slabs: &mut Vec<(Board, f32)>) {
-    let Some((like, _)) = slabs.first().copied() else { return };
+fn edge_only_boards(pts: &[Point], slabs: &mut Vec<(Board, f32)>, camera: Option<&Point>) -> usize {
+    let Some((like, _)) = slabs.first().copied() else { return 0 };
+    let before = slabs.len();
     let mut x0s: Vec<f32> = slabs.iter().map(|(b, _)| b.min_xy[0]).collect();
     let x_front = percentile(&mut x0s, 0.5);
     let (y0, y1) = slabs.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |a, (b, _)| (a.0.min(b.min_xy[1]), a.1.max(b.max_xy[1])));
@@ -391,19 +406,15 @@ fn edge_only_boards(pts: &[Point], slabs: &mut Vec<(Board, f32)>) {
         if hi - lo > MAX_BOARD_THICKNESS_M {
             continue;
         }
-        // The camera's pixel rows cross the edge at discrete heights (depth noise moves points
-        // mostly along x here): the true top lies between the highest row and the next one,
-        // so half a row spacing is added (or EDGE_ONLY_TOP_MARGIN_M when one row was seen).
-        let mut rows: Vec<f32> = Vec::new();
-        for &z in zs.iter() {
-            match rows.last() {
-                Some(&r) if z - r <= EDGE_ROW_GAP_M => {}
-                _ => rows.push(z),
-            }
+        // The camera's pixel rows cross the edge at discrete heights, so the true top lies up
+        // to a row spacing above the highest row: 3/4 of a typical spacing is added (a board
+        // placed a few mm high only makes objects drop a little; one placed low sinks them).
+        // Seen from below, the lowest row is near the underside, and boards are at least
+        // MIN_EDGE_THICKNESS_M thick.
+        let mut hi = hi + 0.75 * EDGE_ROW_SPACING_M;
+        if camera.is_some_and(|c| c.z < lo) {
+            hi = hi.max(lo + MIN_EDGE_THICKNESS_M);
         }
-        let gaps: Vec<f32> = rows.windows(2).map(|w| w[1] - w[0]).collect();
-        let half_row = if gaps.is_empty() { EDGE_ONLY_TOP_MARGIN_M } else { 0.5 * percentile(&mut gaps.clone(), 0.5) };
-        let hi = hi + half_row.min(EDGE_ONLY_TOP_MARGIN_M * 2.0);
         let known = slabs.iter().any(|(b, bottom)| lo <= b.top_z + MAX_BOARD_THICKNESS_M && hi >= bottom - MAX_BOARD_THICKNESS_M);
         if known {
             continue;
@@ -411,6 +422,7 @@ fn edge_only_boards(pts: &[Point], slabs: &mut Vec<(Board, f32)>) {
         let bottom = if hi - lo >= MIN_BOARD_THICKNESS_M { lo } else { hi - DEFAULT_BOARD_THICKNESS_M };
         slabs.push((Board { top_z: hi, clearance: OPEN_TOP_CLEARANCE_M, ..like }, bottom));
     }
+    slabs.len() - before
 }
 
 /// A horizontal layer (or a board's merged layers).

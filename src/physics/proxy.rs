@@ -406,7 +406,9 @@ pub(crate) fn farthest_point_sample(points: &[Point], k: usize) -> Vec<Point> {
 }
 
 /// Stable resting faces of a hull given its triangles: triangle normals are clustered
-/// (within [`FACE_CLUSTER_DEG`], area-weighted mean); for each cluster direction `n` the
+/// (within [`FACE_CLUSTER_DEG`] of the cluster's largest triangle, whose normal is the face
+/// direction; clusters under [`MIN_FACE_AREA_FRACTION`] of the area are dropped); for each
+/// direction `n` the
 /// contact polygon is the hull of the vertices within [`SUPPORT_BAND_M`] of the supporting
 /// plane `max(v·n)`, and the face is stable when the centre of mass projects at least
 /// [`STABLE_MARGIN_M`] inside it.
@@ -451,7 +453,9 @@ fn stable_faces(verts: &[Point], tris: &[[u32; 3]], hull_points: &[Point], com: 
         if area < MIN_FACE_AREA_FRACTION * total || sum.norm() <= 0.0 {
             continue;
         }
-        let n = sum.normalize();
+        // The largest triangle's normal (an exact hull face normal), so that turning it to
+        // -z lays that face flat rather than an average of nearby faces.
+        let n = seed;
         if let Some(face) = face_support(hull_points, com, &n) {
             if face.margin_m >= STABLE_MARGIN_M {
                 out.push(face);
