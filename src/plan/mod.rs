@@ -29,6 +29,8 @@ use thiserror::Error;
 
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
+/// Most candidates `--settle` simulates before giving up.
+pub const SETTLE_TRIES: usize = 8;
 /// Default shipped model weights.
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm/model.bpk";
 
@@ -336,10 +338,25 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
             .then(reports[j].margin_m.total_cmp(&reports[i].margin_m))
             .then(i.cmp(&j))
     });
-    let chosen = order[0];
     timing.insert("rank".to_string(), lap(&mut t));
 
-    let settle_report = if config.settle { Some(settle(scene_model, &reports[chosen].transforms)?) } else { None };
+    // With --settle, simulate the best passing candidates in rank order until one stays put.
+    let mut chosen = order[0];
+    let mut settle_report = None;
+    let mut settle_failures = 0;
+    if config.settle {
+        let passing: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && goal_met[i]).take(SETTLE_TRIES).collect();
+        for &i in passing.iter().chain(std::iter::once(&order[0])).take(passing.len().max(1)) {
+            let report = settle(scene_model, &reports[i].transforms)?;
+            let ok = report.passed;
+            chosen = i;
+            settle_report = Some(report);
+            if ok {
+                break;
+            }
+            settle_failures += 1;
+        }
+    }
     let settle_ok = settle_report.as_ref().is_none_or(|s| s.passed);
     timing.insert("settle".to_string(), lap(&mut t));
 
@@ -354,7 +371,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         counts.failed_goal += (!g) as usize;
         counts.snapped += r.snapped as usize;
     }
-    counts.failed_settle = (!settle_ok) as usize;
+    counts.failed_settle = settle_failures;
     counts.projected_rotated = projections.iter().map(|p| p.rotated).sum();
     counts.projected_dropped = projections.iter().map(|p| p.dropped).sum();
     let describe = |ts: &[Matrix4<f32>]| -> Vec<ObjectOutcome> {
