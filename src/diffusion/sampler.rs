@@ -28,6 +28,9 @@ use thiserror::Error;
 
 /// Pose vector length.
 pub const POSE_DIM: usize = 9;
+/// Bound on DDPM/DDIM clean-pose estimates (normalised units: translations span [-1, 1]
+/// over the environment's bounds, rotation entries lie in [-1, 1]).
+pub const X0_CLIP: f32 = 1.5;
 /// Default DDIM / flow step count.
 pub const DEFAULT_STEPS: usize = 50;
 
@@ -304,7 +307,10 @@ pub fn sample(
                 let (ab_t, ab_s) = (sched.alpha_bar(t), sched.alpha_bar(s));
                 let param = Param::Eps { alpha_bar: ab_t };
                 for r in 0..recurrence {
-                    let gp = guided_prediction(denoiser, z.clone(), level_tensor(t as f64, batch, device), param, options.guidance, options.hold);
+                    let mut gp = guided_prediction(denoiser, z.clone(), level_tensor(t as f64, batch, device), param, options.guidance, options.hold);
+                    // x0 = (z - sqrt(1-ab) eps)/sqrt(ab) amplifies the network's error by
+                    // 1/sqrt(ab) (~200 at t = T): clip to the normalised range, as DDPM does.
+                    gp.x0 = gp.x0.clamp(-X0_CLIP, X0_CLIP);
                     let step_noise = if s > 0 { Some(noise.next()) } else { None };
                     let z_s = match kind {
                         SamplerKind::Ddpm => ddpm_step(z.clone(), gp.x0.clone(), ab_t, ab_s, step_noise),
