@@ -14,4 +14,5 @@ pub mod diffusion;
 pub mod guidance;
 pub mod physics;
 pub mod plan;
+pub mod eval;
 pub mod cli;

@@ -1,6 +1,7 @@
 //! The command-line front end: flag parsing, printing and exit codes only. Every piece of
 //! logic a library user would need lives in the library modules.
 
+mod eval;
 mod generate;
 mod inspect;
 mod parse;
@@ -46,6 +47,8 @@ pub enum Command {
     GenData(generate::GenDataArgs),
     /// Draw unguided samples of the learned prior (every object moved, unchecked).
     Sample(sample::SampleArgs),
+    /// Benchmark the planner on held-out generated scenes judged by ground truth.
+    Eval(eval::EvalArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -79,6 +82,7 @@ pub fn run() -> i32 {
         Some(Command::GenScene(args)) => generate::gen_scene(&args),
         Some(Command::GenData(args)) => generate::gen_data(&args),
         Some(Command::Sample(args)) => sample::run(&args),
+        Some(Command::Eval(args)) => eval::run(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

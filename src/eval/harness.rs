@@ -299,6 +299,12 @@ pub struct EpisodeResult {
     pub settle_stable: bool,
     /// Deepest true penetration (m).
     pub max_penetration_m: f32,
+    /// Truth failures per object (`label: what`), for diagnosis.
+    pub failures: Vec<String>,
+    /// Largest truth-settle translation (m).
+    pub settle_shift_m: f32,
+    /// Largest truth-settle rotation (degrees).
+    pub settle_turn_deg: f32,
     /// Wall time of the planning call (ms).
     pub latency_ms: f64,
     /// Candidates that passed the proxy checks (and the goal on proxies).
@@ -323,6 +329,9 @@ impl EpisodeResult {
             supported: false,
             settle_stable: false,
             max_penetration_m: 0.0,
+            failures: Vec::new(),
+            settle_shift_m: 0.0,
+            settle_turn_deg: 0.0,
             latency_ms,
             passed_candidates: 0,
             diversity_m: None,
@@ -339,11 +348,38 @@ impl EpisodeResult {
             supported: v.supported,
             settle_stable: v.settle.stable,
             max_penetration_m: v.max_penetration_m,
+            failures: failures(v),
+            settle_shift_m: v.settle.max_shift_m,
+            settle_turn_deg: v.settle.max_turn_deg,
             passed_candidates: passed,
             diversity_m,
             ..EpisodeResult::failed(ep, String::new(), latency_ms)
         }
     }
+}
+
+/// One line per object that fails a truth check (`label: unsupported (gap 13.2 mm)`).
+pub fn failures(v: &Verdict) -> Vec<String> {
+    let mut out = Vec::new();
+    for o in &v.objects {
+        let mut what = Vec::new();
+        if !o.collision_free {
+            what.push(format!("penetrates {} by {:.1} mm", o.deepest_partner.as_deref().unwrap_or("?"), 1e3 * o.object_penetration_m.max(o.shelf_penetration_m)));
+        }
+        if !o.supported {
+            what.push(match o.support_gap_m {
+                Some(g) => format!("unsupported (gap {:.1} mm)", g * 1e3),
+                None => "unsupported (nothing below)".to_string(),
+            });
+        }
+        if !what.is_empty() {
+            out.push(format!("{}{}: {}", o.label, if o.moved { "" } else { " (fixed)" }, what.join(", ")));
+        }
+    }
+    if !v.settle.stable {
+        out.push(format!("settle: moved {:.1} mm / {:.1} deg", v.settle.max_shift_m * 1e3, v.settle.max_turn_deg));
+    }
+    out
 }
 
 /// Aggregates of one configuration.
@@ -361,7 +397,7 @@ pub struct ConfigSummary {
     pub errors: usize,
     /// Share with the goal met on the true meshes.
     pub goal_success: f64,
-    /// Goal success by number of relations (1, 2, 3): `(share, count)`.
+    /// Goal success by number of relations: `(relations, share, episodes)` for 1, 2, 3.
     pub goal_success_by_relations: Vec<(usize, f64, usize)>,
     /// Share physically valid.
     pub physical_validity: f64,

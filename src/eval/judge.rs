@@ -26,7 +26,8 @@ use crate::sim::catalog::{catalog, index_of};
 use crate::sim::place::{settle, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
-use crate::sim::{iso_to_pose, Scene};
+use crate::scene::Scene;
+use crate::sim::iso_to_pose;
 use nalgebra::Matrix4;
 use serde::{Deserialize, Serialize};
 
@@ -34,6 +35,8 @@ use serde::{Deserialize, Serialize};
 pub const MAX_PENETRATION_M: f32 = 0.005;
 /// Largest gap (m) between an object's lowest point and its support for it to rest there.
 pub const SUPPORT_TOL_M: f32 = 0.01;
+/// A board counts as the candidate support of an object sunk at most this far (m) into it.
+pub const SUPPORT_SEARCH_BELOW_M: f32 = 0.2;
 /// Height band (m) above an object's lowest point whose vertices form its footprint.
 pub const FOOTPRINT_BAND_M: f32 = 0.005;
 
@@ -234,7 +237,7 @@ fn depth(pa: &parry3d::math::Pose, a: &dyn parry3d::shape::Shape, pb: &parry3d::
         Ok(Some(c)) => (-c.dist).max(0.0),
         Ok(None) => 0.0,
         Err(_) => match parry3d::query::intersection_test(pa, a, pb, b) {
-            Ok(true) => f32::INFINITY,
+            Ok(r) if r.intersecting => f32::INFINITY,
             _ => 0.0,
         },
     }
@@ -308,7 +311,7 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
             }
         };
         for (k, b) in scene.boards.iter().enumerate() {
-            if b.contains_xy(g.com.x, g.com.y, 0.0) && z >= b.top_z - 2.0 * b.clearance.max(0.0).min(0.1) {
+            if b.contains_xy(g.com.x, g.com.y, 0.0) && z >= b.top_z - SUPPORT_SEARCH_BELOW_M {
                 consider(z - b.top_z, SupportKind::Board(k));
             }
         }
@@ -447,6 +450,20 @@ mod tests {
                 assert!(judge_relations(&g.judge, &geom, &[r])[0].holds);
             }
         }
+    }
+
+    #[test]
+    fn concave_objects_get_finite_depths() {
+        let names: Vec<String> = ["bowl", "mug", "tomato_soup_can"].iter().map(|s| s.to_string()).collect();
+        let (_, truth) = crate::sim::generate_scene_of(7_000_020, &names, &crate::sim::CameraConfig::scene()).unwrap();
+        let t = TruthScene::new(&truth).unwrap();
+        assert!(judge_physics(&t, &t.identity()).physically_valid);
+        // Move the mug onto the bowl's centre: a finite, large depth.
+        let (b, m) = (t.placed[0].pose.translation.vector, t.placed[1].pose.translation.vector);
+        let mut ts = t.identity();
+        ts[1] = Translation3::from(b - m).to_homogeneous();
+        let v = judge_physics(&t, &ts);
+        assert!(v.objects[1].object_penetration_m.is_finite() && v.objects[1].object_penetration_m > 0.01, "{:?}", v.objects[1]);
     }
 
     #[test]

@@ -1,0 +1,123 @@
+//! `rearrange eval`: the benchmark harness on held-out generated scenes (see `eval`).
+
+use super::CliError;
+use crate::eval::agreement::run_agreement;
+use crate::eval::harness::{default_config, run_suite, EvalSettings, Suite, DEFAULT_DDPM_MODEL, DEFAULT_FLOW_MODEL};
+use crate::eval::prior::run_prior;
+use crate::eval::report::{agreement_markdown, prior_markdown, prior_plots, suite_markdown, suite_plots, write_json, write_text};
+use crate::eval::HELD_OUT_SEED_BASE;
+use std::path::PathBuf;
+
+/// `--suite` values.
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+pub enum SuiteArg {
+    /// The default planner configuration.
+    Default,
+    /// DDIM / DDPM full T / flow at 1..32 steps.
+    Samplers,
+    /// Forward-only, +backward, +recurrence, unguided rejection at equal evaluations.
+    Guidance,
+    /// Default vs unguided rejection vs the optimisation-only baseline.
+    Baseline,
+    /// All planner comparisons.
+    All,
+    /// Prior-sample quality vs random stable-pose placement.
+    Prior,
+    /// Proxy-check agreement with the truth verdict.
+    Agreement,
+}
+
+/// Flags of `rearrange eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalArgs {
+    /// Which comparison to run.
+    #[arg(long, value_enum, default_value = "default")]
+    pub suite: SuiteArg,
+    /// Held-out scenes.
+    #[arg(long, default_value_t = 50)]
+    pub scenes: usize,
+    /// First held-out scene seed (training uses sim::dataset seeds from 1000000).
+    #[arg(long, default_value_t = HELD_OUT_SEED_BASE)]
+    pub seed_base: u64,
+    /// Candidates per plan (prior suite: samples per scene).
+    #[arg(long, default_value_t = 32)]
+    pub samples: usize,
+    /// Sampler steps of the default configuration.
+    #[arg(long, default_value_t = crate::diffusion::sampler::DEFAULT_STEPS)]
+    pub steps: usize,
+    /// Planner seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// DDPM model weights.
+    #[arg(long, default_value = DEFAULT_DDPM_MODEL)]
+    pub model: PathBuf,
+    /// Flow-matching model weights.
+    #[arg(long, default_value = DEFAULT_FLOW_MODEL)]
+    pub flow_model: PathBuf,
+    /// Unguided prior samples added per scene to the agreement study (0 = none).
+    #[arg(long, default_value_t = 8)]
+    pub agreement_prior: usize,
+    /// Output folder (JSON, Markdown, PNG).
+    #[arg(long, default_value = "runs/eval")]
+    pub out: PathBuf,
+    /// Hide the progress bars.
+    #[arg(long)]
+    pub no_progress: bool,
+}
+
+/// Runs the chosen comparison, writes `<out>/<suite>.{json,md}` and plots, prints the table.
+pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
+    let settings = EvalSettings {
+        scenes: args.scenes,
+        seed_base: args.seed_base,
+        ddpm_model: args.model.clone(),
+        flow_model: args.flow_model.clone(),
+        samples: args.samples,
+        default_steps: args.steps,
+        seed: args.seed,
+        progress: !args.no_progress,
+    };
+    let out = &args.out;
+    std::fs::create_dir_all(out).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    let fail = |e: crate::eval::EvalError| CliError::input(e.to_string());
+    let (name, md) = match args.suite {
+        SuiteArg::Prior => {
+            let rows = run_prior(args.seed_base, args.scenes, args.samples, &args.model, &args.flow_model, args.seed, !args.no_progress).map_err(fail)?;
+            write_json(&out.join("prior.json"), &rows).map_err(fail)?;
+            let plots = prior_plots(out, &rows).map_err(fail)?;
+            let mut md = prior_markdown(&rows);
+            for p in plots {
+                md.push_str(&format!("\n![]({p})\n"));
+            }
+            ("prior".to_string(), md)
+        }
+        SuiteArg::Agreement => {
+            let pc = default_config(&settings);
+            let prior_cfg = crate::plan::PlanConfig { sampler: crate::diffusion::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
+            let a = run_agreement(args.seed_base, args.scenes, args.agreement_prior, prior_cfg.model.exists().then_some(&prior_cfg), !args.no_progress).map_err(fail)?;
+            write_json(&out.join("agreement.json"), &a).map_err(fail)?;
+            ("agreement".to_string(), agreement_markdown(&a))
+        }
+        s => {
+            let suite = match s {
+                SuiteArg::Samplers => Suite::Samplers,
+                SuiteArg::Guidance => Suite::Guidance,
+                SuiteArg::Baseline => Suite::Baseline,
+                SuiteArg::All => Suite::All,
+                _ => Suite::Default,
+            };
+            let r = run_suite(suite, &settings).map_err(fail)?;
+            let name = format!("{suite:?}").to_lowercase();
+            write_json(&out.join(format!("{name}.json")), &r).map_err(fail)?;
+            let plots = suite_plots(out, &r).map_err(fail)?;
+            let mut md = suite_markdown(&r);
+            for p in plots {
+                md.push_str(&format!("\n![]({p})\n"));
+            }
+            (name, md)
+        }
+    };
+    write_text(&out.join(format!("{name}.md")), &md).map_err(fail)?;
+    println!("{md}");
+    Ok(0)
+}

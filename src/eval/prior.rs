@@ -1,0 +1,226 @@
+//! Quality of unguided prior samples (`plan::sample_prior`, every object moved, unchecked),
+//! judged on the truth, against a random stable-pose placement baseline.
+//!
+//! Per sampler setting, over the held-out scenes: the share of samples physically valid
+//! (and of each part: collision-free, supported, settle-stable), the number of distinct boards
+//! objects were put on per scene (boards of supported objects over all samples of a scene),
+//! the spread in y (standard deviation of each object's centre-of-mass y across samples,
+//! averaged over objects) and the sampling time per step.
+//!
+//! The baseline draws arrangements with the simulator's placement (`sim::place::place_once`:
+//! random stable pose, yaw, board and position; collision rejection against the shelf and the
+//! objects already placed, no settle filtering) on the truth shelf; a draw that cannot place
+//! every object counts as invalid.
+
+use super::harness::{bar, planner_config, STEP_COUNTS};
+use super::judge::{judge_physics, GeneratedScene, SupportKind, Verdict};
+use super::{scene_objects, EvalError};
+use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
+use crate::plan::{sample_prior, PlanConfig};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::time::Instant;
+
+/// Salt of the random-placement baseline's generator.
+pub const BASELINE_SEED_SALT: u64 = 0xBA5E_0001;
+
+/// Aggregates of one sampler setting (or of the baseline).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct PriorSummary {
+    /// Setting name (`ddpm-ddim-8`, `flow-4`, `ddpm-full`, `random-placement`).
+    pub name: String,
+    /// Plot group (`ddpm`, `flow`, `baseline`).
+    pub group: String,
+    /// Sampler steps (0 for the baseline).
+    pub steps: usize,
+    /// Samples judged.
+    pub samples: usize,
+    /// Scenes where sampling failed.
+    pub errors: usize,
+    /// Share physically valid.
+    pub valid: f64,
+    /// Share collision-free.
+    pub collision_free: f64,
+    /// Share with every object supported.
+    pub supported: f64,
+    /// Share settle-stable.
+    pub settle_stable: f64,
+    /// Mean over scenes of the distinct boards used.
+    pub boards_per_scene: f64,
+    /// Mean over scenes of the boards the shelf has.
+    pub shelf_boards: f64,
+    /// Mean per-object standard deviation of y across samples (m).
+    pub y_spread_m: f64,
+    /// Median |gap| (mm) between an object's lowest point and its nearest support.
+    pub median_support_gap_mm: Option<f64>,
+    /// Mean sampling time per scene (ms; model loading and encoding included).
+    pub ms_per_scene: f64,
+    /// Mean sampling time per step (ms).
+    pub ms_per_step: Option<f64>,
+}
+
+#[derive(Default)]
+struct Acc {
+    n: usize,
+    valid: usize,
+    free: usize,
+    supp: usize,
+    settle: usize,
+    boards: Vec<f64>,
+    shelf_boards: Vec<f64>,
+    spread: Vec<f64>,
+    ms: Vec<f64>,
+    gaps: Vec<f64>,
+    errors: usize,
+}
+
+impl Acc {
+    fn scene(&mut self, verdicts: &[Option<Verdict>], ys: &[Vec<f64>], shelf_boards: usize, ms: f64) {
+        let mut used = BTreeSet::new();
+        for v in verdicts {
+            self.n += 1;
+            let Some(v) = v else { continue };
+            self.valid += v.physically_valid as usize;
+            self.free += v.collision_free as usize;
+            self.supp += v.supported as usize;
+            self.settle += v.settle.stable as usize;
+            for o in &v.objects {
+                if let Some(g) = o.support_gap_m {
+                    self.gaps.push(1e3 * g.abs() as f64);
+                }
+                if let Some(SupportKind::Board(k)) = o.support {
+                    used.insert(k);
+                }
+            }
+        }
+        self.boards.push(used.len() as f64);
+        self.shelf_boards.push(shelf_boards as f64);
+        let sd: Vec<f64> = ys
+            .iter()
+            .filter(|y| y.len() >= 2)
+            .map(|y| {
+                let m = y.iter().sum::<f64>() / y.len() as f64;
+                (y.iter().map(|v| (v - m).powi(2)).sum::<f64>() / y.len() as f64).sqrt()
+            })
+            .collect();
+        if !sd.is_empty() {
+            self.spread.push(sd.iter().sum::<f64>() / sd.len() as f64);
+        }
+        self.ms.push(ms);
+    }
+
+    fn finish(&self, name: &str, group: &str, steps: usize, nfe: Option<usize>) -> PriorSummary {
+        let mean = |v: &[f64]| if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 };
+        let sh = |k: usize| if self.n == 0 { 0.0 } else { k as f64 / self.n as f64 };
+        let ms = mean(&self.ms);
+        PriorSummary {
+            name: name.into(),
+            group: group.into(),
+            steps,
+            samples: self.n,
+            errors: self.errors,
+            valid: sh(self.valid),
+            collision_free: sh(self.free),
+            supported: sh(self.supp),
+            settle_stable: sh(self.settle),
+            boards_per_scene: mean(&self.boards),
+            shelf_boards: mean(&self.shelf_boards),
+            y_spread_m: mean(&self.spread),
+            median_support_gap_mm: super::quantile(&self.gaps, 0.5),
+            ms_per_scene: ms,
+            ms_per_step: nfe.filter(|&n| n > 0).map(|n| ms / n as f64),
+        }
+    }
+}
+
+/// Per-object centre y of each verdict's arrangement (`ys[object][sample]`).
+fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -> Vec<Vec<f64>> {
+    let mut ys = vec![Vec::new(); g.judge.len()];
+    for ts in arrangements {
+        for (i, p) in g.judge.moved(ts).iter().enumerate() {
+            ys[i].push(p.pose.translation.vector.y as f64);
+        }
+    }
+    ys
+}
+
+/// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
+/// [`STEP_COUNTS`], plus DDPM's full-T ancestral sampler.
+pub fn prior_settings(ddpm: &Path, flow: &Path, samples: usize, seed: u64) -> Vec<(String, String, PlanConfig)> {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize| PlanConfig {
+        model: model.to_path_buf(),
+        samples,
+        seed,
+        sampler: SamplerConfig { kind, steps, ..SamplerConfig::default() },
+        // sample_prior never guides; this keeps the NFE estimate at steps (no recurrence).
+        guidance: crate::plan::GuidanceMode::None,
+        ..PlanConfig::default()
+    };
+    let mut out = Vec::new();
+    for &s in &STEP_COUNTS {
+        out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s)));
+    }
+    out.push(("ddpm-full".to_string(), "ddpm-full".to_string(), cfg(ddpm, SamplerKind::Ddpm, 0)));
+    for &s in &STEP_COUNTS {
+        out.push((format!("flow-{s}"), "flow".to_string(), cfg(flow, SamplerKind::FlowEuler, s)));
+    }
+    out
+}
+
+/// Runs the prior comparison on `scenes` held-out scenes from `seed_base` with `samples`
+/// samples per scene; settings whose model file is missing are skipped.
+pub fn run_prior(seed_base: u64, scenes: usize, samples: usize, ddpm: &Path, flow: &Path, seed: u64, progress: bool) -> Result<Vec<PriorSummary>, EvalError> {
+    if scenes == 0 || samples == 0 {
+        return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
+    }
+    let settings: Vec<(String, String, PlanConfig)> = prior_settings(ddpm, flow, samples, seed).into_iter().filter(|(_, _, c)| c.model.exists()).collect();
+    let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();
+    let pb = bar(((settings.len() + 1) * gens.len()) as u64, "prior", progress);
+    let mut out = Vec::new();
+    // Random stable-pose baseline.
+    let mut acc = Acc::default();
+    for g in &gens {
+        pb.set_message("random-placement");
+        let t0 = Instant::now();
+        let mut rng = crate::sim::rng_for(g.seed ^ BASELINE_SEED_SALT);
+        let objects: Vec<usize> = g.judge.placed.iter().map(|p| p.object).collect();
+        let mut verdicts = Vec::new();
+        let mut arrangements = Vec::new();
+        for _ in 0..samples {
+            match crate::sim::place::place_once(&mut rng, &g.judge.shelf, &objects, &[]) {
+                Some(placed) => {
+                    let ts: Vec<nalgebra::Matrix4<f32>> = placed.iter().enumerate().map(|(i, p)| g.judge.transform_to(i, &p.pose)).collect();
+                    verdicts.push(Some(judge_physics(&g.judge, &ts)));
+                    arrangements.push(ts);
+                }
+                None => verdicts.push(None),
+            }
+        }
+        acc.scene(&verdicts, &centre_ys(g, &arrangements), g.judge.boards.len(), t0.elapsed().as_secs_f64() * 1e3);
+        pb.inc(1);
+    }
+    out.push(acc.finish("random-placement", "baseline", 0, None));
+    for (name, group, cfg) in &settings {
+        pb.set_message(name.clone());
+        let nc = planner_config(name, group, cfg.clone());
+        let nfe = nc.nfe_per_batch;
+        let mut acc = Acc::default();
+        for g in &gens {
+            let t0 = Instant::now();
+            match sample_prior(&g.scene, cfg) {
+                Ok(samples_out) => {
+                    let ms = t0.elapsed().as_secs_f64() * 1e3;
+                    let arrangements: Vec<Vec<nalgebra::Matrix4<f32>>> = samples_out.iter().map(|objs| g.judge.transforms_from_outcomes(objs)).collect();
+                    let verdicts: Vec<Option<Verdict>> = arrangements.iter().map(|ts| Some(judge_physics(&g.judge, ts))).collect();
+                    acc.scene(&verdicts, &centre_ys(g, &arrangements), g.judge.boards.len(), ms);
+                }
+                Err(_) => acc.errors += 1,
+            }
+            pb.inc(1);
+        }
+        out.push(acc.finish(name, group, nc.steps, nfe));
+    }
+    pb.finish_and_clear();
+    Ok(out)
+}

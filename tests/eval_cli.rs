@@ -1,0 +1,40 @@
+//! End-to-end: `rearrange eval` on two held-out scenes with a tiny model trained on the spot.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn rearrange(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_rearrange")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
+}
+
+fn ok(out: &std::process::Output, what: &str) {
+    assert!(out.status.success(), "{what} failed: {}", String::from_utf8_lossy(&out.stderr));
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
+    let dir: PathBuf = std::env::temp_dir().join(format!("rearrange-eval-e2e-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let (data, model, out) = (dir.join("data"), dir.join("model"), dir.join("out"));
+    ok(&rearrange(&["gen-data", "--scenes", "20", "--out", s(&data)]), "gen-data");
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&model), "--tiny", "--max-steps", "5", "--objective", "flow"]), "train");
+    let weights = model.join("model.bpk");
+    let res = rearrange(&[
+        "eval", "--suite", "default", "--scenes", "2", "--samples", "4", "--steps", "2", "--model", s(&weights), "--flow-model", s(&weights), "--out", s(&out), "--no-progress",
+    ]);
+    ok(&res, "eval");
+    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("default.json")).unwrap()).unwrap();
+    let summary = &v["summaries"][0];
+    assert_eq!(summary["name"], "default");
+    assert_eq!(summary["episodes"].as_u64().unwrap() + v["skipped"].as_array().unwrap().len() as u64, 2);
+    for key in ["goal_success", "physical_validity", "joint_success", "latency_p50_ms"] {
+        assert!(summary[key].is_number(), "{key}: {summary}");
+    }
+    assert_eq!(v["seeds"][0], 7_000_000);
+    assert!(std::fs::read_to_string(out.join("default.md")).unwrap().contains("| default |"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
