@@ -27,6 +27,10 @@ use std::path::PathBuf;
 use std::time::Instant;
 use thiserror::Error;
 
+/// Default sampler steps of a plan: DDIM-16 on the shipped DDPM model planned 70% of 20
+/// held-out goals jointly right at p50 0.6 s, against 80% at 3.6 s for full-T DDPM
+/// (`rearrange eval --suite samplers --scenes 20`, docs/results.md).
+pub const DEFAULT_PLAN_STEPS: usize = 16;
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
@@ -74,7 +78,7 @@ impl Default for PlanConfig {
         PlanConfig {
             model: PathBuf::from(DEFAULT_MODEL),
             samples: DEFAULT_SAMPLES,
-            sampler: SamplerConfig::default(),
+            sampler: SamplerConfig { steps: DEFAULT_PLAN_STEPS, ..SamplerConfig::default() },
             guidance: GuidanceMode::Relational,
             guidance_config: GuidanceConfig::default(),
             move_labels: None,
