@@ -125,10 +125,34 @@ pub struct Plan {
     pub goal_met: Vec<bool>,
     /// Index of the chosen candidate.
     pub chosen: usize,
+    /// Pose normaliser of the scene (maps the trace's normalised poses to the world).
+    pub normalizer: crate::model::PoseNormalizer,
+    /// Observed centroid of each object, scene object order.
+    pub centroids: Vec<Point>,
+    /// Whether the sampler moved each object, scene object order.
+    pub moved: Vec<bool>,
 }
+
+impl Plan {
+    /// Transform (DESIGN.md contract) of object `i` at normalised 9-D pose `v` (e.g. a trace
+    /// entry); the identity for a fixed object or an out-of-range index.
+    pub fn pose_transform(&self, v: &[f32], i: usize) -> Matrix4<f32> {
+        let (Some(true), Some(c), Ok(v)) = (self.moved.get(i).copied(), self.centroids.get(i), <[f32; 9]>::try_from(v)) else {
+            return Matrix4::identity();
+        };
+        let pose = self.normalizer.to_world(&v);
+        observed_to_target(c, &pose.rotation(), &Point::from(pose.translation()))
+    }
+}
+
+/// Longest goal sentence accepted (bytes): goals are a few relations, not documents.
+pub const MAX_GOAL_BYTES: usize = 4096;
 
 /// Parses `goal` against the scene's objects.
 pub fn parse_goal(scene: &Scene, goal: &str) -> Result<Goal, PlanError> {
+    if goal.len() > MAX_GOAL_BYTES {
+        return Err(PlanError::Config(format!("goal is {} bytes long; at most {MAX_GOAL_BYTES} are accepted", goal.len())));
+    }
     let objects = language::objects_from_scene(scene);
     Ok(language::parse(goal, &objects)?)
 }
@@ -411,7 +435,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         timing_ms: timing,
     };
-    Ok(Plan { output, goal, trace, candidates: full, reports, goal_met, chosen })
+    Ok(Plan { output, goal, trace, candidates: full, reports, goal_met, chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: moved.clone() })
 }
 
 /// The relation's arguments as printed: object labels, plus the level for `on_shelf`.
