@@ -43,7 +43,7 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = 32)]
     pub samples: usize,
     /// Sampler steps of the default configuration.
-    #[arg(long, default_value_t = crate::diffusion::sampler::DEFAULT_STEPS)]
+    #[arg(long, default_value_t = crate::plan::DEFAULT_PLAN_STEPS)]
     pub steps: usize,
     /// Planner seed.
     #[arg(long, default_value_t = 0)]

@@ -107,7 +107,7 @@ impl Default for EvalSettings {
             ddpm_model: PathBuf::from(DEFAULT_DDPM_MODEL),
             flow_model: PathBuf::from(DEFAULT_FLOW_MODEL),
             samples: crate::plan::DEFAULT_SAMPLES,
-            default_steps: crate::diffusion::sampler::DEFAULT_STEPS,
+            default_steps: crate::plan::DEFAULT_PLAN_STEPS,
             seed: 0,
             progress: true,
         }
@@ -301,6 +301,8 @@ pub struct EpisodeResult {
     pub max_penetration_m: f32,
     /// Truth failures per object (`label: what`), for diagnosis.
     pub failures: Vec<String>,
+    /// Labels resting on a shelf surface that is not a board (e.g. the top panel's roof).
+    pub on_non_board: Vec<String>,
     /// Largest truth-settle translation (m).
     pub settle_shift_m: f32,
     /// Largest truth-settle rotation (degrees).
@@ -330,6 +332,7 @@ impl EpisodeResult {
             settle_stable: false,
             max_penetration_m: 0.0,
             failures: Vec::new(),
+            on_non_board: Vec::new(),
             settle_shift_m: 0.0,
             settle_turn_deg: 0.0,
             latency_ms,
@@ -349,6 +352,7 @@ impl EpisodeResult {
             settle_stable: v.settle.stable,
             max_penetration_m: v.max_penetration_m,
             failures: failures(v),
+            on_non_board: v.objects.iter().filter(|o| matches!(o.support, Some(super::judge::SupportKind::ShelfBox(_)))).map(|o| o.label.clone()).collect(),
             settle_shift_m: v.settle.max_shift_m,
             settle_turn_deg: v.settle.max_turn_deg,
             passed_candidates: passed,
@@ -413,6 +417,8 @@ pub struct ConfigSummary {
     pub nfe_per_batch: Option<usize>,
     /// Estimated network evaluations per plan.
     pub nfe_per_plan: Option<usize>,
+    /// Plans that rest an object on a shelf surface that is not a board (top panel roof).
+    pub on_non_board: usize,
     /// Mean diversity (m).
     pub diversity_m: Option<f64>,
     /// Latency p50 (ms).
@@ -459,6 +465,7 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
         feasible_precision_joint: (feasible > 0).then(|| share(count(&|r| r.feasible && r.physically_valid && r.goal_met), feasible)),
         nfe_per_batch: cfg.nfe_per_batch,
         nfe_per_plan: cfg.nfe_per_plan,
+        on_non_board: count(&|r| !r.on_non_board.is_empty()),
         diversity_m: (!div.is_empty()).then(|| div.iter().sum::<f64>() / div.len() as f64),
         latency_p50_ms: quantile(&lat, 0.5),
         latency_p95_ms: quantile(&lat, 0.95),

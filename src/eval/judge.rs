@@ -8,7 +8,9 @@
 //!   hulls, or compounds of convex pieces for concave objects) of every pair of objects and
 //!   between each object and every shelf box; valid when at most [`MAX_PENETRATION_M`];
 //! - support: the true mesh's lowest point is within [`SUPPORT_TOL_M`] of a board top (centre
-//!   of mass over the board) or of the top of another object it overlaps in xy;
+//!   of mass over the board), of the top face of another shelf box (e.g. the roof of the top
+//!   panel; reported as [`SupportKind::ShelfBox`]) or of the top of another object it
+//!   overlaps in xy;
 //! - settle: the simulator's own rapier3d settle ([`crate::sim::place::settle`], 1 s, true
 //!   colliders and masses), failing when anything moves more than 1 cm or 5°;
 //! - relations: [`crate::relations::holds`] on the world AABB and true centre of mass of each
@@ -37,6 +39,8 @@ pub const MAX_PENETRATION_M: f32 = 0.005;
 pub const SUPPORT_TOL_M: f32 = 0.01;
 /// A board counts as the candidate support of an object sunk at most this far (m) into it.
 pub const SUPPORT_SEARCH_BELOW_M: f32 = 0.2;
+/// Name prefix of the shelf boxes that are boards (`board_<i>`).
+pub const BOARD_BOX_PREFIX: &str = "board_";
 /// Height band (m) above an object's lowest point whose vertices form its footprint.
 pub const FOOTPRINT_BAND_M: f32 = 0.005;
 
@@ -152,6 +156,9 @@ pub enum SupportKind {
     Board(usize),
     /// Another object (its label).
     Object(String),
+    /// The top face of a shelf box that is not a board (e.g. the top panel's roof): physically
+    /// a support, but no shelf level for the relations.
+    ShelfBox(String),
 }
 
 /// The verdict on one object.
@@ -313,6 +320,14 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
         for (k, b) in scene.boards.iter().enumerate() {
             if b.contains_xy(g.com.x, g.com.y, 0.0) && z >= b.top_z - SUPPORT_SEARCH_BELOW_M {
                 consider(z - b.top_z, SupportKind::Board(k));
+            }
+        }
+        for bx in scene.shelf.boxes.iter().filter(|b| !b.name.starts_with(BOARD_BOX_PREFIX) && b.rotation_xyzw == [0.0, 0.0, 0.0, 1.0]) {
+            let (c, h) = (bx.center, bx.half_extents);
+            let top = c[2] + h[2];
+            let over = (g.com.x - c[0]).abs() <= h[0] && (g.com.y - c[1]).abs() <= h[1];
+            if over && z >= top - SUPPORT_SEARCH_BELOW_M {
+                consider(z - top, SupportKind::ShelfBox(bx.name.clone()));
             }
         }
         let foot: Vec<Point> = p.catalog().mesh.vertices.iter().map(|v| p.pose * v).filter(|v| v.z <= z + FOOTPRINT_BAND_M).collect();
