@@ -14,5 +14,6 @@ pub mod diffusion;
 pub mod guidance;
 pub mod physics;
 pub mod plan;
+pub mod viz;
 pub mod eval;
 pub mod cli;

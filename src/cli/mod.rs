@@ -8,6 +8,7 @@ mod parse;
 mod plan;
 mod sample;
 mod train;
+mod view;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -49,6 +50,8 @@ pub enum Command {
     Sample(sample::SampleArgs),
     /// Benchmark the planner on held-out generated scenes judged by ground truth.
     Eval(eval::EvalArgs),
+    /// Log a scene (and, with --truth, its true meshes) to a rerun viewer or .rrd file.
+    View(view::ViewArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -83,6 +86,7 @@ pub fn run() -> i32 {
         Some(Command::GenData(args)) => generate::gen_data(&args),
         Some(Command::Sample(args)) => sample::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
+        Some(Command::View(args)) => view::run(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

@@ -51,6 +51,12 @@ pub struct PlanArgs {
     /// Model weights.
     #[arg(long, default_value = DEFAULT_MODEL)]
     pub model: PathBuf,
+    /// Save a rerun recording of the plan (every sampler step) to FILE.rrd.
+    #[arg(long, value_name = "FILE.rrd")]
+    pub rerun: Option<PathBuf>,
+    /// Stream the recording to a `rerun` viewer spawned from PATH (pip install "rerun-sdk==0.36.*").
+    #[arg(long)]
+    pub rerun_spawn: bool,
 }
 
 /// `--sampler` values.
@@ -99,7 +105,13 @@ impl PlanArgs {
         if !self.move_labels.is_empty() {
             c.move_labels = Some(self.move_labels.clone());
         }
+        c.trace = self.rerun_target().is_some();
         Ok(c)
+    }
+
+    /// Where `--rerun` / `--rerun-spawn` send the recording.
+    pub fn rerun_target(&self) -> crate::viz::Target {
+        crate::viz::Target { file: self.rerun.clone(), spawn: self.rerun_spawn }
     }
 }
 
@@ -109,6 +121,8 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
         return Err(CliError::input("planning needs both --scene FILE and --goal TEXT"));
     };
     let config = args.config()?;
+    let target = args.rerun_target();
+    target.check().map_err(CliError::input)?;
     let scene = read_ply(scene_path).map_err(|e| CliError::input(format!("{}: {e}", scene_path.display())))?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
@@ -121,6 +135,9 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
     if let Some(out) = &args.out_ply {
         let moved = rearranged_scene(&scene, &plan);
         write_atomically(out, &ply_bytes(&moved, PlyEncoding::BinaryLittleEndian)).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;
+    }
+    if target.is_some() {
+        crate::viz::record_plan(&target, &scene, &plan).map_err(CliError::input)?;
     }
     if args.json {
         print!("{json}");

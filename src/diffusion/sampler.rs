@@ -146,6 +146,9 @@ impl Hold {
 pub struct TraceStep {
     /// Step index, 0 = first (noisiest).
     pub step: usize,
+    /// Self-recurrence repeat within the step, 0-based (the last repeat is the one kept).
+    #[serde(default)]
+    pub repeat: usize,
     /// Noise level: DDPM step t or flow time t.
     pub level: f64,
     /// x0 estimate `[B, N, 9]`, row-major.
@@ -159,7 +162,7 @@ pub struct TraceStep {
 pub struct Trace {
     /// `[B, N, 9]`.
     pub shape: [usize; 3],
-    /// Steps in sampling order.
+    /// Steps in sampling order, one entry per self-recurrence repeat.
     pub steps: Vec<TraceStep>,
 }
 
@@ -289,9 +292,9 @@ pub fn sample(
     let mut trace = options.trace.then(|| Trace { shape, steps: Vec::new() });
     let batch = shape[0];
     let mut z = held(noise.next());
-    let mut record = |step: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
+    let mut record = |step: usize, repeat: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
         if let Some(tr) = trace.as_mut() {
-            tr.steps.push(TraceStep { step, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
+            tr.steps.push(TraceStep { step, repeat, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
         }
     };
     match kind {
@@ -321,8 +324,8 @@ pub fn sample(
                         }
                     };
                     let z_s = held(z_s);
+                    record(i, r, t as f64, &gp.x0, &gp.loss);
                     if r + 1 == recurrence {
-                        record(i, t as f64, &gp.x0, &gp.loss);
                         z = z_s;
                     } else {
                         z = held(renoise_ddpm(z_s, ab_t, ab_s, noise.next()));
@@ -353,8 +356,8 @@ pub fn sample(
                         euler
                     };
                     let x_s = held(x_s);
+                    record(i, r, t, &gp.x0, &gp.loss);
                     if r + 1 == recurrence {
-                        record(i, t, &gp.x0, &gp.loss);
                         z = x_s;
                     } else {
                         z = held(renoise_flow(x_s, t, s, noise.next()));
