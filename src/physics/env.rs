@@ -81,6 +81,9 @@ pub const MIN_EDGE_THICKNESS_M: f32 = 0.015;
 pub const EDGE_STRIP_BIN_M: f32 = 0.005;
 /// Outward depth (m) of wall and floor colliders.
 pub const COLLIDER_PAD_M: f32 = 0.1;
+/// A highest horizontal slab is the shelf's top panel (roof), not a board, when every side
+/// wall ends within this distance (m) of its top; above a real top board the walls rise on.
+pub const ROOF_WALL_MARGIN_M: f32 = 0.03;
 
 /// Which wall of the shelf.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -111,6 +114,8 @@ pub enum ColliderKind {
     Board(usize),
     /// A wall.
     Wall(WallSide),
+    /// The shelf's top panel (not a board: nothing is planned onto it).
+    Roof,
 }
 
 /// An axis-aligned cuboid collider of the shelf.
@@ -155,6 +160,10 @@ pub struct EnvModel {
     pub colliders: Vec<ShelfCollider>,
     /// Bounds of all env points.
     pub bounds: Aabb,
+    /// The top panel's slab `(top face, bottom z)`, when the highest slab is a roof (see
+    /// [`ROOF_WALL_MARGIN_M`]): a collider, but not in `boards`, so nothing is placed on it and
+    /// "the top shelf" means the highest board inside.
+    pub roof: Option<(Board, f32)>,
 }
 
 /// Value at fraction `q` of a sorted copy of `v` (nearest rank).
@@ -280,6 +289,7 @@ impl EnvModel {
         let mut slabs: Vec<((Board, f32), bool)> = slabs.into_iter().zip(inferred).collect();
         slabs.sort_by(|a, b| a.0 .0.top_z.total_cmp(&b.0 .0.top_z));
         let (slabs, inferred): (Vec<(Board, f32)>, Vec<bool>) = slabs.into_iter().unzip();
+        let mut inferred = inferred;
         let mut slabs = slabs;
         // Clearance: up to the underside of the next overlapping board above.
         for i in 0..slabs.len() {
@@ -291,7 +301,16 @@ impl EnvModel {
                 .fold(f32::INFINITY, f32::min);
             slabs[i].0.clearance = if above.is_finite() { above - b.top_z } else { OPEN_TOP_CLEARANCE_M };
         }
+        let roof = if is_roof(&slabs, &walls) {
+            inferred.pop();
+            slabs.pop()
+        } else {
+            None
+        };
         let mut colliders = Vec::new();
+        if let Some((b, bottom)) = roof {
+            colliders.push(ShelfCollider::new(ColliderKind::Roof, Point::new(b.min_xy[0], b.min_xy[1], bottom), Point::new(b.max_xy[0], b.max_xy[1], b.top_z)));
+        }
         for (i, (b, bottom)) in slabs.iter().enumerate() {
             let z0 = if i == 0 { bottom.min(b.top_z - COLLIDER_PAD_M) } else { *bottom };
             colliders.push(ShelfCollider::new(
@@ -325,18 +344,34 @@ impl EnvModel {
             walls,
             colliders,
             bounds,
+            roof,
         }
+    }
+
+    /// The board slabs `(top face, bottom z)` with their inferred flags, roof included, as
+    /// `assemble` takes them.
+    fn slabs_with_roof(&self) -> (Vec<(Board, f32)>, Vec<bool>) {
+        let mut slabs: Vec<(Board, f32)> = self.boards.iter().copied().zip(self.board_bottoms.iter().copied()).collect();
+        let mut inferred = self.inferred.clone();
+        if let Some(r) = self.roof {
+            slabs.push(r);
+            inferred.push(false);
+        }
+        (slabs, inferred)
     }
 
     /// Moves board `i`'s top (and slab) to `top_z`, e.g. onto the bottoms of the objects seen
     /// standing on it; boards stay sorted, so indices may change.
     pub fn set_board_top(&mut self, i: usize, top_z: f32) {
-        let mut slabs: Vec<(Board, f32)> = self.boards.iter().copied().zip(self.board_bottoms.iter().copied()).collect();
+        let (mut slabs, inferred) = self.slabs_with_roof();
+        if i >= self.boards.len() {
+            return;
+        }
         let Some(s) = slabs.get_mut(i) else { return };
         let dz = top_z - s.0.top_z;
         s.0.top_z = top_z;
         s.1 += dz;
-        *self = EnvModel::assemble(slabs, self.inferred.clone(), self.walls.clone(), self.bounds);
+        *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
 
     /// Adds a board that was not seen (e.g. viewed edge-on) but that an object stands on:
@@ -347,9 +382,8 @@ impl EnvModel {
             return;
         };
         let board = Board { top_z, clearance: OPEN_TOP_CLEARANCE_M, ..like };
-        let mut slabs: Vec<(Board, f32)> = self.boards.iter().copied().zip(self.board_bottoms.iter().copied()).collect();
+        let (mut slabs, mut inferred) = self.slabs_with_roof();
         slabs.push((board, top_z - DEFAULT_BOARD_THICKNESS_M));
-        let mut inferred = self.inferred.clone();
         inferred.push(true);
         *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
@@ -525,6 +559,14 @@ fn find_wall(pts: &[Point], bounds: &Aabb, side: WallSide) -> Option<Wall> {
     let mut coord: Vec<f32> = wall_pts.iter().map(|p| p[axis]).collect();
     let inner = if sign > 0.0 { percentile(&mut coord, 0.02) } else { percentile(&mut coord, 0.98) };
     Some(Wall { side, inner, bounds: wb })
+}
+
+/// Whether the highest of the sorted `slabs` is the shelf's top panel: there is a board below
+/// it, side walls were found, and every side wall ends within [`ROOF_WALL_MARGIN_M`] of its top.
+fn is_roof(slabs: &[(Board, f32)], walls: &[Wall]) -> bool {
+    let Some((top, _)) = slabs.last() else { return false };
+    let sides: Vec<&Wall> = walls.iter().filter(|w| matches!(w.side, WallSide::Left | WallSide::Right)).collect();
+    slabs.len() >= 2 && !sides.is_empty() && sides.iter().all(|w| w.bounds.max.z <= top.top_z + ROOF_WALL_MARGIN_M)
 }
 
 #[cfg(test)]
