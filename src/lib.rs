@@ -14,6 +14,7 @@ pub mod diffusion;
 pub mod guidance;
 pub mod physics;
 pub mod plan;
+pub mod plotting;
 pub mod viz;
 pub mod eval;
 pub mod cli;

@@ -553,28 +553,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
     Ok(report)
 }
 
-/// Candidate TrueType fonts for plot text (DejaVu ships with most Linux images).
-const FONT_CANDIDATES: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-/// Registers a system font with plotters once; `false` when none is found (plot drawn without text).
-fn ensure_font() -> bool {
-    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *FONT.get_or_init(|| {
-        for path in FONT_CANDIDATES {
-            if let Ok(bytes) = std::fs::read(path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
+use crate::plotting::ensure_font;
 
 /// Draws log10(loss) against steps: smoothed training loss (blue) and EMA validation (red).
 pub fn plot_losses(path: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), String> {

@@ -8,28 +8,7 @@ use std::path::Path;
 
 /// Plot size (pixels).
 pub const PLOT_SIZE: (u32, u32) = (900, 540);
-/// Candidate TrueType fonts for plot text (the approach of `diffusion::train::plot_losses`).
-const FONT_CANDIDATES: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-/// Registers a system font with plotters once; `false` when none is found (plots without text).
-fn ensure_font() -> bool {
-    static FONT: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *FONT.get_or_init(|| {
-        for path in FONT_CANDIDATES {
-            if let Ok(bytes) = std::fs::read(path) {
-                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-                if plotters::style::register_font("sans-serif", plotters::style::FontStyle::Normal, bytes).is_ok() {
-                    return true;
-                }
-            }
-        }
-        false
-    })
-}
+use crate::plotting::ensure_font;
 
 /// Writes `text` to `path` through a temporary file.
 pub fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
