@@ -45,9 +45,12 @@ pub struct PlanArgs {
     /// Write the rearranged scene as a segmented PLY.
     #[arg(long)]
     pub out_ply: Option<PathBuf>,
-    /// Confirm the plan with a 1 s rapier3d simulation.
-    #[arg(long)]
+    /// Confirm the plan with a 1 s rapier3d simulation (the default; kept for scripts).
+    #[arg(long, conflicts_with = "no_settle")]
     pub settle: bool,
+    /// Skip the rapier3d settle of the chosen plan (faster, less safe: see docs/results.md).
+    #[arg(long)]
+    pub no_settle: bool,
     /// Model weights.
     #[arg(long, default_value = DEFAULT_MODEL)]
     pub model: PathBuf,
@@ -80,7 +83,7 @@ pub enum GuidanceArg {
 impl PlanArgs {
     /// The library configuration these flags describe.
     pub fn config(&self) -> Result<PlanConfig, CliError> {
-        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: self.settle, ..PlanConfig::default() };
+        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: !self.no_settle, ..PlanConfig::default() };
         let kind = match self.sampler {
             None => None,
             Some(SamplerArg::Ddpm) => Some(SamplerKind::Ddpm),

@@ -65,7 +65,9 @@ pub struct PlanConfig {
     pub move_labels: Option<Vec<String>>,
     /// How many ranked plans to return (the best plus `top_k - 1` alternatives).
     pub top_k: usize,
-    /// Confirm the chosen plan with a rapier3d settle.
+    /// Confirm the chosen plan with a rapier3d settle (default on: on 100 held-out scenes it
+    /// raised the share of emitted-feasible plans that are truly valid from 71% to 82% for
+    /// +4% latency, docs/results.md).
     pub settle: bool,
     /// Seed of every random choice.
     pub seed: u64,
@@ -83,7 +85,7 @@ impl Default for PlanConfig {
             guidance_config: GuidanceConfig::default(),
             move_labels: None,
             top_k: 1,
-            settle: false,
+            settle: true,
             seed: 0,
             trace: false,
         }
