@@ -343,9 +343,7 @@ pub fn evaluate(model: &PoseModel, scenes: &[TrainingScene], config: &TrainConfi
 
 /// Writes `bytes` to `path` atomically (temporary file + rename).
 fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, bytes).map_err(io_err(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    crate::scene::write_atomically(path, bytes).map_err(io_err(path))
 }
 
 /// Module weights as burnpack bytes.

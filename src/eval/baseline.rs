@@ -314,18 +314,7 @@ pub fn optimise_plan(scene: &Scene, goal_text: &str, cfg: &OptimConfig) -> Resul
         .collect();
     let reports = check_candidates(&model, &transforms);
     let n = model.objects.len();
-    let full: Vec<Vec<Matrix4<f32>>> = reports
-        .iter()
-        .map(|r| {
-            let mut all = vec![Matrix4::identity(); n];
-            for (k, &i) in model.moved.iter().enumerate() {
-                if let Some(m) = r.transforms.get(k) {
-                    all[i] = *m;
-                }
-            }
-            all
-        })
-        .collect();
+    let full: Vec<Vec<Matrix4<f32>>> = reports.iter().map(|r| model.full_transforms(&r.transforms)).collect();
     let goal_met: Vec<bool> = full
         .iter()
         .map(|ts| {

@@ -16,12 +16,7 @@ pub fn write_text(path: &Path, text: &str) -> Result<(), EvalError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(err)?;
     }
-    let tmp = path.with_extension("tmp");
-    std::fs::write(&tmp, text).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e)
-    })
+    crate::scene::write_atomically(path, text.as_bytes()).map_err(err)
 }
 
 /// Writes a value as pretty JSON.

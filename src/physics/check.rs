@@ -394,6 +394,16 @@ impl SceneModel {
         self.objects.iter().position(|o| o.segment == segment)
     }
 
+    /// Per-object transforms in scene order from a candidate's moved-object transforms
+    /// (`moved` order); fixed objects get the identity.
+    pub fn full_transforms(&self, moved: &[Matrix4<f32>]) -> Vec<Matrix4<f32>> {
+        let mut all = vec![Matrix4::identity(); self.objects.len()];
+        for (&i, m) in self.moved.iter().zip(moved) {
+            all[i] = *m;
+        }
+        all
+    }
+
     /// World pose of object `i`'s centred frame (proxy frame) under transform `t`.
     pub fn proxy_pose(&self, i: usize, t: &Matrix4<f32>) -> Option<Iso> {
         let o = self.objects.get(i)?;

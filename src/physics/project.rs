@@ -17,7 +17,7 @@
 
 use super::check::SceneModel;
 use crate::geometry::{Aabb, Iso, Point, Vec3};
-use nalgebra::{Matrix4, Rotation3, Translation3, UnitQuaternion};
+use nalgebra::{Matrix4, Rotation3, Translation3};
 
 /// Largest tilt (degrees) of the nearest stable face that the projection corrects.
 pub const FACE_SNAP_DEG: f32 = 30.0;
@@ -41,14 +41,8 @@ pub struct Projection {
 
 /// Projects one candidate's moved-object transforms onto resting poses (module docs).
 pub fn rest_on_support(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Projection {
-    let n = model.objects.len();
     // Current world transform of every object (fixed ones at the identity).
-    let mut world: Vec<Matrix4<f32>> = vec![Matrix4::identity(); n];
-    for (k, &i) in model.moved.iter().enumerate() {
-        if let Some(t) = transforms.get(k) {
-            world[i] = *t;
-        }
-    }
+    let mut world = model.full_transforms(transforms);
     let (mut rotated, mut dropped) = (0, 0);
     // Face correction first (it changes the bottom height).
     for &i in &model.moved {
@@ -70,7 +64,7 @@ pub fn rest_on_support(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Proje
 
 /// World pose of object `i`'s centred frame under transform `t` (contract: `p ↦ T p`).
 fn centred_pose(model: &SceneModel, i: usize, t: &Matrix4<f32>) -> Iso {
-    crate::geometry::pose::iso_from_matrix(t) * Iso::from_parts(Translation3::from(model.objects[i].centroid.coords), UnitQuaternion::identity())
+    model.proxy_pose(i, t).unwrap_or_else(Iso::identity)
 }
 
 /// Lowest hull point (z) of object `i` under `t`.

@@ -12,7 +12,7 @@ pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, Rela
 
 use crate::diffusion::sampler::{sample, Hold, SampleOptions, SamplerConfig, SamplerKind, Trace};
 use crate::geometry::pose::observed_to_target;
-use crate::geometry::{Iso, Point};
+use crate::geometry::Point;
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
 use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
@@ -20,7 +20,7 @@ use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, Phy
 use crate::relations::{self, ObjectGeometry, RelationError, RelationalLoss};
 use crate::scene::{Scene, SceneError};
 use burn::tensor::{Device, Tensor};
-use nalgebra::{Matrix4, Translation3};
+use nalgebra::Matrix4;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -314,7 +314,6 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let norm = &prepared.normalizer;
     let loss = RelationalLoss::new(&goal, &p.labels, local_points, &boards, norm.center, norm.half_extent)?;
     let b = config.samples;
-    let n = objects.len();
     let (x0, trace) = p.draw(config, guided.then_some(&loss as &dyn GuidanceLoss))?;
     timing.insert("sample".to_string(), lap(&mut t));
 
@@ -331,18 +330,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     timing.insert("checks".to_string(), lap(&mut t));
 
     // Full per-object transforms after the snap (identity for fixed objects).
-    let full: Vec<Vec<Matrix4<f32>>> = reports
-        .iter()
-        .map(|r| {
-            let mut all = vec![Matrix4::identity(); n];
-            for (k, &i) in scene_model.moved.iter().enumerate() {
-                if let Some(m) = r.transforms.get(k) {
-                    all[i] = *m;
-                }
-            }
-            all
-        })
-        .collect();
+    let full: Vec<Vec<Matrix4<f32>>> = reports.iter().map(|r| scene_model.full_transforms(&r.transforms)).collect();
     let bound = loss.relations();
     let sorted_boards = loss.boards();
     let relation_flags: Vec<Vec<bool>> = full
@@ -455,16 +443,7 @@ fn relation_args(r: &language::Relation) -> Vec<String> {
 /// World geometry of every object's proxy points under per-object transforms `ts`
 /// (contract: observed point `p` ↦ `T p`; proxy points are centred on the observed centroid).
 fn geometries(model: &SceneModel, local: &[Vec<Point>], ts: &[Matrix4<f32>]) -> Option<Vec<ObjectGeometry>> {
-    model
-        .objects
-        .iter()
-        .zip(local)
-        .zip(ts)
-        .map(|((proxy, pts), t)| {
-            let pose = crate::geometry::pose::iso_from_matrix(t) * Iso::from_parts(Translation3::from(proxy.centroid.coords), Default::default());
-            ObjectGeometry::of_points(pts, &pose)
-        })
-        .collect()
+    local.iter().zip(ts).enumerate().map(|(i, (pts, t))| ObjectGeometry::of_points(pts, &model.proxy_pose(i, t)?)).collect()
 }
 
 /// Goal loss of the final (snapped) transforms, converted back to normalised poses.

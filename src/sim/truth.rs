@@ -79,14 +79,8 @@ impl Truth {
     /// Writes pretty JSON to `path` (through a temporary file, so no partial file is left).
     pub fn write_json(&self, path: impl AsRef<Path>) -> Result<(), SimError> {
         let path = path.as_ref();
-        let io = |source| SimError::Io { path: path.display().to_string(), source };
         let text = serde_json::to_string(self).map_err(|source| SimError::Json { path: path.display().to_string(), source })?;
-        let tmp = path.with_extension("json.tmp");
-        std::fs::write(&tmp, text).map_err(io)?;
-        std::fs::rename(&tmp, path).map_err(|source| {
-            let _ = std::fs::remove_file(&tmp);
-            SimError::Io { path: path.display().to_string(), source }
-        })
+        crate::scene::write_atomically(path, text.as_bytes()).map_err(|source| SimError::Io { path: path.display().to_string(), source })
     }
 
     /// Reads a sidecar and checks its version.
