@@ -363,8 +363,11 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let mut settle_report = None;
     let mut settle_failures = 0;
     if config.settle {
-        let passing: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && goal_met[i]).take(SETTLE_TRIES).collect();
-        for &i in passing.iter().chain(std::iter::once(&order[0])).take(passing.len().max(1)) {
+        let mut tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && goal_met[i]).take(SETTLE_TRIES).collect();
+        if tries.is_empty() {
+            tries.push(order[0]); // nothing passed: settle the best candidate to report on it
+        }
+        for i in tries {
             let report = settle(scene_model, &reports[i].transforms)?;
             let ok = report.passed;
             chosen = i;
