@@ -5,4 +5,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$HOME/.cache/rearrange-target}"
+# The sentence encoder (all-MiniLM-L6-v2) for the SBERT tests; they fail without it here.
+scripts/fetch-models.sh
+export REARRANGE_REQUIRE_MINILM=1
 cargo test --release --locked "$@"

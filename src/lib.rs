@@ -12,6 +12,7 @@ pub mod relations;
 pub mod model;
 pub mod diffusion;
 pub mod guidance;
+pub mod textmap;
 pub mod physics;
 pub mod plan;
 pub mod plotting;

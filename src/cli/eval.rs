@@ -19,6 +19,8 @@ pub enum SuiteArg {
     Guidance,
     /// Default vs unguided rejection vs the optimisation-only baseline.
     Baseline,
+    /// Relational vs sbert guidance, plus SBERT cosines of contrasting goals.
+    Language,
     /// All planner comparisons.
     All,
     /// Prior-sample quality vs random stable-pose placement.
@@ -104,6 +106,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
                 SuiteArg::Guidance => Suite::Guidance,
                 SuiteArg::Baseline => Suite::Baseline,
                 SuiteArg::All => Suite::All,
+                SuiteArg::Language => Suite::Language,
                 _ => Suite::Default,
             };
             let r = run_suite(suite, &settings).map_err(fail)?;
@@ -113,6 +116,12 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             let mut md = suite_markdown(&r);
             for p in plots {
                 md.push_str(&format!("\n![]({p})\n"));
+            }
+            if suite == Suite::Language {
+                let encoder = crate::model::SentenceEncoder::load(&default_config(&settings).sentence_encoder).map_err(CliError::input)?;
+                let rows = crate::eval::language::contrast_cosines(&encoder).map_err(CliError::input)?;
+                write_json(&out.join("contrast.json"), &rows).map_err(fail)?;
+                md.push_str(&crate::eval::language::contrast_markdown(&rows));
             }
             (name, md)
         }

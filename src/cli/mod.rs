@@ -1,6 +1,8 @@
 //! The command-line front end: flag parsing, printing and exit codes only. Every piece of
 //! logic a library user would need lives in the library modules.
 
+mod bench;
+mod embed;
 mod eval;
 mod generate;
 mod inspect;
@@ -8,6 +10,7 @@ mod parse;
 mod plan;
 mod sample;
 mod train;
+mod train_textmap;
 mod view;
 
 use clap::{Parser, Subcommand};
@@ -52,6 +55,12 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Log a scene (and, with --truth, its true meshes) to a rerun viewer or .rrd file.
     View(view::ViewArgs),
+    /// Print Sentence-BERT (all-MiniLM-L6-v2) embeddings of texts as JSON.
+    Embed(embed::EmbedArgs),
+    /// Train the map from poses into Sentence-BERT space used by `--guidance sbert`.
+    TrainTextmap(train_textmap::TrainTextMapArgs),
+    /// Time the hot paths and whole plans (default vs full-T DDPM) against the targets.
+    Bench(bench::BenchArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -87,6 +96,9 @@ pub fn run() -> i32 {
         Some(Command::Sample(args)) => sample::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
         Some(Command::View(args)) => view::run(&args),
+        Some(Command::Embed(args)) => embed::run(&args),
+        Some(Command::TrainTextmap(args)) => train_textmap::run(&args),
+        Some(Command::Bench(args)) => bench::run(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

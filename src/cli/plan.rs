@@ -60,6 +60,12 @@ pub struct PlanArgs {
     /// Stream the recording to a `rerun` viewer spawned from PATH (pip install "rerun-sdk==0.36.*").
     #[arg(long)]
     pub rerun_spawn: bool,
+    /// Folder of the learned pose -> Sentence-BERT map for `--guidance sbert`.
+    #[arg(long, default_value = crate::textmap::DEFAULT_TEXTMAP_DIR)]
+    pub textmap: std::path::PathBuf,
+    /// Sentence encoder folder for `--guidance sbert` (scripts/fetch-models.sh).
+    #[arg(long, default_value = crate::model::sentence::DEFAULT_MINILM_DIR)]
+    pub sentence_encoder: std::path::PathBuf,
 }
 
 /// `--sampler` values.
@@ -101,10 +107,10 @@ impl PlanArgs {
         c.guidance = match self.guidance {
             GuidanceArg::Relational => GuidanceMode::Relational,
             GuidanceArg::None => GuidanceMode::None,
-            GuidanceArg::Sbert => {
-                return Err(CliError::input("--guidance sbert: the Sentence-BERT mapper is not available in this build yet; use --guidance relational"))
-            }
+            GuidanceArg::Sbert => GuidanceMode::Sbert,
         };
+        c.textmap = self.textmap.clone();
+        c.sentence_encoder = self.sentence_encoder.clone();
         if !self.move_labels.is_empty() {
             c.move_labels = Some(self.move_labels.clone());
         }

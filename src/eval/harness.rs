@@ -47,6 +47,8 @@ pub enum Suite {
     Guidance,
     /// Default planner vs the optimisation-only baseline vs unguided rejection.
     Baseline,
+    /// Relational vs sbert (learned ψ) guidance on the same scenes and goals.
+    Language,
     /// Everything above.
     All,
 }
@@ -235,6 +237,10 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
             out.push(planner_config("forward+backward", "guidance", PlanConfig { guidance_config: back, ..def.clone() }));
             out.push(planner_config("forward+backward+recurrence", "guidance", PlanConfig { guidance_config: g.clone(), ..def.clone() }));
             out.push(unguided_equal_nfe(&def, &g));
+        }
+        Suite::Language => {
+            out.push(planner_config("relational", "language", def.clone()));
+            out.push(planner_config("sbert", "language", PlanConfig { guidance: GuidanceMode::Sbert, ..def.clone() }));
         }
         Suite::Baseline => {
             out.push(default_entry());

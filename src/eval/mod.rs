@@ -10,6 +10,7 @@
 //! - [`prior`]: quality of unguided prior samples against a random stable-pose baseline.
 //! - [`agreement`]: agreement of the proxy-based checks with the truth verdict.
 //! - [`report`]: Markdown, JSON and PNG plots.
+//! - [`bench`]: hot-path and end-to-end timings (`rearrange bench`).
 //!
 //! Held-out scenes use generator seeds from [`HELD_OUT_SEED_BASE`] (7 000 000) upwards;
 //! training data uses `sim::dataset` seeds from 1 000 000 (`scene_seed`), so the two ranges
@@ -17,9 +18,11 @@
 
 pub mod agreement;
 pub mod baseline;
+pub mod bench;
 pub mod goals;
 pub mod harness;
 pub mod judge;
+pub mod language;
 pub mod prior;
 pub mod report;
 

@@ -15,8 +15,14 @@
 //! `between`, `on the left side of`, ...). Noun phrases are grounded to object labels through
 //! [`ObjectInfo`] words, the built-in synonyms of [`lexicon`] and categories; plurals and
 //! quantifiers ("all cans", "both boxes") expand to every matching object.
+//!
+//! [`grounding`] adds a fallback for phrases this vocabulary cannot resolve: given any
+//! [`grounding::TextEmbedder`] (Sentence-BERT when its weights are present), unknown object
+//! phrases are matched to scene labels and unknown relation phrases to the relation vocabulary
+//! by cosine similarity.
 
 pub mod goal;
+pub mod grounding;
 pub mod lexicon;
 
 pub use goal::{Goal, NamedLevel, Relation, RelationKind, ShelfLevel};
@@ -151,19 +157,45 @@ pub enum LanguageError {
     /// The relations contradict each other.
     #[error("unsatisfiable goal: {0}")]
     Unsatisfiable(String),
+    /// Phrase grounding found no scene object similar enough to a phrase.
+    #[error("\"{phrase}\" does not name an object in the scene; nearest by meaning: {nearest}; objects: {}", .objects.join(", "))]
+    UnresolvedObject {
+        /// The phrase as parsed (filler words dropped).
+        phrase: String,
+        /// The most similar labels, best first, and the threshold none of them reached.
+        nearest: grounding::Nearest,
+        /// The scene's object labels.
+        objects: Vec<String>,
+    },
+    /// Phrase grounding found no relation similar enough to a phrase.
+    #[error("\"{phrase}\" is not a relation the planner knows; nearest by meaning: {nearest} (known: left of, right of, in front of, behind, above, below, on top of, next to, far from, between)")]
+    UnresolvedRelation {
+        /// The phrase as parsed (filler words dropped).
+        phrase: String,
+        /// The most similar relations, best first, and the threshold none of them reached.
+        nearest: grounding::Nearest,
+    },
+    /// The text embedder used for grounding failed.
+    #[error("phrase grounding: the text embedder failed: {0}")]
+    Embedder(String),
 }
 
 /// Parses `text` into relations over the labels of `objects`.
 pub fn parse(text: &str, objects: &[ObjectInfo]) -> Result<Goal, LanguageError> {
+    parse_tokens(text, &tokenize(text), objects, &BTreeMap::new())
+}
+
+/// [`parse`] on already tokenized text; `overrides` maps noun phrases (tokens joined by one
+/// space, as [`LanguageError::UnknownObject`] reports them) to the label they mean.
+fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: &BTreeMap<String, String>) -> Result<Goal, LanguageError> {
     if objects.is_empty() {
         return Err(LanguageError::NoObjects);
     }
-    let toks = tokenize(text);
     if toks.iter().all(|t| t == SEP) {
         return Err(LanguageError::Empty);
     }
-    let grounder = Grounder::new(objects);
-    let matches = find_phrases(&toks);
+    let grounder = Grounder::new(objects, overrides);
+    let matches = find_phrases(toks);
     if matches.is_empty() {
         return Err(LanguageError::NoRelation { text: text.trim().to_string() });
     }
@@ -550,17 +582,19 @@ enum Grounded {
 }
 
 /// Matches noun phrases against the scene's objects.
-struct Grounder {
+struct Grounder<'a> {
     labels: Vec<String>,
     vocab: Vec<BTreeSet<String>>,
     all_words: BTreeSet<String>,
+    /// Noun phrases already resolved (by [`grounding`]) to a label.
+    overrides: &'a BTreeMap<String, String>,
 }
 
-impl Grounder {
-    fn new(objects: &[ObjectInfo]) -> Grounder {
+impl<'a> Grounder<'a> {
+    fn new(objects: &[ObjectInfo], overrides: &'a BTreeMap<String, String>) -> Grounder<'a> {
         let vocab: Vec<BTreeSet<String>> = objects.iter().map(ObjectInfo::vocabulary).collect();
         let all_words = vocab.iter().flatten().cloned().collect();
-        Grounder { labels: objects.iter().map(|o| o.label.clone()).collect(), vocab, all_words }
+        Grounder { labels: objects.iter().map(|o| o.label.clone()).collect(), vocab, all_words, overrides }
     }
 
     fn missing(&self, phrase: &str, what: &str) -> LanguageError {
@@ -569,6 +603,9 @@ impl Grounder {
 
     fn ground(&self, np: &[String]) -> Result<Grounded, LanguageError> {
         let phrase = np.join(" ");
+        if let Some(label) = self.overrides.get(&phrase) {
+            return Ok(Grounded::Objects(vec![label.clone()]));
+        }
         if np.windows(2).any(|w| (w[0] == "each" && w[1] == "other") || (w[0] == "one" && w[1] == "another")) {
             return Ok(Grounded::EachOther);
         }

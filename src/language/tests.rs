@@ -168,6 +168,9 @@ fn error_kind(e: &LanguageError) -> &'static str {
         LanguageError::BadShelf { .. } => "bad_shelf",
         LanguageError::Unsupported(_) => "unsupported",
         LanguageError::Unsatisfiable(_) => "unsatisfiable",
+        LanguageError::UnresolvedObject { .. } => "unresolved_object",
+        LanguageError::UnresolvedRelation { .. } => "unresolved_relation",
+        LanguageError::Embedder(_) => "embedder",
     }
 }
 

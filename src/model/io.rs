@@ -19,14 +19,18 @@ pub fn config_path(weights: &Path) -> PathBuf {
 
 /// Writes `model` to `path` (burnpack, replaced atomically) and its config next to it.
 pub fn save_model(model: &PoseModel, config: &ModelConfig, path: &Path) -> Result<(), ModelError> {
+    save_module_with_config(model, config, path)
+}
+
+/// Writes any module to `path` (burnpack) and a serialisable config next to it (`.json`).
+pub fn save_module_with_config<M: ModuleSnapshot, C: serde::Serialize>(model: &M, config: &C, path: &Path) -> Result<(), ModelError> {
     let mut store = BurnpackStore::from_file(path).auto_extension(false).overwrite(true);
     model.save_into(&mut store).map_err(|e| ModelError::Io {
         path: path.to_path_buf(),
         source: std::io::Error::other(e.to_string()),
     })?;
     let json = serde_json::to_string_pretty(config).map_err(|e| ModelError::Config(e.to_string()))?;
-    let cfg = config_path(path);
-    std::fs::write(&cfg, json).map_err(|source| ModelError::Io { path: cfg, source })
+    crate::scene::write_atomically(&config_path(path), json.as_bytes()).map_err(|source| ModelError::Io { path: config_path(path), source })
 }
 
 /// Reads the config stored next to a weights file.
@@ -42,8 +46,9 @@ pub fn load_config(weights: &Path) -> Result<ModelConfig, ModelError> {
     Ok(config)
 }
 
-/// Loads weights from `path` into `model` (architecture must match), keeping saved param ids.
-pub fn load_weights_into(model: PoseModel, path: &Path) -> Result<PoseModel, ModelError> {
+/// Loads burnpack weights from `path` into any `model` (architecture must match), keeping
+/// saved param ids; missing, truncated and mismatched files are distinct [`ModelError`]s.
+pub fn load_weights_into<M: ModuleSnapshot>(model: M, path: &Path) -> Result<M, ModelError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(ModelError::MissingFile(path.to_path_buf())),

@@ -1,14 +1,17 @@
 //! Burn modules of the pose prior: PointNet object encoder, environment patch encoder and the
 //! object-set transformer (see [`network`]), input preparation ([`scene`]), pose normalisation
-//! ([`normalize`]), the [`SceneDenoiser`] binding used by samplers and guidance, and weight I/O.
+//! ([`normalize`]), the [`SceneDenoiser`] binding used by samplers and guidance, weight I/O,
+//! and the Sentence-BERT text encoder ([`minilm`], [`sentence`]).
 
 pub mod bound;
 pub mod config;
 pub mod io;
+pub mod minilm;
 pub mod network;
 pub mod normalize;
 pub mod pointcloud;
 pub mod scene;
+pub mod sentence;
 
 pub use bound::SceneDenoiser;
 pub use config::ModelConfig;
@@ -16,6 +19,7 @@ pub use io::{load_model, load_model_on, save_model};
 pub use network::{PoseModel, SceneEncoding};
 pub use normalize::PoseNormalizer;
 pub use scene::{PreparedScene, SceneBatch};
+pub use sentence::{SentenceEncoder, SentenceError};
 
 use std::path::PathBuf;
 

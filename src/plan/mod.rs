@@ -15,7 +15,9 @@ use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
+use crate::model::sentence::SentenceEncoder;
 use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
+use crate::textmap::{load_text_map, TextGoalLoss};
 use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, PhysicsError, Projection, SceneModel};
 use crate::relations::{self, ObjectGeometry, RelationError, RelationalLoss};
 use crate::scene::{Scene, SceneError};
@@ -46,6 +48,9 @@ pub enum GuidanceMode {
     Relational,
     /// Unguided sampling; the goal only ranks candidates.
     None,
+    /// `1 - cos(ψ(poses), SBERT(goal))` with the learned map ψ ([`crate::textmap`]); candidates
+    /// are ranked by that loss, not by the relational predicates (those are only reported).
+    Sbert,
 }
 
 /// Everything that decides a plan besides the scene and the goal.
@@ -73,6 +78,20 @@ pub struct PlanConfig {
     pub seed: u64,
     /// Keep the sampler's per-step trace (for visualisation).
     pub trace: bool,
+    /// Folder of the learned map ψ for `--guidance sbert`.
+    #[serde(default = "default_textmap_dir")]
+    pub textmap: PathBuf,
+    /// Folder of the sentence encoder for `--guidance sbert`.
+    #[serde(default = "default_sentence_encoder_dir")]
+    pub sentence_encoder: PathBuf,
+}
+
+fn default_textmap_dir() -> PathBuf {
+    PathBuf::from(crate::textmap::DEFAULT_TEXTMAP_DIR)
+}
+
+fn default_sentence_encoder_dir() -> PathBuf {
+    PathBuf::from(crate::model::sentence::DEFAULT_MINILM_DIR)
 }
 
 impl Default for PlanConfig {
@@ -88,6 +107,8 @@ impl Default for PlanConfig {
             settle: true,
             seed: 0,
             trace: false,
+            textmap: default_textmap_dir(),
+            sentence_encoder: default_sentence_encoder_dir(),
         }
     }
 }
@@ -109,6 +130,8 @@ pub enum PlanError {
     Sampler(String),
     #[error("{0}")]
     Config(String),
+    #[error("sbert guidance: {0}")]
+    TextGuidance(String),
 }
 
 /// A finished plan: the JSON document plus what visualisation needs.
@@ -313,8 +336,15 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
 
     let norm = &prepared.normalizer;
     let loss = RelationalLoss::new(&goal, &p.labels, local_points, &boards, norm.center, norm.half_extent)?;
+    let sbert = config.guidance == GuidanceMode::Sbert;
+    let text_loss = if sbert && guided { Some(text_goal_loss(config, goal_text, prepared, device)?) } else { None };
+    timing.insert("goal_embedding".to_string(), lap(&mut t));
+    let guide: Option<&dyn GuidanceLoss> = match &text_loss {
+        Some(l) => Some(l),
+        None => guided.then_some(&loss as &dyn GuidanceLoss),
+    };
     let b = config.samples;
-    let (x0, trace) = p.draw(config, guided.then_some(&loss as &dyn GuidanceLoss))?;
+    let (x0, trace) = p.draw(config, guide)?;
     timing.insert("sample".to_string(), lap(&mut t));
 
     // Normalised poses → the transform contract, moved objects only (candidate order).
@@ -341,13 +371,18 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         })
         .collect();
     let goal_met: Vec<bool> = relation_flags.iter().map(|f| f.iter().all(|&x| x)).collect();
-    // Goal loss of the snapped candidates, for ranking.
-    let goal_loss = snapped_goal_loss(&loss, &full, prepared, device)?;
+    // Goal loss of the snapped candidates, for ranking (sbert: its own loss, and the
+    // relational predicates play no part in the choice).
+    let goal_loss = match &text_loss {
+        Some(l) => snapped_goal_loss(l, &full, prepared, device)?,
+        None => snapped_goal_loss(&loss, &full, prepared, &device.clone().inner())?,
+    };
+    let rank_met = |i: usize| sbert || goal_met[i];
 
     let mut order: Vec<usize> = (0..b).collect();
     let key = |i: usize| {
         let r = &reports[i];
-        (!(r.passed && goal_met[i]), !r.passed, !goal_met[i])
+        (!(r.passed && rank_met(i)), !r.passed, !rank_met(i))
     };
     order.sort_by(|&i, &j| {
         key(i)
@@ -363,7 +398,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let mut settle_report = None;
     let mut settle_failures = 0;
     if config.settle {
-        let mut tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && goal_met[i]).take(SETTLE_TRIES).collect();
+        let mut tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && rank_met(i)).take(SETTLE_TRIES).collect();
         if tries.is_empty() {
             tries.push(order[0]); // nothing passed: settle the best candidate to report on it
         }
@@ -449,8 +484,26 @@ fn geometries(model: &SceneModel, local: &[Vec<Point>], ts: &[Matrix4<f32>]) -> 
     local.iter().zip(ts).enumerate().map(|(i, (pts, t))| ObjectGeometry::of_points(pts, &model.proxy_pose(i, t)?)).collect()
 }
 
+/// The sbert guidance loss of `goal_text` for the prepared scene: ψ and the sentence encoder
+/// from `config`, ψ on `device`.
+fn text_goal_loss(config: &PlanConfig, goal_text: &str, prepared: &PreparedScene, device: &Device) -> Result<TextGoalLoss, PlanError> {
+    let encoder = SentenceEncoder::load(&config.sentence_encoder).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
+    let embedding = encoder.encode_one(goal_text).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
+    let (mapper, map_config) = load_text_map(&config.textmap, device).map_err(|e| PlanError::TextGuidance(format!("{e} (train one with `rearrange train-textmap`)")))?;
+    if map_config.embedding_dim != embedding.len() {
+        return Err(PlanError::TextGuidance(format!("ψ maps into {} dimensions but the sentence encoder gives {}", map_config.embedding_dim, embedding.len())));
+    }
+    let n = prepared.num_objects();
+    let p = prepared.object_points.len() / (3 * n.max(1));
+    if p != map_config.points_per_object {
+        return Err(PlanError::TextGuidance(format!("ψ expects {} points per object, the pose model prepares {p}", map_config.points_per_object)));
+    }
+    let clouds = Tensor::<3>::from_data(burn::tensor::TensorData::new(prepared.object_points.clone(), [n, p, 3]), device);
+    TextGoalLoss::new(mapper, clouds, &embedding).map_err(PlanError::TextGuidance)
+}
+
 /// Goal loss of the final (snapped) transforms, converted back to normalised poses.
-fn snapped_goal_loss(loss: &RelationalLoss, full: &[Vec<Matrix4<f32>>], prepared: &PreparedScene, device: &Device) -> Result<Vec<f32>, PlanError> {
+fn snapped_goal_loss(loss: &dyn GuidanceLoss, full: &[Vec<Matrix4<f32>>], prepared: &PreparedScene, device: &Device) -> Result<Vec<f32>, PlanError> {
     let b = full.len();
     let n = prepared.num_objects();
     let mut v = Vec::with_capacity(b * n * 9);
@@ -463,8 +516,8 @@ fn snapped_goal_loss(loss: &RelationalLoss, full: &[Vec<Matrix4<f32>>], prepared
             v.extend_from_slice(&prepared.normalizer.to_normalized(&pose));
         }
     }
-    let x = Tensor::<3>::from_data(burn::tensor::TensorData::new(v, [b, n, 9]), &device.clone().inner());
-    let l = loss.loss(x);
+    let x = Tensor::<3>::from_data(burn::tensor::TensorData::new(v, [b, n, 9]), device);
+    let l = loss.loss(x).detach();
     l.try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))
 }
 
