@@ -1,7 +1,8 @@
 //! `rearrange parse --scene S --goal TEXT`: the goal's relations as JSON.
 
 use super::CliError;
-use crate::plan::parse_goal;
+use crate::model::sentence::DEFAULT_MINILM_DIR;
+use crate::plan::parse_goal_grounded;
 use crate::scene::read_ply;
 use std::path::PathBuf;
 
@@ -14,13 +15,19 @@ pub struct ParseArgs {
     /// Goal in English.
     #[arg(long)]
     pub goal: String,
+    /// Sentence encoder folder used to ground phrases the rules do not know.
+    #[arg(long, default_value = DEFAULT_MINILM_DIR)]
+    pub sentence_encoder: PathBuf,
 }
 
-/// Prints `{"relations": [...]}`.
+/// Prints `{"relations": [...]}`; phrases grounded by similarity are listed on stderr.
 pub fn run(args: &ParseArgs) -> Result<i32, CliError> {
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
-    let goal = parse_goal(&scene, &args.goal).map_err(CliError::input)?;
-    let json = serde_json::to_string_pretty(&goal).map_err(CliError::input)?;
+    let grounded = parse_goal_grounded(&scene, &args.goal, &args.sentence_encoder).map_err(CliError::input)?;
+    for r in &grounded.resolutions {
+        eprintln!("grounded {:?} as {} (similarity {:.2})", r.phrase, r.resolved, r.similarity);
+    }
+    let json = serde_json::to_string_pretty(&grounded.goal).map_err(CliError::input)?;
     println!("{json}");
     Ok(0)
 }

@@ -181,6 +181,9 @@ pub fn rearranged_scene(scene: &Scene, plan: &Plan) -> Scene {
 fn print_summary(plan: &Plan, scene: &Scene) {
     let o = &plan.output;
     println!("goal: {}", o.goal);
+    for g in &o.grounded {
+        println!("  grounded {:?} as {} (similarity {:.2})", g.phrase, g.resolved, g.similarity);
+    }
     for r in &o.relations {
         println!("  {:<5} {}({})", if r.satisfied { "pass" } else { "FAIL" }, r.relation, r.args.join(", "));
     }

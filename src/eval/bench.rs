@@ -239,8 +239,8 @@ pub struct BenchReport {
 
 /// A planning problem of the end-to-end runs.
 enum Problem {
-    /// A scene with a truth: planned and judged by `harness::run_episode`.
-    Judged(Episode),
+    /// A scene with a truth and its name: planned and judged by `harness::run_episode`.
+    Judged(Episode, String),
     /// A scene without a truth: planned only.
     Plain { scene: Scene, name: String, goal: String },
 }
@@ -248,22 +248,21 @@ enum Problem {
 impl Problem {
     fn scene(&self) -> &Scene {
         match self {
-            Problem::Judged(e) => &e.scene.scene,
+            Problem::Judged(e, _) => &e.scene.scene,
             Problem::Plain { scene, .. } => scene,
         }
     }
 
     fn goal(&self) -> &str {
         match self {
-            Problem::Judged(e) => &e.goal.text,
+            Problem::Judged(e, _) => &e.goal.text,
             Problem::Plain { goal, .. } => goal,
         }
     }
 
     fn name(&self) -> String {
         match self {
-            Problem::Judged(e) => format!("gen-{}", e.scene.seed),
-            Problem::Plain { name, .. } => name.clone(),
+            Problem::Judged(_, name) | Problem::Plain { name, .. } => name.clone(),
         }
     }
 }
@@ -319,7 +318,7 @@ fn file_problem(settings: &BenchSettings, path: &std::path::Path) -> Result<Prob
                 None => goal_with_relations(&judge, truth.seed, BENCH_GOAL_RELATIONS)
                     .ok_or_else(|| EvalError::Goal(format!("no {BENCH_GOAL_RELATIONS}-relation goal found for {}; give --goal", path.display())))?,
             };
-            Ok(Problem::Judged(Episode { scene: GeneratedScene { seed: truth.seed, scene, truth, judge }, goal }))
+            Ok(Problem::Judged(Episode { scene: GeneratedScene { seed: truth.seed, scene, truth, judge }, goal }, name))
         }
         (None, Some(goal)) => Ok(Problem::Plain { scene, name, goal: goal.clone() }),
         (None, None) => Err(EvalError::Config(format!("{} has no truth sidecar to draw a goal from: give --goal", path.display()))),
@@ -540,7 +539,7 @@ fn end_to_end(cfg: &NamedConfig, problems: &[Problem], runs: usize, seed: u64, t
             pc.seed = seed + i as u64;
         }
         match (problem, &c.method) {
-            (Problem::Judged(ep), _) => {
+            (Problem::Judged(ep, _), _) => {
                 let r = run_episode(&c, ep);
                 latencies.push(r.latency_ms);
                 feasible += r.feasible as usize;
@@ -638,7 +637,7 @@ pub fn run_bench(settings: &BenchSettings) -> Result<BenchReport, EvalError> {
     let (problems, workload) = match &settings.scene {
         Some(path) => {
             let p = file_problem(settings, path)?;
-            let judged = matches!(p, Problem::Judged(_));
+            let judged = matches!(p, Problem::Judged(..));
             let w = format!(
                 "{} ({} objects), goal {:?}, {} runs with planner seeds {}..{}; {}",
                 path.display(),
@@ -661,7 +660,7 @@ pub fn run_bench(settings: &BenchSettings) -> Result<BenchReport, EvalError> {
                 settings.seed,
                 settings.seed + settings.runs as u64 - 1
             );
-            (eps.into_iter().map(Problem::Judged).collect(), w)
+            (eps.into_iter().map(|e| { let name = format!("gen-{}", e.scene.seed); Problem::Judged(e, name) }).collect(), w)
         }
     };
     let micro = match &settings.scene {

@@ -32,6 +32,12 @@
 //! the opposite relation, and without one the best relation must beat its opposite by
 //! [`OPPOSITE_MARGIN`].
 //!
+//! Limits: a relation run is found only next to a noun phrase the vocabulary knows (in "the
+//! teacup in the vicinity of the cleaning product" every word is unknown, so nothing marks
+//! where the relation is and the parser's "no relation" error stands); an ambiguous phrase
+//! ("the box" with two boxes) stays an error, since similarity cannot choose between labels
+//! the phrase fits equally.
+//!
 //! This module knows nothing of any model: the caller supplies the embedder (the binary uses
 //! `model::sentence::SentenceEncoder`, all-MiniLM-L6-v2, when `models/minilm` is present).
 
@@ -51,19 +57,49 @@ pub trait TextEmbedder {
 /// Least cosine similarity at which an unknown object phrase is taken to mean the most
 /// similar scene label.
 ///
-/// OBJECT_TABLE
+/// Measured with all-MiniLM-L6-v2 against the eight corpus labels (prompts/objects.json;
+/// `cargo test --release --test grounding -- --nocapture similarity_table` prints it):
+///
+/// | phrases | best label, cosine |
+/// |---|---|
+/// | sensible, accepted | soup -> tomato_soup_can 0.662 (next: mug 0.408), tomato soup tin 0.765, canned soup 0.775, condiment -> mustard_bottle 0.524, yellow bottle 0.526, coffee mug 0.886, teacup 0.625, cup 0.707, crackers 0.691, cheez-it box 0.587 (sugar_box 0.556), sugar 0.716, fruit -> banana 0.726, bleach 0.826, detergent 0.546, cleaning product 0.617 |
+/// | sensible, rejected | luncheon meat -> potted_meat_can 0.460, ketchup -> mustard_bottle 0.452, plantain -> banana 0.362; broth 0.321 and spam tin 0.287 with the wrong label first |
+/// | nonsense, rejected | elephant -> banana 0.438, tree 0.413, laptop -> mug 0.411, car 0.390, shoe 0.384, dog 0.356, pencil 0.336, spaceship 0.335, keyboard 0.327, telephone 0.316, chair 0.295, zork 0.283, florp 0.278, sky 0.278, hammer 0.268, idea 0.262 |
+///
+/// 0.50 lies 0.06 above the strongest nonsense match and below 15 of the 20 sensible phrases;
+/// of the five it loses, two had the wrong label first. With articles on both sides ("the
+/// soup" against "the tomato soup can") nonsense rose more than sense (elephant 0.532,
+/// ketchup 0.496), so phrases are compared in token form.
 pub const OBJECT_THRESHOLD: f32 = 0.50;
 
 /// Least cosine similarity at which an unknown relation phrase is taken to mean the most
 /// similar relation (best over that relation's [`RELATION_PHRASES`]).
 ///
-/// RELATION_TABLE
+/// Measured with all-MiniLM-L6-v2 (same test), after direction words ruled out opposites:
+///
+/// | phrases | best relation, cosine |
+/// |---|---|
+/// | sensible, accepted | on the lefthand side of -> left_of 0.903, to the left hand side of -> left_of 0.818, on the right-hand side of -> right_of 0.883, in the vicinity of -> next_to 0.680, in close proximity to 0.650, neighbouring 0.518, a long way from -> far_from 0.696, further away from 0.813, in front 0.943, nearer the camera than -> in_front_of 0.545, at the rear of -> behind 0.704, farther back than 0.594, higher up than -> above 1.000, lower down than -> below 0.818, resting upon -> on_top_of 0.582 |
+/// | sensible, rejected | adjoining -> next_to 0.368, abutting 0.315 |
+/// | misread | flanked by -> next_to 0.531 (meant between) |
+/// | nonsense, rejected | seven 0.366, quickly 0.352, hello world 0.350, blue 0.349, spaceship 0.311, purple 0.309, banana 0.308, eat 0.271, florp 0.262, zork blah 0.260 |
+///
+/// 0.45 lies 0.08 above the strongest nonsense match and below every sensible phrase but
+/// "adjoining"/"abutting", which the encoder places no nearer to "next to" than "seven" is to
+/// "between". Function words alone score high ("of" 0.699 to right_of, "with" 0.473) and are
+/// never grounded ([`FUNCTION_WORDS`]).
 pub const RELATION_THRESHOLD: f32 = 0.45;
 
 /// How much more similar than its opposite ([`OPPOSITES`]) the best relation must be when the
 /// phrase has no direction word ([`DIRECTION_CUES`]).
 ///
-/// OPPOSITE_TABLE
+/// Measured with all-MiniLM-L6-v2, raw cosine in token form: "on righthand side of" is 0.897
+/// from "on left side of" and 0.883 from "on right side of"; "at rear of" is 0.680 from "in
+/// front of" and 0.578 from "behind". Rejected because no direction word decides and the
+/// opposite is within the margin: "to the west of" (behind 0.617, in_front_of 0.548), "on
+/// the far side of" (right_of 0.824, left_of 0.797), "in the middle of" (in_front_of 0.777,
+/// behind 0.707), "up against" (behind 0.536, in_front_of 0.445). The phrases accepted with
+/// no direction word ("in the vicinity of", "neighbouring", "a long way from") clear it.
 pub const OPPOSITE_MARGIN: f32 = 0.10;
 
 /// How many nearest candidates an unresolved-phrase error lists.

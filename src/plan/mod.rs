@@ -15,7 +15,8 @@ use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
-use crate::model::sentence::SentenceEncoder;
+use crate::language::grounding::GroundedGoal;
+use crate::model::sentence::{SentenceEncoder, MINILM_FILES};
 use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
 use crate::textmap::{load_text_map, TextGoalLoss};
 use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, PhysicsError, Projection, SceneModel};
@@ -175,11 +176,37 @@ pub const MAX_GOAL_BYTES: usize = 4096;
 
 /// Parses `goal` against the scene's objects.
 pub fn parse_goal(scene: &Scene, goal: &str) -> Result<Goal, PlanError> {
+    check_goal_length(goal)?;
+    let objects = language::objects_from_scene(scene);
+    Ok(language::parse(goal, &objects)?)
+}
+
+fn check_goal_length(goal: &str) -> Result<(), PlanError> {
     if goal.len() > MAX_GOAL_BYTES {
         return Err(PlanError::Config(format!("goal is {} bytes long; at most {MAX_GOAL_BYTES} are accepted", goal.len())));
     }
-    let objects = language::objects_from_scene(scene);
-    Ok(language::parse(goal, &objects)?)
+    Ok(())
+}
+
+/// Parses `goal` with the rules first; when they fail and the sentence encoder is in
+/// `encoder_dir`, phrases they do not know are grounded by similarity
+/// ([`language::grounding`]). Returns the goal and what was grounded.
+pub fn parse_goal_grounded(scene: &Scene, goal: &str, encoder_dir: &std::path::Path) -> Result<GroundedGoal, PlanError> {
+    match parse_goal(scene, goal) {
+        Ok(g) => Ok(GroundedGoal { goal: g, resolutions: Vec::new() }),
+        Err(PlanError::Goal(e)) if MINILM_FILES.iter().all(|f| encoder_dir.join(f).is_file()) => {
+            let encoder = SentenceEncoder::load(encoder_dir).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
+            let objects = language::objects_from_scene(scene);
+            // If grounding cannot help either, the rule parser's error is the clearer one
+            // unless grounding found nearest candidates to show.
+            match language::grounding::parse_grounded(goal, &objects, Some(&encoder)) {
+                Ok(g) => Ok(g),
+                Err(ge @ (LanguageError::UnresolvedObject { .. } | LanguageError::UnresolvedRelation { .. })) => Err(PlanError::Goal(ge)),
+                Err(_) => Err(PlanError::Goal(e)),
+            }
+        }
+        Err(e) => Err(e),
+    }
 }
 
 /// Labels the plan moves: `--move` labels (checked against the scene) or the goal's objects.
@@ -323,7 +350,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         return Err(PlanError::Config("--samples must be at least 1".into()));
     }
     scene.validate()?;
-    let goal = parse_goal(scene, goal_text)?;
+    let GroundedGoal { goal, resolutions: grounded } = parse_goal_grounded(scene, goal_text, &config.sentence_encoder)?;
     let move_labels = moved_labels(scene, &goal, config.move_labels.as_deref())?;
     let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
     timing.insert("parse".to_string(), lap(&mut t));
@@ -460,6 +487,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         checks,
         candidates: counts,
         alternatives,
+        grounded,
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         timing_ms: timing,
     };

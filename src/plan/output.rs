@@ -88,6 +88,9 @@ pub struct PlanOutput {
     /// Further ranked alternatives (`--top K` > 1), best first, excluding the chosen plan.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub alternatives: Vec<Vec<ObjectOutcome>>,
+    /// Goal phrases the rule parser did not know, resolved by Sentence-BERT similarity.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub grounded: Vec<crate::language::grounding::Resolution>,
     pub config: serde_json::Value,
     pub timing_ms: std::collections::BTreeMap<String, f64>,
 }
