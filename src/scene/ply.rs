@@ -134,7 +134,11 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<Scene, SceneError> {
         .ok_or_else(|| SceneError::Header("no `element vertex`".into()))?;
     let layout = vertex_layout(&header.elements[vertex_index])?;
     let body = &bytes[header.body_start..];
-    let mut raw = RawVertices::with_capacity(header.elements[vertex_index].count, layout.rgb.is_some());
+    // Reserve no more vertices than the body can hold (each property takes at least a byte),
+    // so a tiny file declaring a huge count cannot allocate gigabytes before it fails.
+    let vertex_el = &header.elements[vertex_index];
+    let capacity = vertex_el.count.min(body.len() / vertex_el.properties.len().max(1));
+    let mut raw = RawVertices::with_capacity(capacity, layout.rgb.is_some());
     match header.encoding {
         PlyEncoding::Ascii => read_ascii_body(body, &header.elements, vertex_index, &layout, &mut raw)?,
         PlyEncoding::BinaryLittleEndian | PlyEncoding::BinaryBigEndian => read_binary_body(
@@ -247,6 +251,9 @@ fn parse_header(bytes: &[u8]) -> Result<Header, SceneError> {
                 let (Some(count), Some(item)) = (Scalar::parse(count), Scalar::parse(item)) else {
                     return Err(SceneError::Header(format!("unknown property type in `{line}`")));
                 };
+                if !count.is_integer() {
+                    return Err(SceneError::Header(format!("list count type must be an integer type in `{line}`")));
+                }
                 el.properties.push(Property::List { count, item });
             }
             ["property", ty, name] => {
@@ -377,19 +384,26 @@ fn read_binary_body(
 
 fn skip_binary_element(body: &[u8], mut pos: usize, el: &Element, big: bool) -> Result<usize, SceneError> {
     let truncated = || SceneError::Header(format!("binary body ends inside element `{}`", el.name));
+    if el.properties.is_empty() {
+        // Items of zero bytes: nothing to skip, however large the count.
+        return Ok(pos);
+    }
     for _ in 0..el.count {
         for p in &el.properties {
-            match p {
-                Property::Scalar { ty, .. } => pos += ty.size(),
+            let size = match p {
+                Property::Scalar { ty, .. } => Some(ty.size()),
                 Property::List { count, item } => {
-                    let bytes = body.get(pos..pos + count.size()).ok_or_else(truncated)?;
+                    let bytes = body.get(pos..pos.saturating_add(count.size())).ok_or_else(truncated)?;
                     let n = count.read(bytes, big);
-                    if n < 0.0 {
+                    // Integer count types only (checked in the header); a negative or
+                    // absurd count cannot fit in the body.
+                    if !(0.0..=body.len() as f64).contains(&n) {
                         return Err(truncated());
                     }
-                    pos += count.size() + n as usize * item.size();
+                    (n as usize).checked_mul(item.size()).and_then(|b| b.checked_add(count.size()))
                 }
-            }
+            };
+            pos = size.and_then(|sz| pos.checked_add(sz)).ok_or_else(truncated)?;
             if pos > body.len() {
                 return Err(truncated());
             }
@@ -447,7 +461,7 @@ pub fn ply_bytes(scene: &Scene, encoding: PlyEncoding) -> Vec<u8> {
     if with_rgb {
         let _ = writeln!(out, "property uchar red\nproperty uchar green\nproperty uchar blue");
     }
-    let _ = writeln!(out, "property int segment\nend_header");
+    let _ = writeln!(out, "property uint segment\nend_header");
     for s in &scene.segments {
         for (i, p) in s.points.iter().enumerate() {
             let rgb = if with_rgb { s.colors.as_ref().and_then(|c| c.get(i)).copied() } else { None };
@@ -467,7 +481,7 @@ pub fn ply_bytes(scene: &Scene, encoding: PlyEncoding) -> Vec<u8> {
                     if let Some(c) = rgb {
                         out.extend_from_slice(&c);
                     }
-                    let id = s.id as i32;
+                    let id: u32 = s.id;
                     out.extend_from_slice(&if big { id.to_be_bytes() } else { id.to_le_bytes() });
                 }
             }

@@ -136,6 +136,18 @@ pub fn describe(relations: &[Relation]) -> String {
     phrase_goal(relations, false)
 }
 
+/// The description of `chosen` (indices into `true_relations`) with its first relation that
+/// has a contrast replaced by that contrast: a false description worded almost the same.
+pub fn contrast_description(scene: &DescribedScene, chosen: &[usize]) -> Option<String> {
+    let swap = chosen.iter().position(|&i| scene.contrasts.get(i).is_some_and(|c| c.is_some()))?;
+    let rels: Vec<Relation> = chosen
+        .iter()
+        .enumerate()
+        .map(|(k, &i)| if k == swap { scene.contrasts[i].clone().unwrap_or_else(|| scene.true_relations[i].clone()) } else { scene.true_relations[i].clone() })
+        .collect();
+    Some(describe(&rels))
+}
+
 /// Draws `count` descriptions of one scene: each of one or two true relations (indices into
 /// `true_relations` returned alongside, so contrasts can be formed).
 pub fn draw_descriptions<R: Rng + ?Sized>(scene: &DescribedScene, count: usize, rng: &mut R) -> Vec<(String, Vec<usize>)> {

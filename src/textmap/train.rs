@@ -1,14 +1,16 @@
 //! Training ψ: `min E ‖ψ(shapes, x*) - e(d)‖²` over dataset scenes (target poses `x*`) and
 //! descriptions `d` of their true relations embedded by a text encoder `e` (thesis eq. 3.6),
-//! optionally plus an InfoNCE term over the batch,
-//! `-1/B Σ_i log softmax_j(ψ_i·e_j / τ)_i`, which pushes ψ away from other scenes' texts.
+//! optionally plus an InfoNCE term over the batch with one hard negative per scene,
+//! `-1/B Σ_i log softmax_j([ψ_i·e_j]_j ∪ [ψ_i·c_i] / τ)_i`, where `c_i` embeds the scene's
+//! *contrast* description (its relation mirrored, false in the scene): this pushes ψ away
+//! from other scenes' texts and from the wording with the opposite direction.
 //!
 //! Validation reports what guidance needs: mean cosine to the true description, *contrast
 //! accuracy* (ψ closer to a true one-relation description than to its mirrored, false
 //! version, e.g. "left of" vs "right of") next to the text encoder's own cosine between the
 //! two, and top-1/top-5 retrieval among pools of [`RETRIEVAL_POOL`] descriptions.
 
-use super::data::{describe, describe_example, draw_descriptions, DescribedScene};
+use super::data::{contrast_description, describe, describe_example, draw_descriptions, DescribedScene};
 use super::network::{TextMapConfig, TextMapper};
 use super::TextMapError;
 use crate::model::io::save_module_with_config;
@@ -224,9 +226,19 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
         return Err(TextMapError::Config(format!("too few describable scenes: {} training, {} validation", train_scenes.len(), val_scenes.len())));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let descriptions: Vec<Vec<String>> = train_scenes.iter().map(|s| draw_descriptions(s, config.descriptions_per_scene, &mut rng).into_iter().map(|(t, _)| t).collect()).collect();
+    // Per scene: (description, its contrast if one exists).
+    let descriptions: Vec<Vec<(String, Option<String>)>> = train_scenes
+        .iter()
+        .map(|s| draw_descriptions(s, config.descriptions_per_scene, &mut rng).into_iter().map(|(t, idx)| (t, contrast_description(s, &idx))).collect())
+        .collect();
     let validation_texts = validation_texts(&val_scenes, config.seed);
-    let mut all: Vec<String> = descriptions.iter().flatten().cloned().collect();
+    let mut all: Vec<String> = Vec::new();
+    for (t, c) in descriptions.iter().flatten() {
+        all.push(t.clone());
+        if let (Some(c), true) = (c, config.contrastive_weight > 0.0) {
+            all.push(c.clone());
+        }
+    }
     for (t, c) in &validation_texts {
         all.push(t.clone());
         if let Some(c) = c {
@@ -259,24 +271,25 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
             }
             let refs: Vec<&DescribedScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
             let b = batch_of(&refs, p, &device);
-            let targets: Vec<&[f32]> = chunk
-                .iter()
-                .map(|&i| {
-                    let options = &descriptions[i];
-                    let pick = (epoch + i) % options.len().max(1);
-                    options.get(pick).and_then(|t| table.get(t)).map_or(&[][..], |v| v.as_slice())
-                })
-                .collect();
-            if targets.iter().any(|t| t.is_empty()) {
+            let picks: Vec<&(String, Option<String>)> = chunk.iter().filter_map(|&i| descriptions[i].get((epoch + i) % descriptions[i].len().max(1))).collect();
+            let targets: Vec<&[f32]> = picks.iter().map(|(t, _)| table.get(t).map_or(&[][..], |v| v.as_slice())).collect();
+            if targets.len() != chunk.len() || targets.iter().any(|t| t.is_empty()) {
                 continue;
             }
             let e = rows_tensor(&targets, &device);
             let out = psi(&mapper, &b);
             let mse = (out.clone() - e.clone()).powi_scalar(2).sum_dim(1).mean();
             let loss = if config.contrastive_weight > 0.0 {
-                let logits = out.matmul(e.transpose()).div_scalar(config.temperature);
                 let n = chunk.len();
-                let nce = (log_softmax(logits, 1) * Tensor::<2>::eye(n, &device)).sum().neg().div_scalar(n as f64);
+                // Hard negatives: the own contrast, or the own target again (masked out) when none.
+                let negatives: Vec<&[f32]> = picks.iter().zip(&targets).map(|((_, c), t)| c.as_ref().and_then(|c| table.get(c)).map_or(*t, |v| v.as_slice())).collect();
+                let has: Vec<f32> = picks.iter().map(|(_, c)| if c.as_ref().is_some_and(|c| table.contains_key(c)) { 0.0 } else { crate::model::scene::PAD_BIAS }).collect();
+                let neg = rows_tensor(&negatives, &device);
+                let in_batch = out.clone().matmul(e.transpose());
+                let hard = (out.clone() * neg).sum_dim(1) + Tensor::<1>::from_data(TensorData::new(has, [n]), &device).reshape([n, 1]).mul_scalar(config.temperature);
+                let logits = Tensor::cat(vec![in_batch, hard], 1).div_scalar(config.temperature);
+                let own = Tensor::cat(vec![Tensor::<2>::eye(n, &device), Tensor::<2>::zeros([n, 1], &device)], 1);
+                let nce = (log_softmax(logits, 1) * own).sum().neg().div_scalar(n as f64);
                 mse + nce.mul_scalar(config.contrastive_weight)
             } else {
                 mse
