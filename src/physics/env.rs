@@ -44,6 +44,10 @@ pub const LAYER_PEAK_FRACTION: f32 = 0.05;
 pub const MAX_BOARD_THICKNESS_M: f32 = 0.05;
 /// Assumed thickness (m) of a board seen as a single surface.
 pub const DEFAULT_BOARD_THICKNESS_M: f32 = 0.018;
+/// Width of the 10th-90th percentile range of a unit normal (`2 × 1.2816`).
+pub const NORMAL_P10_P90_WIDTH: f32 = 2.5631;
+/// 95th percentile of a unit normal.
+pub const NORMAL_P95_Z: f32 = 1.6449;
 /// Below this slab thickness (m) a board counts as seen from one side only.
 pub const MIN_BOARD_THICKNESS_M: f32 = 0.005;
 /// A layer whose interior heights spread (10th to 90th percentile) more than this (m) is a
@@ -248,8 +252,16 @@ impl EnvModel {
                     let b = if below.len() >= EDGE_MIN_POINTS { percentile(&mut below, 0.05) } else { p50 - DEFAULT_BOARD_THICKNESS_M };
                     (b.min(p50 - MIN_BOARD_THICKNESS_M), p50)
                 } else {
-                    // The edge's top row lies up to a row spacing below the true top.
-                    let t = if above.len() >= EDGE_MIN_POINTS { percentile(&mut above, 0.95) + 0.75 * EDGE_ROW_SPACING_M } else { p50 + DEFAULT_BOARD_THICKNESS_M };
+                    // The edge's top row lies between 0 and a row spacing below the true top
+                    // (half a spacing on average); its 95th percentile also sits 1.645 σ of
+                    // depth noise above that row, σ read off the seen face's own height
+                    // spread (p90 - p10 = 2.563 σ).
+                    let sigma = (p90 - p10) / NORMAL_P10_P90_WIDTH;
+                    let t = if above.len() >= EDGE_MIN_POINTS {
+                        percentile(&mut above, 0.95) - NORMAL_P95_Z * sigma + 0.5 * EDGE_ROW_SPACING_M
+                    } else {
+                        p50 + DEFAULT_BOARD_THICKNESS_M
+                    };
                     (p50, t.max(p50 + MIN_EDGE_THICKNESS_M))
                 }
             };
