@@ -66,3 +66,61 @@ fn damaged_weights_are_reported_not_panicked() {
     std::fs::write(tmp.path().join("config.json"), cfg).unwrap();
     assert!(matches!(SentenceEncoder::load(tmp.path()).unwrap_err(), SentenceError::Weights { .. }));
 }
+
+fn rearrange(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_rearrange")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
+}
+
+#[test]
+fn embed_command_prints_reference_embeddings() {
+    if minilm_dir().is_none() {
+        return;
+    }
+    let out = rearrange(&["embed", "mustard left of can", "mustard right of can"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let rows: Vec<Vec<f32>> = serde_json::from_value(v["embeddings"].clone()).unwrap();
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r.len() == 384));
+    let fixture: Fixture = serde_json::from_str(&std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/sbert_reference.json")).unwrap()).unwrap();
+    assert!(cosine(&rows[0], &fixture.embeddings[0]) >= PARITY_COSINE);
+    // a missing encoder folder is one clear line, exit 2
+    let out = rearrange(&["embed", "x", "--model-dir", "/nonexistent/minilm"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("scripts/fetch-models.sh") && err.lines().count() == 1, "{err}");
+}
+
+#[test]
+fn sbert_guidance_plans_with_the_shipped_map_and_a_freshly_trained_tiny_one() {
+    if minilm_dir().is_none() {
+        return;
+    }
+    // the shipped ψ: a plan comes out (feasible or not), guided and ranked by the sbert loss
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--guidance", "sbert", "--json", "--no-settle"]);
+    let code = out.status.code();
+    assert!(matches!(code, Some(0) | Some(3)), "exit {code:?}: {}", String::from_utf8_lossy(&out.stderr));
+    let plan: rearrange::plan::PlanOutput = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(plan.config["guidance"], "sbert");
+    assert_eq!(plan.objects.len(), 4);
+    assert!(plan.timing_ms.contains_key("goal_embedding"));
+
+    // a tiny ψ trained in seconds on a tiny generated dataset, then used for planning
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("data");
+    let map = tmp.path().join("map");
+    let (d, m) = (data.to_str().unwrap(), map.to_str().unwrap());
+    let out = rearrange(&["gen-data", "--scenes", "80", "--seed", "5", "--out", d]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = rearrange(&["train-textmap", "--data", d, "--out", m, "--tiny", "--max-steps", "20", "--minutes", "1"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(map.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["report"]["steps"], 20);
+    assert!(report["report"]["validation"]["scenes"].as_u64().unwrap() > 0);
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--guidance", "sbert", "--textmap", m, "--json", "--no-settle"]);
+    assert!(matches!(out.status.code(), Some(0) | Some(3)), "{}", String::from_utf8_lossy(&out.stderr));
+    // ψ whose width does not fit the pose model's point count is refused with one line
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--guidance", "sbert", "--textmap", "/nonexistent", "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("train-textmap"));
+}

@@ -43,7 +43,7 @@ impl TextMapConfig {
 
     /// A tiny size for tests.
     pub fn tiny(embedding_dim: usize) -> TextMapConfig {
-        TextMapConfig { d_model: 16, layers: 1, heads: 2, ffn_hidden: 32, shape_widths: vec![8, 16], points_per_object: 16, embedding_dim, embedder: "test".into() }
+        TextMapConfig { d_model: 16, layers: 1, heads: 2, ffn_hidden: 32, shape_widths: vec![8, 16], points_per_object: 256, embedding_dim, embedder: "test".into() }
     }
 
     /// Checks sizes (positive, heads divide the width).
