@@ -49,12 +49,6 @@ pub const SUPPORT_TOL_M: f32 = 0.01;
 pub const SNAP_RANGE_M: f32 = 0.03;
 /// Vertical moves smaller than this (m) do not count as a snap.
 pub const SNAP_EPS_M: f32 = 0.0005;
-/// Height (m) above its support a placed object is released at, by the projection
-/// (`physics::project`) and the snap of [`check_candidate`]: the proxy's bottom and the shelf
-/// model are each good to a few mm, so a release just above the surface keeps the true object
-/// out of the board (the 5 mm penetration tolerance); it then settles by that much, well
-/// inside [`SUPPORT_TOL_M`] and the 1 cm settle tolerance.
-pub const PLACE_CLEARANCE_M: f32 = 0.0015;
 /// Vertices within this of the top form an object's top (support) polygon.
 pub const TOP_BAND_M: f32 = SUPPORT_BAND_M;
 /// Slack (m) of the within-shelf-bounds test.
@@ -475,13 +469,9 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
         if let Some((s, top)) = best {
             let gap = placed[i].aabb.min.z - top;
             if gap.abs() <= SNAP_RANGE_M {
-                // Sunk, or floating above the release height: put it PLACE_CLEARANCE_M above
-                // the support. Between the two (an object at rest, or dropped there by the
-                // projection) it stays.
-                if gap < -SNAP_EPS_M || gap > PLACE_CLEARANCE_M + SNAP_EPS_M {
-                    let off = gap - PLACE_CLEARANCE_M;
-                    placed[i].shift_z(-off);
-                    snap_dz[i] = -off;
+                if gap.abs() > SNAP_EPS_M {
+                    placed[i].shift_z(-gap);
+                    snap_dz[i] = -gap;
                 }
                 support[i] = Some((s, top));
             }

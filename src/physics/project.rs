@@ -15,7 +15,7 @@
 //!
 //! Objects with no face or support in range are left as sampled; the checks then reject them.
 
-use super::check::{SceneModel, PLACE_CLEARANCE_M};
+use super::check::SceneModel;
 use crate::geometry::{Aabb, Iso, Point, Vec3};
 use nalgebra::{Matrix4, Rotation3, Translation3};
 
@@ -122,6 +122,5 @@ fn drop_height(model: &SceneModel, i: usize, world: &[Matrix4<f32>]) -> Option<f
         }
     }
     let top = tops.into_iter().filter(|&z| z >= b - DROP_RANGE_M && z <= b + LIFT_RANGE_M).fold(f32::NEG_INFINITY, f32::max);
-    let target = top + PLACE_CLEARANCE_M;
-    (top.is_finite() && (target - b).abs() > 1e-5).then_some(target - b)
+    (top.is_finite() && (top - b).abs() > 1e-5).then_some(top - b)
 }
