@@ -46,10 +46,11 @@ fn inspect_prints_one_error_line_and_exits_2() {
 }
 
 #[test]
-fn five_million_points_load() {
-    // Binary little endian, 5M points in two segments: checks the reader copes with the size
-    // (the < 2 s figure is measured by `scripts/bench-ply.sh`, not asserted here).
-    let n = 5_000_000usize;
+fn ten_million_points_load_in_the_library_and_through_the_binary() {
+    // Binary little endian, 10^7 points in two segments (issue 9): the reader copes with the
+    // size, and `rearrange inspect` reads the file and reports both segments (no timing is
+    // asserted; `scripts/bench-ply.sh` measures it).
+    let n = 10_000_000usize;
     let mut bytes = format!(
         "ply\nformat binary_little_endian 1.0\ncomment segment 0 shelf env\ncomment segment 1 box\nelement vertex {n}\nproperty float x\nproperty float y\nproperty float z\nproperty int segment\nend_header\n"
     )
@@ -65,4 +66,13 @@ fn five_million_points_load() {
     let scene = read_ply_bytes(&bytes).unwrap();
     assert_eq!(scene.segments.len(), 2);
     assert_eq!(scene.segments[0].points.len() + scene.segments[1].points.len(), n);
+    drop(scene);
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("big.ply");
+    std::fs::write(&file, &bytes).unwrap();
+    drop(bytes);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_rearrange")).args(["inspect", file.to_str().unwrap()]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(stdout.contains("5000000"), "{stdout}");
 }
