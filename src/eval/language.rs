@@ -2,7 +2,8 @@
 //! differ only in direction, argument order or board ("left of" vs "right of"), next to
 //! paraphrases (same meaning) and unrelated goals, as reference points.
 
-use crate::model::sentence::{cosine, SentenceEncoder, SentenceError};
+use crate::language::grounding::cosine;
+use crate::model::sentence::{SentenceEncoder, SentenceError};
 use serde::{Deserialize, Serialize};
 
 /// What a pair of goals has in common.
@@ -52,10 +53,14 @@ pub struct PairCosine {
 pub fn contrast_cosines(encoder: &SentenceEncoder) -> Result<Vec<PairCosine>, SentenceError> {
     let texts: Vec<&str> = GOAL_PAIRS.iter().flat_map(|(_, a, b)| [*a, *b]).collect();
     let e = encoder.encode(&texts)?;
+    // `encode` returns one row per text, so the rows pair up with GOAL_PAIRS exactly.
     Ok(GOAL_PAIRS
         .iter()
-        .zip(e.chunks(2))
-        .map(|((kind, a, b), pair)| PairCosine { kind: *kind, a: a.to_string(), b: b.to_string(), cosine: cosine(&pair[0], &pair[1]) })
+        .zip(e.chunks_exact(2))
+        .filter_map(|((kind, a, b), pair)| match pair {
+            [ea, eb] => Some(PairCosine { kind: *kind, a: a.to_string(), b: b.to_string(), cosine: cosine(ea, eb) }),
+            _ => None,
+        })
         .collect())
 }
 

@@ -94,6 +94,10 @@ impl SentenceEncoder {
             .with_truncation(Some(TruncationParams { max_length, ..TruncationParams::default() }))
             .map_err(|e| tok_err(e.to_string()))?;
         tokenizer.with_padding(Some(PaddingParams { strategy: PaddingStrategy::BatchLongest, ..PaddingParams::default() }));
+        let vocab = tokenizer.get_vocab_size(true);
+        if vocab > config.vocab_size {
+            return Err(tok_err(format!("its vocabulary of {vocab} tokens does not fit the model's {} embeddings", config.vocab_size)));
+        }
 
         let model = load_weights(MiniLm::new(&config, device), &weights_file)?;
         Ok(SentenceEncoder { tokenizer, model, config, device: device.clone(), tokenizer_path: tokenizer_file })
@@ -165,13 +169,7 @@ fn load_weights(mut model: MiniLm, path: &Path) -> Result<MiniLm, SentenceError>
     }
 }
 
-/// Cosine similarity of two vectors (0 when either is zero).
-pub fn cosine(a: &[f32], b: &[f32]) -> f32 {
-    let dot: f32 = a.iter().zip(b).map(|(x, y)| x * y).sum();
-    let na: f32 = a.iter().map(|x| x * x).sum::<f32>().sqrt();
-    let nb: f32 = b.iter().map(|x| x * x).sum::<f32>().sqrt();
-    if na == 0.0 || nb == 0.0 { 0.0 } else { dot / (na * nb) }
-}
+pub use crate::language::grounding::cosine;
 
 #[cfg(test)]
 mod tests {

@@ -50,7 +50,9 @@ pub enum GuidanceMode {
     /// Unguided sampling; the goal only ranks candidates.
     None,
     /// `1 - cos(ψ(poses), SBERT(goal))` with the learned map ψ ([`crate::textmap`]); candidates
-    /// are ranked by that loss, not by the relational predicates (those are only reported).
+    /// are ranked by that loss and physics, not by the relational predicates. `feasible`
+    /// keeps its meaning (checks passed *and* the rule-parsed relations met on the proxies), so
+    /// an sbert plan whose chosen candidate misses a relation is reported infeasible.
     Sbert,
 }
 
@@ -131,6 +133,7 @@ pub enum PlanError {
     Sampler(String),
     #[error("{0}")]
     Config(String),
+    /// The sentence encoder or ψ could not be loaded or used.
     #[error("sbert guidance: {0}")]
     TextGuidance(String),
 }
@@ -518,16 +521,7 @@ fn text_goal_loss(config: &PlanConfig, goal_text: &str, prepared: &PreparedScene
     let encoder = SentenceEncoder::load(&config.sentence_encoder).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
     let embedding = encoder.encode_one(goal_text).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
     let (mapper, map_config) = load_text_map(&config.textmap, device).map_err(|e| PlanError::TextGuidance(format!("{e} (train one with `rearrange train-textmap`)")))?;
-    if map_config.embedding_dim != embedding.len() {
-        return Err(PlanError::TextGuidance(format!("ψ maps into {} dimensions but the sentence encoder gives {}", map_config.embedding_dim, embedding.len())));
-    }
-    let n = prepared.num_objects();
-    let p = prepared.object_points.len() / (3 * n.max(1));
-    if p != map_config.points_per_object {
-        return Err(PlanError::TextGuidance(format!("ψ expects {} points per object, the pose model prepares {p}", map_config.points_per_object)));
-    }
-    let clouds = Tensor::<3>::from_data(burn::tensor::TensorData::new(prepared.object_points.clone(), [n, p, 3]), device);
-    TextGoalLoss::new(mapper, clouds, &embedding).map_err(PlanError::TextGuidance)
+    TextGoalLoss::new(mapper, &map_config, &prepared.object_points, prepared.num_objects(), &embedding).map_err(|e| PlanError::TextGuidance(e.to_string()))
 }
 
 /// Goal loss of the final (snapped) transforms, converted back to normalised poses.

@@ -70,7 +70,7 @@ fn mirror(r: &Relation, boards: usize) -> Option<Relation> {
         RelationKind::OnShelf => {
             let now = r.level?.index(boards)?;
             let other = if now == 0 { boards.checked_sub(1)? } else { 0 };
-            return (other != now).then(|| Relation::on_shelf(args[0], level_of(other, boards)));
+            return (other != now).then(|| Relation::on_shelf(r.args.first().map_or("", |s| s.as_str()), level_of(other, boards)));
         }
         _ => return None,
     };
@@ -78,7 +78,8 @@ fn mirror(r: &Relation, boards: usize) -> Option<Relation> {
 }
 
 /// Prepares `example` and finds its true relations; `None` when labels repeat (a description
-/// could not say which object is meant) or the shelf has no boards.
+/// could not say which object is meant), no boards are found in the environment cloud, or an
+/// object cloud is empty.
 pub fn describe_example(example: &Example, config: &ModelConfig) -> Result<Option<DescribedScene>, ModelError> {
     let labels: Vec<String> = example.objects.iter().map(|o| o.label.clone()).collect();
     let mut unique = labels.clone();
@@ -140,12 +141,12 @@ pub fn describe(relations: &[Relation]) -> String {
 /// has a contrast replaced by that contrast: a false description worded almost the same.
 pub fn contrast_description(scene: &DescribedScene, chosen: &[usize]) -> Option<String> {
     let swap = chosen.iter().position(|&i| scene.contrasts.get(i).is_some_and(|c| c.is_some()))?;
-    let rels: Vec<Relation> = chosen
+    let rels: Option<Vec<Relation>> = chosen
         .iter()
         .enumerate()
-        .map(|(k, &i)| if k == swap { scene.contrasts[i].clone().unwrap_or_else(|| scene.true_relations[i].clone()) } else { scene.true_relations[i].clone() })
+        .map(|(k, &i)| if k == swap { scene.contrasts.get(i).cloned().flatten() } else { scene.true_relations.get(i).cloned() })
         .collect();
-    Some(describe(&rels))
+    Some(describe(&rels?))
 }
 
 /// Draws `count` descriptions of one scene: each of one or two true relations (indices into

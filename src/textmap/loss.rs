@@ -1,7 +1,8 @@
 //! The text-embedding guidance loss: `ℓ(x) = 1 - cos(ψ(shapes, x), e_goal)` (thesis eq. 3.7),
 //! a [`GuidanceLoss`] like the relational one, so Universal Guidance uses it unchanged.
 
-use super::network::TextMapper;
+use super::network::{TextMapConfig, TextMapper};
+use super::TextMapError;
 use crate::guidance::GuidanceLoss;
 use burn::prelude::*;
 
@@ -15,21 +16,31 @@ pub struct TextGoalLoss {
 }
 
 impl TextGoalLoss {
-    /// Binds ψ to centred object clouds `[N, P, 3]` (scene order, as the sampler's poses) and
-    /// a goal embedding (normalised here).
-    pub fn new(mapper: TextMapper, clouds: Tensor<3>, goal_embedding: &[f32]) -> Result<TextGoalLoss, String> {
+    /// Binds ψ to `n` centred object clouds (`object_points`: `n × P × 3` values as prepared for
+    /// the pose model, scene order = the sampler's pose order) and a goal embedding
+    /// (normalised here); the point count and embedding width must match ψ's config.
+    pub fn new(mapper: TextMapper, config: &TextMapConfig, object_points: &[f32], n: usize, goal_embedding: &[f32]) -> Result<TextGoalLoss, TextMapError> {
         let device = mapper.device();
         let dim = goal_embedding.len();
+        if dim != config.embedding_dim {
+            return Err(TextMapError::Config(format!("ψ maps into {} dimensions but the goal embedding has {dim}", config.embedding_dim)));
+        }
+        let p = config.points_per_object;
+        if n == 0 || object_points.len() != n * p * 3 {
+            return Err(TextMapError::Config(format!("ψ expects {p} points for each of {n} objects, got {} values", object_points.len())));
+        }
         let norm: f32 = goal_embedding.iter().map(|v| v * v).sum::<f32>().sqrt();
         if !(norm.is_finite() && norm > 0.0) {
-            return Err("the goal embedding is zero or not finite".into());
+            return Err(TextMapError::Embed("the goal embedding is zero or not finite".into()));
         }
+        let clouds = Tensor::<3>::from_data(TensorData::new(object_points.to_vec(), [n, p, 3]), &device);
         let shapes = mapper.shape_tokens(clouds).detach();
         let goal = Tensor::<1>::from_data(TensorData::new(goal_embedding.iter().map(|v| v / norm).collect::<Vec<f32>>(), [dim]), &device);
         Ok(TextGoalLoss { mapper, shapes, goal })
     }
 
-    /// `cos(ψ(x), e_goal)` per candidate `[B]` (ψ is unit, so a dot product).
+    /// `cos(ψ(x), e_goal)` per candidate `[B]` (ψ is unit, so a dot product); `x0` holds the
+    /// poses of the `n` objects given to [`TextGoalLoss::new`].
     pub fn similarity(&self, x0: Tensor<3>) -> Tensor<1> {
         let [b, n, _] = x0.dims();
         let d = self.shapes.dims()[1];

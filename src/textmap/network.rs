@@ -13,6 +13,8 @@ use serde::{Deserialize, Serialize};
 
 /// Smallest norm divided by when normalising ψ.
 pub const MIN_OUTPUT_NORM: f32 = 1.0e-6;
+/// Smallest object count divided by in the mean pooling (an all-padding row pools to zero).
+pub const MIN_POOL_OBJECTS: f32 = 1.0;
 
 /// Architecture of ψ (stored as JSON next to the weights).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -48,7 +50,7 @@ impl TextMapConfig {
 
     /// Checks sizes (positive, heads divide the width).
     pub fn validate(&self) -> Result<(), String> {
-        if [self.d_model, self.layers, self.heads, self.ffn_hidden, self.points_per_object, self.embedding_dim].contains(&0) || self.shape_widths.is_empty() {
+        if [self.d_model, self.layers, self.heads, self.ffn_hidden, self.points_per_object, self.embedding_dim].contains(&0) || self.shape_widths.is_empty() || self.shape_widths.contains(&0) {
             return Err("every size of the text-map config must be positive".into());
         }
         if self.d_model % self.heads != 0 {
@@ -123,7 +125,7 @@ impl TextMapper {
             h = h.clone() + block.ffn.forward(block.norm_ffn.forward(h));
         }
         let m = mask.reshape([b, n, 1]);
-        let pooled = (h * m.clone().expand([b, n, d])).sum_dim(1).reshape([b, d]) / m.sum_dim(1).reshape([b, 1]).clamp_min(1.0).expand([b, d]);
+        let pooled = (h * m.clone().expand([b, n, d])).sum_dim(1).reshape([b, d]) / m.sum_dim(1).reshape([b, 1]).clamp_min(MIN_POOL_OBJECTS).expand([b, d]);
         let y = self.head.forward(self.out_norm.forward(pooled));
         let e = y.dims()[1];
         let norm = y.clone().powi_scalar(2).sum_dim(1).sqrt().clamp_min(MIN_OUTPUT_NORM);

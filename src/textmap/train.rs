@@ -39,6 +39,12 @@ pub const TEXTMAP_LOSS_CSV: &str = "loss.csv";
 pub const RETRIEVAL_POOL: usize = 100;
 /// Steps between rows of the loss CSV.
 pub const TEXTMAP_LOG_EVERY: usize = 50;
+/// Linear learning-rate warm-up steps.
+pub const TEXTMAP_WARMUP_STEPS: usize = 100;
+/// Final learning rate as a fraction of the peak (cosine decay).
+pub const TEXTMAP_MIN_LR_RATIO: f64 = 0.05;
+/// Global gradient-norm clip.
+pub const TEXTMAP_GRAD_CLIP: f32 = 1.0;
 
 /// A text encoder: texts -> unit vectors (the SBERT encoder, or any other, e.g. CLIP's text tower).
 pub type EmbedFn<'a> = dyn Fn(&[&str]) -> Result<Vec<Vec<f32>>, String> + 'a;
@@ -132,7 +138,16 @@ fn embed_all(texts: &[String], embed: &EmbedFn, progress: bool) -> Result<HashMa
     let mut out = HashMap::with_capacity(unique.len());
     for chunk in unique.chunks(256) {
         let vecs = embed(chunk).map_err(TextMapError::Embed)?;
-        for (t, v) in chunk.iter().zip(vecs) {
+        if vecs.len() != chunk.len() {
+            return Err(TextMapError::Embed(format!("{} embeddings for {} texts", vecs.len(), chunk.len())));
+        }
+        for (t, mut v) in chunk.iter().zip(vecs) {
+            // ψ is unit and the metrics use dot products: targets are normalised here.
+            let norm = v.iter().map(|x| x * x).sum::<f32>().sqrt();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(TextMapError::Embed(format!("zero or non-finite embedding for {t:?}")));
+            }
+            v.iter_mut().for_each(|x| *x /= norm);
             out.insert(t.to_string(), v);
         }
         bar.inc(chunk.len() as u64);
@@ -151,7 +166,10 @@ struct Batch {
     objects: usize,
 }
 
-fn batch_of(scenes: &[&DescribedScene], points: usize, device: &Device) -> Batch {
+fn batch_of(scenes: &[&DescribedScene], points: usize, device: &Device) -> Result<Batch, TextMapError> {
+    if let Some(s) = scenes.iter().find(|s| s.scene.scene.object_points.len() != s.labels.len() * points * 3 || s.scene.target.len() != s.labels.len()) {
+        return Err(TextMapError::Config(format!("scene {} was prepared for another point count than {points}", s.scene.seed)));
+    }
     let n_max = scenes.iter().map(|s| s.labels.len()).max().unwrap_or(1);
     let total: usize = scenes.iter().map(|s| s.labels.len()).sum();
     let mut clouds = Vec::with_capacity(total * points * 3);
@@ -172,14 +190,14 @@ fn batch_of(scenes: &[&DescribedScene], points: usize, device: &Device) -> Batch
             }
         }
     }
-    Batch {
+    Ok(Batch {
         clouds: Tensor::from_data(TensorData::new(clouds, [total, points, 3]), device),
         slot_index: Tensor::from_data(TensorData::new(slots, [scenes.len() * n_max]), device),
         poses: Tensor::from_data(TensorData::new(poses, [scenes.len(), n_max, 9]), device),
         mask: Tensor::from_data(TensorData::new(mask, [scenes.len(), n_max]), device),
         scenes: scenes.len(),
         objects: n_max,
-    }
+    })
 }
 
 /// ψ of a batch: `[S, E]`.
@@ -215,8 +233,16 @@ pub fn describe_examples(examples: &[Example], points_per_object: usize) -> Resu
 /// `report.json` and `loss.csv` into `out_dir`.
 pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Example], embed: &EmbedFn, out_dir: &Path) -> Result<TextMapReport, TextMapError> {
     config.model.validate().map_err(TextMapError::Config)?;
-    if config.batch_size < 2 || !(config.minutes > 0.0) || config.descriptions_per_scene == 0 || !(config.temperature > 0.0) {
-        return Err(TextMapError::Config("batch size >= 2, minutes > 0, descriptions per scene >= 1 and temperature > 0 are required".into()));
+    let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
+    if config.batch_size < 2
+        || !(config.minutes > 0.0)
+        || config.descriptions_per_scene == 0
+        || !(config.temperature > 0.0)
+        || !(config.lr > 0.0 && config.lr.is_finite())
+        || !finite_nonneg(config.weight_decay)
+        || !finite_nonneg(config.contrastive_weight)
+    {
+        return Err(TextMapError::Config("batch size >= 2, minutes > 0, descriptions per scene >= 1, temperature > 0, a positive learning rate and non-negative weight decay and contrastive weight are required".into()));
     }
     std::fs::create_dir_all(out_dir).map_err(|source| TextMapError::Io { path: out_dir.to_path_buf(), source })?;
     let p = config.model.points_per_object;
@@ -255,7 +281,7 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
     let device = Device::flex().autodiff();
     device.seed(config.seed);
     let mut mapper = TextMapper::new(&config.model, &device);
-    let mut optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).with_grad_clipping(Some(GradientClippingConfig::Norm(1.0))).init();
+    let mut optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).with_grad_clipping(Some(GradientClippingConfig::Norm(TEXTMAP_GRAD_CLIP))).init();
     let budget = config.minutes * 60.0;
     let t0 = Instant::now();
     let steps_per_epoch = train_scenes.len() / config.batch_size;
@@ -270,7 +296,7 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
                 break 'outer;
             }
             let refs: Vec<&DescribedScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
-            let b = batch_of(&refs, p, &device);
+            let b = batch_of(&refs, p, &device)?;
             let picks: Vec<&(String, Option<String>)> = chunk.iter().filter_map(|&i| descriptions[i].get((epoch + i) % descriptions[i].len().max(1))).collect();
             let targets: Vec<&[f32]> = picks.iter().map(|(t, _)| table.get(t).map_or(&[][..], |v| v.as_slice())).collect();
             if targets.len() != chunk.len() || targets.iter().any(|t| t.is_empty()) {
@@ -285,7 +311,9 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
                 let negatives: Vec<&[f32]> = picks.iter().zip(&targets).map(|((_, c), t)| c.as_ref().and_then(|c| table.get(c)).map_or(*t, |v| v.as_slice())).collect();
                 let has: Vec<f32> = picks.iter().map(|(_, c)| if c.as_ref().is_some_and(|c| table.contains_key(c)) { 0.0 } else { crate::model::scene::PAD_BIAS }).collect();
                 let neg = rows_tensor(&negatives, &device);
-                let in_batch = out.clone().matmul(e.transpose());
+                // Two scenes described by the same words are not each other's negatives.
+                let same: Vec<f32> = (0..n * n).map(|k| if k / n != k % n && picks[k / n].0 == picks[k % n].0 { crate::model::scene::PAD_BIAS * config.temperature as f32 } else { 0.0 }).collect();
+                let in_batch = out.clone().matmul(e.transpose()) + Tensor::<2>::from_data(TensorData::new(same, [n, n]), &device);
                 let hard = (out.clone() * neg).sum_dim(1) + Tensor::<1>::from_data(TensorData::new(has, [n]), &device).reshape([n, 1]).mul_scalar(config.temperature);
                 let logits = Tensor::cat(vec![in_batch, hard], 1).div_scalar(config.temperature);
                 let own = Tensor::cat(vec![Tensor::<2>::eye(n, &device), Tensor::<2>::zeros([n, 1], &device)], 1);
@@ -299,9 +327,11 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
                 return Err(TextMapError::Diverged { step });
             }
             let grads = GradientsParams::from_grads(loss.backward(), &mapper);
-            let progress = (elapsed / budget).clamp(0.0, 1.0);
-            let warm = ((step + 1) as f64 / 100.0).min(1.0);
-            let lr = config.lr * warm * (0.05 + 0.95 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()));
+            // Decay over whichever ends the run first: the step cap or the time budget.
+            let by_steps = config.max_steps.map_or(0.0, |m| step as f64 / m.max(1) as f64);
+            let progress = (elapsed / budget).max(by_steps).clamp(0.0, 1.0);
+            let warm = ((step + 1) as f64 / TEXTMAP_WARMUP_STEPS as f64).min(1.0);
+            let lr = config.lr * warm * (TEXTMAP_MIN_LR_RATIO + (1.0 - TEXTMAP_MIN_LR_RATIO) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()));
             mapper = optim.step(lr, mapper, grads);
             step += 1;
             window.push(value);
@@ -338,7 +368,8 @@ pub fn validation_texts(scenes: &[DescribedScene], seed: u64) -> Vec<(String, Op
             with_contrast.shuffle(&mut rng);
             match with_contrast.first() {
                 Some(&i) => (describe(std::slice::from_ref(&s.true_relations[i])), s.contrasts[i].as_ref().map(|c| describe(std::slice::from_ref(c)))),
-                None => (describe(&s.true_relations[..1]), None),
+                // No relation has a contrast: the first one (or none, an empty description).
+                None => (describe(s.true_relations.get(..1).unwrap_or(&[])), None),
             }
         })
         .collect()
@@ -346,11 +377,14 @@ pub fn validation_texts(scenes: &[DescribedScene], seed: u64) -> Vec<(String, Op
 
 /// Validation figures of `mapper` on `scenes` with their [`validation_texts`].
 pub fn validate(mapper: &TextMapper, scenes: &[DescribedScene], texts: &[(String, Option<String>)], table: &HashMap<String, Vec<f32>>, points: usize) -> Result<TextMapMetrics, TextMapError> {
+    if texts.len() != scenes.len() {
+        return Err(TextMapError::Config(format!("{} validation texts for {} scenes", texts.len(), scenes.len())));
+    }
     let device = mapper.device();
     let mut outputs: Vec<Vec<f32>> = Vec::with_capacity(scenes.len());
     for chunk in scenes.chunks(64) {
         let refs: Vec<&DescribedScene> = chunk.iter().collect();
-        let out = psi(mapper, &batch_of(&refs, points, &device));
+        let out = psi(mapper, &batch_of(&refs, points, &device)?);
         let e = out.dims()[1];
         let flat: Vec<f32> = out.into_data().iter::<f32>().collect();
         outputs.extend(flat.chunks(e).map(|c| c.to_vec()));
@@ -376,7 +410,8 @@ pub fn validate(mapper: &TextMapper, scenes: &[DescribedScene], texts: &[(String
     m.contrast_accuracy = correct as f64 / m.contrast_pairs.max(1) as f64;
     m.text_cosine_true_vs_contrast = text_cos / m.contrast_pairs.max(1) as f64;
     let (mut top1, mut top5, mut counted) = (0usize, 0usize, 0usize);
-    for (outs, txts) in outputs.chunks(RETRIEVAL_POOL).zip(texts.chunks(RETRIEVAL_POOL)) {
+    // Whole pools only: a short last pool would make top-5 trivially easy.
+    for (outs, txts) in outputs.chunks_exact(RETRIEVAL_POOL).zip(texts.chunks_exact(RETRIEVAL_POOL)) {
         let pool: Vec<&Vec<f32>> = txts.iter().map(|(t, _)| get(t)).collect::<Result<_, _>>()?;
         for (i, out) in outs.iter().enumerate() {
             let own = dot(out, pool[i]);
