@@ -50,6 +50,9 @@ pub struct EvalArgs {
     /// Planner seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Universal Guidance self-recurrence k of the guided configurations.
+    #[arg(long, default_value_t = crate::guidance::DEFAULT_RECURRENCE)]
+    pub recurrence: usize,
     /// DDPM model weights.
     #[arg(long, default_value = DEFAULT_DDPM_MODEL)]
     pub model: PathBuf,
@@ -76,6 +79,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         flow_model: args.flow_model.clone(),
         samples: args.samples,
         default_steps: args.steps,
+        recurrence: args.recurrence,
         seed: args.seed,
         progress: !args.no_progress,
     };

@@ -95,6 +95,8 @@ pub struct EvalSettings {
     pub samples: usize,
     /// Sampler steps of the default configuration.
     pub default_steps: usize,
+    /// Universal Guidance self-recurrence `k` of every guided configuration.
+    pub recurrence: usize,
     /// Planner seed.
     pub seed: u64,
     /// Show a progress bar.
@@ -110,6 +112,7 @@ impl Default for EvalSettings {
             flow_model: PathBuf::from(DEFAULT_FLOW_MODEL),
             samples: crate::plan::DEFAULT_SAMPLES,
             default_steps: crate::plan::DEFAULT_PLAN_STEPS,
+            recurrence: crate::guidance::DEFAULT_RECURRENCE,
             seed: 0,
             progress: true,
         }
@@ -196,6 +199,7 @@ fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKi
         model: model.to_path_buf(),
         samples: settings.samples,
         sampler: SamplerConfig { kind, steps, ..SamplerConfig::default() },
+        guidance_config: crate::guidance::GuidanceConfig { recurrence: settings.recurrence.max(1), ..crate::guidance::GuidanceConfig::default() },
         seed: settings.seed,
         ..PlanConfig::default()
     }
