@@ -16,6 +16,7 @@ pub mod textmap;
 pub mod physics;
 pub mod plan;
 pub mod plotting;
+pub mod progress;
 pub mod viz;
 pub mod eval;
 pub mod cli;

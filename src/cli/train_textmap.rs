@@ -64,8 +64,7 @@ pub fn run(args: &TrainTextMapArgs) -> Result<i32, CliError> {
     config.max_steps = args.max_steps;
     config.contrastive_weight = args.contrastive;
     config.seed = args.seed;
-    let embed = |texts: &[&str]| encoder.encode(texts).map_err(|e| e.to_string());
-    let report = train_text_map(&config, &train_set, &val_set, &embed, &args.out).map_err(CliError::input)?;
+    let report = train_text_map(&config, &train_set, &val_set, &encoder, &args.out).map_err(CliError::input)?;
     let v = &report.validation;
     println!(
         "trained ψ: {} steps in {:.0} s on {} scenes ({} descriptions embedded in {:.0} s)",

@@ -177,11 +177,17 @@ impl TrainConfig {
 
     /// Learning rate at step `step` and progress `p` (see the module docs).
     pub fn learning_rate(&self, step: usize, progress: f64) -> f64 {
-        let warm = if self.warmup_steps == 0 { 1.0 } else { ((step + 1) as f64 / self.warmup_steps as f64).min(1.0) };
-        let p = progress.clamp(0.0, 1.0);
-        let cosine = 0.5 * (1.0 + (std::f64::consts::PI * p).cos());
-        self.lr * warm * (self.min_lr_ratio + (1.0 - self.min_lr_ratio) * cosine)
+        cosine_warmup_lr(self.lr, self.warmup_steps, self.min_lr_ratio, step, progress)
     }
+}
+
+/// Linear warm-up then cosine decay:
+/// `lr = peak · min(1, (step+1)/warmup) · (r + (1 - r) · ½(1 + cos(π p)))`, `p ∈ [0, 1]` the
+/// run's progress and `r` the final fraction of the peak.
+pub fn cosine_warmup_lr(peak: f64, warmup_steps: usize, min_ratio: f64, step: usize, progress: f64) -> f64 {
+    let warm = if warmup_steps == 0 { 1.0 } else { ((step + 1) as f64 / warmup_steps as f64).min(1.0) };
+    let cosine = 0.5 * (1.0 + (std::f64::consts::PI * progress.clamp(0.0, 1.0)).cos());
+    peak * warm * (min_ratio + (1.0 - min_ratio) * cosine)
 }
 
 /// One row of the per-epoch loss curve.

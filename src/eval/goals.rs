@@ -141,14 +141,7 @@ fn candidates(scene: &TruthScene, moved: &[usize]) -> Vec<Relation> {
     let mut out = Vec::new();
     for &i in moved {
         for k in 0..scene.boards.len() {
-            let level = if k == 0 {
-                ShelfLevel::BOTTOM
-            } else if k + 1 == scene.boards.len() {
-                ShelfLevel::TOP
-            } else {
-                ShelfLevel::Number(k as u32 + 1)
-            };
-            out.push(Relation::on_shelf(&labels[i], level));
+            out.push(Relation::on_shelf(&labels[i], ShelfLevel::of_board(k, scene.boards.len())));
         }
         out.push(Relation::new(RelationKind::LeftSide, &[&labels[i]]));
         out.push(Relation::new(RelationKind::RightSide, &[&labels[i]]));

@@ -23,7 +23,6 @@ use super::{peak_rss_mib, quantile, scene_objects, EvalError, GOAL_SEED_SALT, HE
 use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
 use crate::guidance::GuidanceConfig;
 use crate::plan::{plan, GuidanceMode, PlanConfig};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -150,17 +149,7 @@ pub fn episodes(seed_base: u64, n: usize, progress: bool) -> (Vec<Episode>, Vec<
     (out, skipped)
 }
 
-/// A progress bar (hidden when `show` is false).
-pub fn bar(n: u64, what: &str, show: bool) -> ProgressBar {
-    if !show {
-        return ProgressBar::hidden();
-    }
-    let b = ProgressBar::new(n);
-    if let Ok(style) = ProgressStyle::with_template(&format!("{{spinner}} {what} [{{bar:30}}] {{pos}}/{{len}} {{msg}} ETA {{eta}}")) {
-        b.set_style(style);
-    }
-    b
-}
+pub use crate::progress::bar;
 
 /// DDPM training steps T of a model (from its config file), when readable.
 fn train_steps(model: &std::path::Path) -> Option<usize> {

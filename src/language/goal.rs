@@ -116,6 +116,18 @@ impl ShelfLevel {
     /// The middle board.
     pub const MIDDLE: ShelfLevel = ShelfLevel::Named(NamedLevel::Middle);
 
+    /// How a goal names board `k` of `boards` (bottom to top): bottom, top, or its number
+    /// counted from 1 (the inverse of [`ShelfLevel::index`] for those names).
+    pub fn of_board(k: usize, boards: usize) -> ShelfLevel {
+        if k == 0 {
+            ShelfLevel::BOTTOM
+        } else if k + 1 == boards {
+            ShelfLevel::TOP
+        } else {
+            ShelfLevel::Number(k as u32 + 1)
+        }
+    }
+
     /// 0-based board index among `boards` boards sorted bottom to top; `None` if out of range.
     pub fn index(self, boards: usize) -> Option<usize> {
         if boards == 0 {

@@ -3,7 +3,7 @@
 
 use super::{ModelConfig, ModelError, PoseModel};
 use burn::prelude::*;
-use burn::store::{BurnpackStore, ModuleSnapshot};
+use burn::store::{ApplyResult, BurnpackStore, ModuleSnapshot, ModuleStore};
 use burn::tensor::Bytes;
 use std::path::{Path, PathBuf};
 
@@ -55,14 +55,7 @@ pub fn load_weights_into<M: ModuleSnapshot>(model: M, path: &Path) -> Result<M, 
         Err(source) => return Err(ModelError::Io { path: path.to_path_buf(), source }),
     };
     let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes)));
-    let mut model = model;
-    // The reader materialises tensors lazily; a panic inside it on a damaged file is caught
-    // and reported as corruption rather than aborting the caller.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let r = model.load_from(&mut store);
-        (model, r)
-    }));
-    let (model, result) = result.map_err(|_| ModelError::Corrupt { path: path.to_path_buf(), reason: "reader panicked".into() })?;
+    let (model, result) = load_catching_panics(model, &mut store).ok_or_else(|| ModelError::Corrupt { path: path.to_path_buf(), reason: "reader panicked".into() })?;
     match result {
         Ok(applied) if applied.errors.is_empty() && applied.missing.is_empty() => Ok(model),
         Ok(applied) => Err(ModelError::Mismatch { path: path.to_path_buf(), reason: format!("{applied}") }),
@@ -78,6 +71,17 @@ pub fn load_weights_into<M: ModuleSnapshot>(model: M, path: &Path) -> Result<M, 
         }
         Err(e) => Err(ModelError::Corrupt { path: path.to_path_buf(), reason: e.to_string() }),
     }
+}
+
+/// `model.load_from(store)`, with a panic inside the reader (which materialises tensors
+/// lazily, so a damaged file can panic it) caught and returned as `None`, so callers report
+/// corruption instead of aborting.
+pub(crate) fn load_catching_panics<M: ModuleSnapshot, S: ModuleStore>(mut model: M, store: &mut S) -> Option<(M, Result<ApplyResult, S::Error>)> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let r = model.load_from(store);
+        (model, r)
+    }))
+    .ok()
 }
 
 /// Loads a model and its config on the default CPU device (Flex).

@@ -7,7 +7,7 @@
 
 use super::minilm::{MiniLm, MiniLmConfig};
 use burn::prelude::*;
-use burn::store::{ModuleSnapshot, PyTorchToBurnAdapter, SafetensorsStore};
+use burn::store::{PyTorchToBurnAdapter, SafetensorsStore};
 use std::path::{Path, PathBuf};
 use tokenizers::{PaddingParams, PaddingStrategy, Tokenizer, TruncationParams};
 
@@ -150,18 +150,13 @@ impl SentenceEncoder {
 /// Loads Hugging Face BERT weights into `model`: `LayerNorm` -> `layer_norm`,
 /// `attention.self` -> `attention.self_attn`, PyTorch `[out, in]` linear weights transposed;
 /// the checkpoint's pooler and `position_ids` are unused.
-fn load_weights(mut model: MiniLm, path: &Path) -> Result<MiniLm, SentenceError> {
+fn load_weights(model: MiniLm, path: &Path) -> Result<MiniLm, SentenceError> {
     let err = |reason: String| SentenceError::Weights { path: path.to_path_buf(), reason };
     let mut store = SafetensorsStore::from_file(path)
         .with_from_adapter(PyTorchToBurnAdapter)
         .with_key_remapping(r"\.LayerNorm\.", ".layer_norm.")
         .with_key_remapping(r"\.attention\.self\.", ".attention.self_attn.");
-    // The reader may panic on a damaged file; report that as corruption, not a crash.
-    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let r = model.load_from(&mut store);
-        (model, r)
-    }));
-    let (model, result) = result.map_err(|_| err("reader panicked (corrupt file)".into()))?;
+    let (model, result) = super::io::load_catching_panics(model, &mut store).ok_or_else(|| err("reader panicked (corrupt file)".into()))?;
     match result {
         Ok(applied) if applied.errors.is_empty() && applied.missing.is_empty() => Ok(model),
         Ok(applied) => Err(err(format!("{applied}"))),

@@ -16,7 +16,7 @@ use crate::geometry::Point;
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
 use crate::language::grounding::GroundedGoal;
-use crate::model::sentence::{SentenceEncoder, MINILM_FILES};
+use crate::model::sentence::{SentenceEncoder, SentenceError};
 use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
 use crate::textmap::{load_text_map, TextGoalLoss};
 use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, PhysicsError, Projection, SceneModel};
@@ -197,8 +197,13 @@ fn check_goal_length(goal: &str) -> Result<(), PlanError> {
 pub fn parse_goal_grounded(scene: &Scene, goal: &str, encoder_dir: &std::path::Path) -> Result<GroundedGoal, PlanError> {
     match parse_goal(scene, goal) {
         Ok(g) => Ok(GroundedGoal { goal: g, resolutions: Vec::new() }),
-        Err(PlanError::Goal(e)) if MINILM_FILES.iter().all(|f| encoder_dir.join(f).is_file()) => {
-            let encoder = SentenceEncoder::load(encoder_dir).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
+        Err(PlanError::Goal(e)) => {
+            // No encoder fetched: grounding is off and the rule parser's error stands.
+            let encoder = match SentenceEncoder::load(encoder_dir) {
+                Ok(enc) => enc,
+                Err(SentenceError::Missing(_)) => return Err(PlanError::Goal(e)),
+                Err(other) => return Err(PlanError::TextGuidance(other.to_string())),
+            };
             let objects = language::objects_from_scene(scene);
             // If grounding cannot help either, the rule parser's error is the clearer one
             // unless grounding found nearest candidates to show.

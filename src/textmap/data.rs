@@ -44,16 +44,6 @@ pub struct DescribedScene {
     pub contrasts: Vec<Option<Relation>>,
 }
 
-fn level_of(k: usize, boards: usize) -> ShelfLevel {
-    if k == 0 {
-        ShelfLevel::BOTTOM
-    } else if k + 1 == boards {
-        ShelfLevel::TOP
-    } else {
-        ShelfLevel::Number(k as u32 + 1)
-    }
-}
-
 /// The relation a contrast replaces `r` with (before checking it is false).
 fn mirror(r: &Relation, boards: usize) -> Option<Relation> {
     let args: Vec<&str> = r.args.iter().map(|s| s.as_str()).collect();
@@ -70,7 +60,7 @@ fn mirror(r: &Relation, boards: usize) -> Option<Relation> {
         RelationKind::OnShelf => {
             let now = r.level?.index(boards)?;
             let other = if now == 0 { boards.checked_sub(1)? } else { 0 };
-            return (other != now).then(|| Relation::on_shelf(r.args.first().map_or("", |s| s.as_str()), level_of(other, boards)));
+            return (other != now).then(|| Relation::on_shelf(r.args.first().map_or("", |s| s.as_str()), ShelfLevel::of_board(other, boards)));
         }
         _ => return None,
     };
@@ -114,7 +104,7 @@ pub fn describe_example(example: &Example, config: &ModelConfig) -> Result<Optio
             continue;
         }
         for k in 0..boards.len() {
-            candidates.push(Relation::on_shelf(a, level_of(k, boards.len())));
+            candidates.push(Relation::on_shelf(a, ShelfLevel::of_board(k, boards.len())));
         }
         candidates.push(Relation::new(RelationKind::LeftSide, &[a]));
         candidates.push(Relation::new(RelationKind::RightSide, &[a]));

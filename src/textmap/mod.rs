@@ -8,8 +8,8 @@
 //!   (contrast accuracy, retrieval).
 //! - [`loss`]: the [`crate::guidance::GuidanceLoss`] of a scene and goal embedding.
 //!
-//! ψ does not know which text encoder made its targets: any `texts -> unit vectors`
-//! function trains it ([`train::EmbedFn`]), so a CLIP text tower can replace SBERT.
+//! ψ does not know which text encoder made its targets: any
+//! [`crate::language::grounding::TextEmbedder`] trains it, so a CLIP text tower can replace SBERT.
 
 pub mod data;
 pub mod loss;

@@ -13,6 +13,8 @@
 use super::data::{contrast_description, describe, describe_example, draw_descriptions, DescribedScene};
 use super::network::{TextMapConfig, TextMapper};
 use super::TextMapError;
+use crate::diffusion::train::cosine_warmup_lr;
+use crate::language::grounding::TextEmbedder;
 use crate::model::io::save_module_with_config;
 use crate::model::ModelConfig;
 use crate::sim::dataset::Example;
@@ -20,7 +22,7 @@ use burn::optim::{AdamWConfig, GradientsParams};
 use burn::grad_clipping::GradientClippingConfig;
 use burn::prelude::*;
 use burn::tensor::activation::log_softmax;
-use indicatif::{ProgressBar, ProgressStyle};
+use crate::progress::bar;
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -45,9 +47,6 @@ pub const TEXTMAP_WARMUP_STEPS: usize = 100;
 pub const TEXTMAP_MIN_LR_RATIO: f64 = 0.05;
 /// Global gradient-norm clip.
 pub const TEXTMAP_GRAD_CLIP: f32 = 1.0;
-
-/// A text encoder: texts -> unit vectors (the SBERT encoder, or any other, e.g. CLIP's text tower).
-pub type EmbedFn<'a> = dyn Fn(&[&str]) -> Result<Vec<Vec<f32>>, String> + 'a;
 
 /// Settings of a ψ training run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -123,21 +122,15 @@ pub struct TextMapReport {
     pub validation: TextMapMetrics,
 }
 
-fn progress_bar(len: u64, show: bool, template: &str) -> ProgressBar {
-    let bar = if show { ProgressBar::new(len) } else { ProgressBar::hidden() };
-    bar.set_style(ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()));
-    bar
-}
-
 /// Embeds the distinct texts of `texts` once, in chunks, with a progress bar.
-fn embed_all(texts: &[String], embed: &EmbedFn, progress: bool) -> Result<HashMap<String, Vec<f32>>, TextMapError> {
+fn embed_all(texts: &[String], embedder: &dyn TextEmbedder, progress: bool) -> Result<HashMap<String, Vec<f32>>, TextMapError> {
     let mut unique: Vec<&str> = texts.iter().map(|s| s.as_str()).collect();
     unique.sort_unstable();
     unique.dedup();
-    let bar = progress_bar(unique.len() as u64, progress, "embedding {pos}/{len} [{bar:30}] ETA {eta}");
+    let bar = bar(unique.len() as u64, "embedding descriptions", progress);
     let mut out = HashMap::with_capacity(unique.len());
     for chunk in unique.chunks(256) {
-        let vecs = embed(chunk).map_err(TextMapError::Embed)?;
+        let vecs = embedder.embed(chunk).map_err(TextMapError::Embed)?;
         if vecs.len() != chunk.len() {
             return Err(TextMapError::Embed(format!("{} embeddings for {} texts", vecs.len(), chunk.len())));
         }
@@ -231,7 +224,7 @@ pub fn describe_examples(examples: &[Example], points_per_object: usize) -> Resu
 
 /// Trains ψ on `train`, validates on `val`, writes `textmap.bpk` + `textmap.json`,
 /// `report.json` and `loss.csv` into `out_dir`.
-pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Example], embed: &EmbedFn, out_dir: &Path) -> Result<TextMapReport, TextMapError> {
+pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Example], embedder: &dyn TextEmbedder, out_dir: &Path) -> Result<TextMapReport, TextMapError> {
     config.model.validate().map_err(TextMapError::Config)?;
     let finite_nonneg = |v: f64| v.is_finite() && v >= 0.0;
     if config.batch_size < 2
@@ -272,7 +265,7 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
         }
     }
     let t_embed = Instant::now();
-    let table = embed_all(&all, embed, config.progress)?;
+    let table = embed_all(&all, embedder, config.progress)?;
     let embed_seconds = t_embed.elapsed().as_secs_f64();
     if table.values().any(|v| v.len() != config.model.embedding_dim) {
         return Err(TextMapError::Config(format!("the text encoder's width differs from embedding_dim {}", config.model.embedding_dim)));
@@ -285,7 +278,7 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
     let budget = config.minutes * 60.0;
     let t0 = Instant::now();
     let steps_per_epoch = train_scenes.len() / config.batch_size;
-    let bar = progress_bar((budget as u64).max(1), config.progress, "training ψ {elapsed_precise} [{bar:30}] {msg}");
+    let bar = bar((budget as u64).max(1), "training ψ (seconds)", config.progress);
     let (mut step, mut window, mut log, mut last_mean) = (0usize, Vec::new(), String::from("step,loss,elapsed_s\n"), f64::NAN);
     'outer: for epoch in 0.. {
         let mut order: Vec<usize> = (0..train_scenes.len()).collect();
@@ -330,8 +323,7 @@ pub fn train_text_map(config: &TextMapTrainConfig, train: &[Example], val: &[Exa
             // Decay over whichever ends the run first: the step cap or the time budget.
             let by_steps = config.max_steps.map_or(0.0, |m| step as f64 / m.max(1) as f64);
             let progress = (elapsed / budget).max(by_steps).clamp(0.0, 1.0);
-            let warm = ((step + 1) as f64 / TEXTMAP_WARMUP_STEPS as f64).min(1.0);
-            let lr = config.lr * warm * (TEXTMAP_MIN_LR_RATIO + (1.0 - TEXTMAP_MIN_LR_RATIO) * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()));
+            let lr = cosine_warmup_lr(config.lr, TEXTMAP_WARMUP_STEPS, TEXTMAP_MIN_LR_RATIO, step, progress);
             mapper = optim.step(lr, mapper, grads);
             step += 1;
             window.push(value);
