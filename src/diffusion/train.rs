@@ -646,9 +646,14 @@ mod tests {
         }
     }
 
-    /// History without wall-clock times; the LR is rounded (JSON round trips are not bit-exact).
+    /// History without wall-clock times; LR and losses are rounded to 12 significant digits
+    /// (serde_json's default float parsing can be one ulp off, and a resumed run reads the
+    /// first epochs back from the checkpoint's JSON).
     fn without_times(h: &[EpochRecord]) -> Vec<EpochRecord> {
-        h.iter().map(|r| EpochRecord { elapsed_s: 0.0, lr: (r.lr * 1e9).round(), ..r.clone() }).collect()
+        let round = |v: f64| format!("{v:.12e}").parse::<f64>().unwrap_or(v);
+        h.iter()
+            .map(|r| EpochRecord { elapsed_s: 0.0, lr: round(r.lr), train_loss: round(r.train_loss), val_loss: round(r.val_loss), ..r.clone() })
+            .collect()
     }
 
     #[test]

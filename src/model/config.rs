@@ -37,6 +37,11 @@ pub struct ModelConfig {
     pub patch_widths: Vec<usize>,
     /// Sinusoidal frequencies of the time embedding (embedding size is twice this).
     pub time_frequencies: usize,
+    /// Feed each object token its gaps to the shelf's boards (see
+    /// [`super::network::support_features`]). Files written before this field existed load
+    /// with `false`, so older weights keep working.
+    #[serde(default)]
+    pub support_features: bool,
 }
 
 impl Default for ModelConfig {
@@ -55,6 +60,7 @@ impl Default for ModelConfig {
             patch_size: 32,
             patch_widths: vec![64, 128],
             time_frequencies: 32,
+            support_features: true,
         }
     }
 }

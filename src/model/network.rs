@@ -8,6 +8,11 @@
 //! and the output `y = W_o·LN(h)` (9 per object: noise for DDPM, velocity for flow).
 //! Environment tokens are only keys/values of the cross-attention; their per-block key and
 //! value projections are computed once per scene ([`SceneEncoding`]).
+//!
+//! With [`ModelConfig::support_features`] the token also gets `MLP_g(g(x_t))`, the gaps of the
+//! object's lowest point to every board top (see [`support_features`]): an object must end on
+//! a board within a centimetre, and a gap is far easier to drive to zero than an absolute
+//! height to learn from patch tokens.
 
 use super::scene::SceneBatch;
 use super::ModelConfig;
@@ -21,6 +26,11 @@ use rand::{Rng, SeedableRng};
 pub const TIME_EMBEDDING_BASE: f64 = 10_000.0;
 /// The unit time `τ ∈ [0, 1]` is multiplied by this before the sinusoids (DDPM convention).
 pub const TIME_EMBEDDING_SCALE: f64 = 1_000.0;
+/// Length scales (metres) of the two `tanh` encodings of each board gap: fine (resting within
+/// a centimetre) and coarse (which board is near).
+pub const SUPPORT_GAP_SCALES_M: [f32; 2] = [0.02, 0.2];
+/// Floor on rotation-column norms in the feature's Gram-Schmidt (noisy columns can vanish).
+const GRAM_SCHMIDT_EPS: f32 = 1e-6;
 
 /// Shared per-point MLP followed by max-pooling over points (PointNet).
 #[derive(Module, Debug)]
@@ -212,6 +222,79 @@ pub struct SceneEncoding {
     pub env_values: Vec<Tensor<4>>,
     /// Padding bias per slot `[S, N]` (`None` when no slot is padding).
     pub pad_bias: Option<Tensor<2>>,
+    /// Inputs of [`support_features`] (used when the model has support features).
+    pub support: SupportInputs,
+}
+
+/// Per-scene inputs of the board-gap features.
+#[derive(Clone, Debug)]
+pub struct SupportInputs {
+    /// Centred object clouds per slot (decimetres, zeros for padding), `[S, N, P, 3]`.
+    pub slot_points: Tensor<4>,
+    /// Board tops relative to the environment centre (metres), `[S, B]`.
+    pub tops: Tensor<2>,
+    /// 1 for real boards, 0 for padding, `[S, B]`.
+    pub valid: Tensor<2>,
+    /// Normaliser half-extent `h_z` (metres), `[S]`.
+    pub z_half_extent: Tensor<1>,
+}
+
+impl SupportInputs {
+    fn detach(self) -> SupportInputs {
+        SupportInputs {
+            slot_points: self.slot_points.detach(),
+            tops: self.tops.detach(),
+            valid: self.valid.detach(),
+            z_half_extent: self.z_half_extent.detach(),
+        }
+    }
+}
+
+/// Repeats each scene's row `G` times (scene-major): `[S, d] -> [S·G, d]`.
+/// (`repeat_dim(1, G)` gives `[S, G·d]`, the same memory as `[S·G, d]`.)
+fn repeat_scenes(t: Tensor<2>, g: usize) -> Tensor<2> {
+    let [s, d] = t.dims();
+    if g == 1 {
+        t
+    } else {
+        t.repeat_dim(1, g).reshape([s * g, d])
+    }
+}
+
+/// Board-gap features of noisy poses `x_t` `[S·G, N, 9]` (G candidates per scene), `[S·G, N, 3B]`.
+///
+/// For object `n` with centred cloud `{p}` (decimetres) and rotation `R` from the noisy columns
+/// by Gram-Schmidt, its lowest point in the candidate pose is
+/// `z_low = h_z·z_n + min_p (R p)_z / 10` (metres, relative to the environment centre), with
+/// `(R p)_z = R_31 p_x + R_32 p_y + R_33 p_z` and `R_33 = c1_x c2_y − c1_y c2_x`. The gap to
+/// board `b` is `g_b = z_low − top_b` (positive above the board), encoded as
+/// `[tanh(g_b / s) · v_b for s in SUPPORT_GAP_SCALES_M] ++ [v_b]`, `v_b` the board's validity.
+pub fn support_features(support: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
+    let [sg, n, _] = x_t.dims();
+    let s = support.slot_points.dims()[0];
+    let b = support.tops.dims()[1];
+    let g = sg / s.max(1);
+    let a1 = x_t.clone().narrow(2, 3, 3);
+    let a2 = x_t.clone().narrow(2, 6, 3);
+    let c1 = a1.clone() / a1.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
+    let b2 = a2.clone() - c1.clone() * (c1.clone() * a2).sum_dim(2);
+    let c2 = b2.clone() / b2.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
+    let comp = |t: &Tensor<3>, i: usize| t.clone().narrow(2, i, 1);
+    let r33 = comp(&c1, 0) * comp(&c2, 1) - comp(&c1, 1) * comp(&c2, 0);
+    let row = Tensor::cat(vec![comp(&c1, 2), comp(&c2, 2), r33], 2); // [SG, N, 3]
+    // min_p (R p)_z: points [S, N, P, 3] · rows [S, N, 3, G] -> [S, N, P, G] -> min over P.
+    let rows = row.reshape([s, g, n, 3]).permute([0, 2, 3, 1]);
+    let heights = support.slot_points.clone().matmul(rows).min_dim(2).reshape([s, n, g]);
+    let low = heights.swap_dims(1, 2).reshape([sg, n]) / super::scene::LOCAL_SCALE;
+    let z_half = repeat_scenes(support.z_half_extent.clone().reshape([s, 1]), g); // [SG, 1]
+    let z = x_t.narrow(2, 2, 1).reshape([sg, n]) * z_half;
+    let z_low = (z + low).reshape([sg, n, 1]).expand([sg, n, b]);
+    let tops = repeat_scenes(support.tops.clone(), g).reshape([sg, 1, b]).expand([sg, n, b]);
+    let valid = repeat_scenes(support.valid.clone(), g).reshape([sg, 1, b]).expand([sg, n, b]);
+    let gap = z_low - tops;
+    let mut parts: Vec<Tensor<3>> = SUPPORT_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh() * valid.clone()).collect();
+    parts.push(valid);
+    Tensor::cat(parts, 2)
 }
 
 impl SceneEncoding {
@@ -232,6 +315,7 @@ impl SceneEncoding {
             env_keys: self.env_keys.into_iter().map(|t| t.detach()).collect(),
             env_values: self.env_values.into_iter().map(|t| t.detach()).collect(),
             pad_bias: self.pad_bias.map(|t| t.detach()),
+            support: self.support.detach(),
         }
     }
 }
@@ -248,6 +332,7 @@ pub struct PoseModel {
     flag_proj: Linear,
     pose_mlp: Mlp,
     time_mlp: Mlp,
+    support_mlp: Option<Mlp>,
     blocks: Vec<Block>,
     out_norm: LayerNorm,
     head: Linear,
@@ -270,6 +355,9 @@ impl PoseModel {
             flag_proj: LinearConfig::new(1, d).init(device),
             pose_mlp: Mlp::new(9, d, d, device),
             time_mlp: Mlp::new(2 * config.time_frequencies, d, d, device),
+            support_mlp: config
+                .support_features
+                .then(|| Mlp::new((SUPPORT_GAP_SCALES_M.len() + 1) * super::scene::MAX_SUPPORTS, d, d, device)),
             blocks: (0..config.layers).map(|_| Block::new(config, device)).collect(),
             out_norm: LayerNormConfig::new(d).init(device),
             head: LinearConfig::new(d, 9).init(device),
@@ -302,6 +390,17 @@ impl PoseModel {
         let feats = feats.reshape([r, f]);
         let zero = Tensor::<2>::zeros([1, f], &feats.device());
         let slots = Tensor::cat(vec![feats, zero], 0).select(0, batch.slot_index.clone()).reshape([s, n, f]);
+        let [_, p, _] = batch.object_points.dims();
+        let zero_cloud = Tensor::<3>::zeros([1, p, 3], &batch.object_points.device());
+        let slot_points = Tensor::cat(vec![batch.object_points.clone(), zero_cloud], 0)
+            .select(0, batch.slot_index.clone())
+            .reshape([s, n, p, 3]);
+        let support = SupportInputs {
+            slot_points,
+            tops: batch.support_tops.clone(),
+            valid: batch.support_valid.clone(),
+            z_half_extent: batch.z_half_extent.clone(),
+        };
         let object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
         // Environment: mini-PointNet per patch + centre embedding.
         let local = self.patch_encoder.forward(batch.env_offsets.clone()); // [S, M, 1, F]
@@ -309,7 +408,7 @@ impl PoseModel {
         let local = local.reshape([s, m, pf]);
         let env = self.env_norm.forward(self.patch_proj.forward(local) + self.centre_mlp.forward(batch.env_centres.clone()));
         let (env_keys, env_values) = self.blocks.iter().map(|b| b.cross_attn.context_kv(env.clone())).unzip();
-        SceneEncoding { object_tokens, env_keys, env_values, pad_bias: batch.pad_bias.clone() }
+        SceneEncoding { object_tokens, env_keys, env_values, pad_bias: batch.pad_bias.clone(), support }
     }
 
     /// Sinusoidal embedding of unit times `τ` `[B]` -> `[B, 2F]`:
@@ -340,7 +439,10 @@ impl PoseModel {
         };
         let tokens = per_scene(enc.object_tokens.clone());
         let time = self.time_mlp.forward(self.time_embedding(tau)).reshape([sg, 1, d]).expand([sg, n, d]);
-        let mut h = tokens + self.pose_mlp.forward(x_t) + time;
+        let mut h = tokens + self.pose_mlp.forward(x_t.clone()) + time;
+        if let Some(mlp) = &self.support_mlp {
+            h = h + mlp.forward(support_features(&enc.support, x_t));
+        }
         let bias = enc.pad_bias.clone().map(|b| {
             if g == 1 {
                 b
@@ -414,6 +516,45 @@ mod tests {
         for n in 0..3 {
             for c in 0..9 {
                 assert!((of[n * 9 + c] - or[(2 - n) * 9 + c]).abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn support_features_match_the_lowest_point_over_each_board() {
+        use crate::geometry::Pose9;
+        use nalgebra::{Rotation3, Vector3};
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        let sc = scene(2, 3, &cfg);
+        assert!(!sc.support_tops.is_empty(), "the synthetic shelf has boards");
+        let batch = SceneBatch::new(&[&sc], &[&[true, true]], &cfg, &device).unwrap();
+        let enc = PoseModel::seeded(&cfg, &device, 1).encode(&batch);
+        // Two candidates: upright near the first board, and tipped over (90° about x) higher up.
+        let poses = [
+            [Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.2, -0.2, 0.06)), Pose9::from_rt(&Rotation3::from_euler_angles(0.3, 0.0, 1.0), &Vector3::new(0.2, 0.1, 0.1))],
+            [Pose9::from_rt(&Rotation3::from_euler_angles(std::f32::consts::FRAC_PI_2, 0.0, 0.0), &Vector3::new(0.2, 0.0, 0.43)), Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.1, 0.3, 0.2))],
+        ];
+        let x: Vec<f32> = poses.iter().flatten().flat_map(|p| sc.normalizer.to_normalized(p)).collect();
+        let x_t = Tensor::<3>::from_data(TensorData::new(x, [2, 2, 9]), &device);
+        let f: Vec<f32> = support_features(&enc.support, x_t).into_data().iter::<f32>().collect();
+        let width = 3 * crate::model::scene::MAX_SUPPORTS;
+        let p = cfg.points_per_object;
+        for (g, cand) in poses.iter().enumerate() {
+            for (n, pose) in cand.iter().enumerate() {
+                let rot = pose.rotation();
+                let pts = &sc.object_points[n * p * 3..(n + 1) * p * 3];
+                let low = pts.chunks(3).map(|q| (rot * Vector3::new(q[0], q[1], q[2])).z).fold(f32::INFINITY, f32::min) / crate::model::scene::LOCAL_SCALE;
+                let row = &f[(g * 2 + n) * width..(g * 2 + n + 1) * width];
+                for (b, top) in sc.support_tops.iter().enumerate() {
+                    let gap = pose.translation().z + low - top;
+                    let want = (gap / SUPPORT_GAP_SCALES_M[0]).tanh();
+                    assert!((row[b] - want).abs() < 1e-3, "candidate {g} object {n} board {b}: {} vs {want} (gap {gap})", row[b]);
+                    assert_eq!(row[2 * crate::model::scene::MAX_SUPPORTS + b], 1.0);
+                }
+                for b in sc.support_tops.len()..crate::model::scene::MAX_SUPPORTS {
+                    assert_eq!((row[b], row[2 * crate::model::scene::MAX_SUPPORTS + b]), (0.0, 0.0), "padded board slots are zero");
+                }
             }
         }
     }

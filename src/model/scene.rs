@@ -10,10 +10,14 @@
 //!   centres themselves are given in normalised coordinates (see [`PoseNormalizer`]).
 //! * Observed poses: an object that does not move keeps the identity transform, i.e. its pose
 //!   relative to its centred cloud is `(c, I)`, normalised.
+//! * Supports (when [`ModelConfig::support_features`] is on): the tops of the shelf's boards as
+//!   estimated by [`EnvModel::from_points`] from the environment cloud alone (no camera, so
+//!   training scenes and user scenes are treated alike), at most [`MAX_SUPPORTS`], ascending.
 
 use super::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
 use super::{ModelConfig, ModelError, PoseNormalizer};
 use crate::geometry::{Point, Pose9};
+use crate::physics::env::EnvModel;
 use burn::prelude::*;
 use nalgebra::Rotation3;
 use rand::SeedableRng;
@@ -24,6 +28,18 @@ pub const LOCAL_SCALE: f32 = 10.0;
 pub const MAX_OBJECTS: usize = 8;
 /// Additive attention bias for padded object slots (softmax weight ~ e^-1e4 = 0).
 pub const PAD_BIAS: f32 = -1.0e4;
+/// Board tops given to the network per scene (the simulator's shelves have 2 to 4 boards).
+pub const MAX_SUPPORTS: usize = 8;
+
+/// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) that the
+/// network conditions on; empty when no board can be found in `env`.
+pub fn support_tops(env: &[Point]) -> Vec<f32> {
+    let Ok(model) = EnvModel::from_points(env) else { return Vec::new() };
+    let mut tops: Vec<f32> = model.boards.iter().map(|b| b.top_z).filter(|z| z.is_finite()).collect();
+    tops.sort_by(|a, b| a.total_cmp(b));
+    tops.truncate(MAX_SUPPORTS);
+    tops
+}
 
 /// One scene as fixed-size arrays, ready to be batched.
 #[derive(Clone, Debug, PartialEq)]
@@ -40,6 +56,8 @@ pub struct PreparedScene {
     pub centroids: Vec<Point>,
     /// Normalised pose of each object as observed: `(centroid, I)`.
     pub observed_poses: Vec<[f32; 9]>,
+    /// Board tops (world z, ascending; empty unless the config asks for support features).
+    pub support_tops: Vec<f32>,
 }
 
 impl PreparedScene {
@@ -90,7 +108,8 @@ impl PreparedScene {
             observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
             centroids.push(centroid);
         }
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses })
+        let support_tops = if config.support_features { support_tops(env) } else { Vec::new() };
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops })
     }
 
     /// Number of objects.
@@ -114,6 +133,13 @@ pub struct SceneBatch {
     pub env_offsets: Tensor<4>,
     /// Patch centres, `[S, M, 3]`.
     pub env_centres: Tensor<3>,
+    /// Board tops relative to the environment centre, `top - c_z` (metres), `[S, MAX_SUPPORTS]`
+    /// (0 where there is no board).
+    pub support_tops: Tensor<2>,
+    /// 1 for a real board slot, 0 for padding, `[S, MAX_SUPPORTS]`.
+    pub support_valid: Tensor<2>,
+    /// Half-extent `h_z` of each scene's normaliser (metres), `[S]`: world `z - c_z = h_z · z_n`.
+    pub z_half_extent: Tensor<1>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -135,6 +161,9 @@ impl SceneBatch {
         let mut pad = Vec::with_capacity(s_count * n_max);
         let mut offsets = Vec::with_capacity(s_count * m * k * 3);
         let mut centres = Vec::with_capacity(s_count * m * 3);
+        let mut tops = vec![0.0f32; s_count * MAX_SUPPORTS];
+        let mut valid = vec![0.0f32; s_count * MAX_SUPPORTS];
+        let mut z_half = Vec::with_capacity(s_count);
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
         for (scene, mv) in scenes.iter().zip(moved) {
@@ -148,6 +177,12 @@ impl SceneBatch {
             points.extend_from_slice(&scene.object_points);
             offsets.extend_from_slice(&scene.env_offsets);
             centres.extend_from_slice(&scene.env_centres);
+            let si = z_half.len();
+            for (b, &top) in scene.support_tops.iter().take(MAX_SUPPORTS).enumerate() {
+                tops[si * MAX_SUPPORTS + b] = top - scene.normalizer.center[2];
+                valid[si * MAX_SUPPORTS + b] = 1.0;
+            }
+            z_half.push(scene.normalizer.half_extent[2]);
             for i in 0..n_max {
                 if i < n {
                     slot.push(row);
@@ -169,6 +204,9 @@ impl SceneBatch {
             pad_bias: padded.then(|| Tensor::from_data(TensorData::new(pad, [s_count, n_max]), device)),
             env_offsets: Tensor::from_data(TensorData::new(offsets, [s_count, m, k, 3]), device),
             env_centres: Tensor::from_data(TensorData::new(centres, [s_count, m, 3]), device),
+            support_tops: Tensor::from_data(TensorData::new(tops, [s_count, MAX_SUPPORTS]), device),
+            support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
+            z_half_extent: Tensor::from_data(TensorData::new(z_half, [s_count]), device),
             scenes: s_count,
             objects: n_max,
         })
