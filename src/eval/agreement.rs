@@ -78,8 +78,40 @@ pub struct AgreementSummary {
     pub median_volume_iou: Option<f64>,
     /// Median share of the true surface inside the proxy.
     pub median_surface_inside: Option<f64>,
+    /// True-object sink below the proxy's contact plane on the face it was observed resting on.
+    pub sink_observed_face: SinkStats,
+    /// The same on the other stable faces that face the camera (placements that turn the
+    /// object over onto a side it was seen from).
+    pub sink_seen_faces: SinkStats,
+    /// The same on the other stable faces facing away from the camera (completed, not seen).
+    pub sink_unseen_faces: SinkStats,
     /// The cases.
     pub details: Vec<AgreementCase>,
+}
+
+/// Distribution of [`crate::physics::judge::resting_sink_m`] over proxy resting faces.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SinkStats {
+    /// Faces measured.
+    pub faces: usize,
+    /// 10th percentile (mm).
+    pub p10_mm: Option<f64>,
+    /// Median sink (mm; positive = the true object ends below the proxy's contact plane).
+    pub median_mm: Option<f64>,
+    /// 90th percentile (mm).
+    pub p90_mm: Option<f64>,
+    /// Share of faces sinking deeper than the judge's penetration tolerance.
+    pub over_tolerance: f64,
+}
+
+impl SinkStats {
+    /// Statistics of sinks given in metres.
+    pub fn of(sinks_m: &[f64]) -> SinkStats {
+        let mm: Vec<f64> = sinks_m.iter().map(|v| v * 1000.0).collect();
+        let over = sinks_m.iter().filter(|&&v| v > crate::physics::check::PENETRATION_TOL_M as f64).count();
+        SinkStats { faces: mm.len(), p10_mm: super::quantile(&mm, 0.1), median_mm: median(&mm), p90_mm: super::quantile(&mm, 0.9), over_tolerance: over as f64 / mm.len().max(1) as f64 }
+    }
 }
 
 /// A random perturbation of one object's true pose, as a contract transform about its
@@ -115,6 +147,7 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
     let mut details = Vec::new();
     let mut ious = Vec::new();
     let mut inside = Vec::new();
+    let (mut sink_observed, mut sink_seen, mut sink_unseen) = (Vec::new(), Vec::new(), Vec::new());
     for i in 0..scenes as u64 {
         let seed = seed_base + i;
         pb.inc(1);
@@ -128,6 +161,19 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
                 let p = &g.judge.placed[k];
                 ious.push(crate::physics::judge::volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose) as f64);
                 inside.push(crate::physics::judge::surface_inside_share(proxy, &p.catalog().mesh, &p.pose) as f64);
+                let observed_cos = crate::physics::proxy::OBSERVED_FACE_DEG.to_radians().cos();
+                for face in &proxy.stable_faces {
+                    if let Some(sink) = crate::physics::judge::resting_sink_m(proxy, &p.catalog().mesh, &p.pose, &face.normal) {
+                        let list = if -face.normal.z >= observed_cos {
+                            &mut sink_observed
+                        } else if proxy.side_seen(&face.normal) {
+                            &mut sink_seen
+                        } else {
+                            &mut sink_unseen
+                        };
+                        list.push(sink as f64);
+                    }
+                }
             }
         }
         // Candidates in truth order.
@@ -192,7 +238,11 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
         }
     }
     pb.finish_and_clear();
-    Ok(summarise(details, &ious, &inside))
+    let mut summary = summarise(details, &ious, &inside);
+    summary.sink_observed_face = SinkStats::of(&sink_observed);
+    summary.sink_seen_faces = SinkStats::of(&sink_seen);
+    summary.sink_unseen_faces = SinkStats::of(&sink_unseen);
+    Ok(summary)
 }
 
 fn median(v: &[f64]) -> Option<f64> {
@@ -237,6 +287,9 @@ pub fn summarise(details: Vec<AgreementCase>, ious: &[f64], inside: &[f64]) -> A
         },
         median_volume_iou: median(ious),
         median_surface_inside: median(inside),
+        sink_observed_face: SinkStats::default(),
+        sink_seen_faces: SinkStats::default(),
+        sink_unseen_faces: SinkStats::default(),
         details,
     }
 }

@@ -130,6 +130,11 @@ pub fn agreement_markdown(a: &AgreementSummary) -> String {
     for (src, n, ag) in &a.by_source {
         s.push_str(&format!("| {src} | {n} | {} |\n", pct(*ag)));
     }
+    s.push_str("\nTrue object below the proxy's contact plane when the proxy rests on a face (sink, mm; positive sinks into the support):\n\n| faces | count | p10 | median | p90 | deeper than the 5 mm tolerance |\n|---|---|---|---|---|---|\n");
+    for (name, st) in [("observed resting face", &a.sink_observed_face), ("other faces, facing the camera", &a.sink_seen_faces), ("other faces, facing away", &a.sink_unseen_faces)] {
+        let mm = |v: f64| format!("{v:.1}");
+        s.push_str(&format!("| {name} | {} | {} | {} | {} | {} |\n", st.faces, opt(st.p10_mm, mm), opt(st.median_mm, mm), opt(st.p90_mm, mm), pct(st.over_tolerance)));
+    }
     if !a.false_alarm_checks.is_empty() {
         let list: Vec<String> = a.false_alarm_checks.iter().map(|(k, n)| format!("{k} {n}")).collect();
         s.push_str(&format!("\nProxy checks failed on truly valid candidates (false alarms, by check): {}.\n", list.join(", ")));

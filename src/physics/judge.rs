@@ -14,12 +14,12 @@ use super::convert::{to_glam, to_pose};
 use super::polygon;
 use super::proxy::{ObjectProxy, SUPPORT_BAND_M};
 use crate::geometry::pose::{iso_from_matrix, matrix_from_rows};
-use crate::geometry::{Aabb, Iso, Point};
+use crate::geometry::{Aabb, Iso, Point, Vec3};
 use crate::sim::place::Placed;
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
 use crate::sim::Mesh;
-use nalgebra::Matrix4;
+use nalgebra::{Matrix4, Rotation3};
 use parry3d::math::Pose;
 use parry3d::query::PointQuery;
 use parry3d::shape::Shape;
@@ -90,6 +90,21 @@ pub fn surface_inside_share(proxy: &ObjectProxy, mesh: &Mesh, pose: &Iso) -> f32
         })
         .count();
     inside as f32 / samples.len() as f32
+}
+
+/// How far (m) the true object would sink below the proxy's contact plane if the proxy were
+/// put down on its resting face with outward normal `normal` (centred frame):
+/// `min_p (Q p)_z − min_v (Q (pose·v − c))_z` over hull vertices `p` and mesh vertices `v`,
+/// with `Q` the smallest rotation taking `normal` to `−z` and `c` the proxy's centroid.
+/// Positive: the true bottom lies below the proxy's (the object sinks into its support after a
+/// drop computed on the proxy); negative: it floats.
+pub fn resting_sink_m(proxy: &ObjectProxy, mesh: &Mesh, pose: &Iso, normal: &Vec3) -> Option<f32> {
+    let down = -Vec3::z();
+    let q = Rotation3::rotation_between(normal, &down)
+        .or_else(|| (normal.dot(&down) < 0.0).then(|| Rotation3::from_axis_angle(&Vec3::x_axis(), std::f32::consts::PI)))?;
+    let proxy_low = proxy.hull_points.iter().map(|p| (q * p).z).fold(f32::INFINITY, f32::min);
+    let true_low = mesh.vertices.iter().map(|v| (q * (pose.transform_point(v) - proxy.centroid)).z).fold(f32::INFINITY, f32::min);
+    (proxy_low.is_finite() && true_low.is_finite()).then_some(proxy_low - true_low)
 }
 
 /// World bounds of a mesh at a pose.
@@ -570,5 +585,35 @@ mod debug_scene_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod sink_tests {
+    use super::*;
+    use crate::physics::proxy::tests::visible_box_points;
+
+    #[test]
+    fn resting_sink_is_zero_for_an_exact_proxy_and_the_missing_height_for_a_short_one() {
+        // A 6 x 4 x 10 cm box standing at z = 0 (its centre at 5 cm), seen from in front and above.
+        let (min, max) = (Point::new(0.97, -0.02, 0.0), Point::new(1.03, 0.02, 0.10));
+        let cam = Point::new(0.0, 0.0, 0.6);
+        let mesh = crate::sim::mesh::cuboid(0.06, 0.04, 0.10);
+        let pose = Iso::translation(1.0, 0.0, 0.05);
+        let seen = visible_box_points(min, max, cam, 0.004);
+        let proxy = ObjectProxy::from_cloud(1, "box", &seen, Some(&cam), Some(0.0)).unwrap();
+        let down = -Vec3::z();
+        let up = Vec3::z();
+        let on_bottom = resting_sink_m(&proxy, &mesh, &pose, &down).unwrap();
+        let on_top = resting_sink_m(&proxy, &mesh, &pose, &up).unwrap();
+        assert!(on_bottom.abs() < 0.002, "laid on its board: {on_bottom}");
+        assert!(on_top.abs() < 0.003, "top seen from above: {on_top}");
+        // The same box with its top 2 cm cut off the cloud: turned over, it sinks 2 cm.
+        let short: Vec<Point> = seen.iter().copied().filter(|p| p.z <= 0.08).collect();
+        let proxy = ObjectProxy::from_cloud(1, "box", &short, Some(&cam), Some(0.0)).unwrap();
+        let on_top = resting_sink_m(&proxy, &mesh, &pose, &up).unwrap();
+        assert!((on_top - 0.02).abs() < 0.003, "short proxy: {on_top}");
+        // Sides: the bottom and the camera-facing sides are seen, the back is not.
+        assert!(proxy.side_seen(&down) && proxy.side_seen(&-Vec3::x()) && !proxy.side_seen(&Vec3::x()));
     }
 }

@@ -33,7 +33,7 @@ use super::polygon;
 use crate::geometry::{Aabb, Point, Vec3};
 use nalgebra::Rotation3;
 use parry3d::shape::{ConvexPolyhedron, Shape};
-use std::collections::HashSet;
+use std::collections::HashMap;
 
 /// Fewest finite points an object cloud needs for a proxy.
 pub const MIN_PROXY_POINTS: usize = 4;
@@ -75,6 +75,9 @@ pub const STABLE_MARGIN_M: f32 = 0.003;
 pub const FACE_CLUSTER_DEG: f32 = 10.0;
 /// Candidate faces smaller than this fraction of the hull's area are ignored.
 pub const MIN_FACE_AREA_FRACTION: f32 = 0.005;
+/// A resting side counts as the one the object was observed standing on when its outward
+/// normal is within this angle (degrees) of the observed "down".
+pub const OBSERVED_FACE_DEG: f32 = 30.0;
 /// Largest hidden gap (m) between an object's lowest seen point and its board that the
 /// proxy is extended over (a board's front edge or an object in front can hide that much).
 pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
@@ -221,6 +224,8 @@ pub struct ObjectProxy {
     pub depth_m: f32,
     /// Whether the depth came from the width prior.
     pub depth_from_prior: bool,
+    /// Unit vector from the centroid towards the camera (centred frame; `-x` without one).
+    pub toward_camera: Vec3,
 }
 
 impl ObjectProxy {
@@ -299,6 +304,7 @@ impl ObjectProxy {
             volume_m3: volume,
             depth_m: completion.depth_m,
             depth_from_prior: completion.depth_from_prior,
+            toward_camera: camera.map(|c| c - centroid).filter(|d| d.norm() > 1e-6).map(|d| d.normalize()).unwrap_or(-Vec3::x()),
         })
     }
 
@@ -306,6 +312,16 @@ impl ObjectProxy {
     /// sampling from the vertex farthest from the centroid; for extents in guidance losses.
     pub fn proxy_points(&self) -> Vec<Point> {
         farthest_point_sample(&self.hull_points, PROXY_POINTS_MAX)
+    }
+
+    /// Whether the side with outward normal `normal` (centred frame) was observed: the side the
+    /// object stood on (within [`OBSERVED_FACE_DEG`] of down, laid on its board) or one facing
+    /// the camera. The other sides come from completion by symmetry, and resting on them is
+    /// uncertain: on 60 generated scenes (`rearrange eval --suite agreement --scenes 60`) the
+    /// true object sinks more than 5 mm below the proxy's contact plane on 35% of unseen stable
+    /// faces, against 1.6% of seen ones.
+    pub fn side_seen(&self, normal: &Vec3) -> bool {
+        -normal.z >= OBSERVED_FACE_DEG.to_radians().cos() || normal.dot(&self.toward_camera) > 0.0
     }
 
     /// The stable face best aligned with "down" under rotation `rot`, with the cosine between
@@ -368,14 +384,31 @@ pub fn denoise(points: &[Point]) -> Vec<Point> {
         .collect()
 }
 
-/// Keeps the first point of every occupied voxel of edge `voxel` (input order preserved).
+/// Keeps, of every occupied voxel of edge `voxel`, the point farthest from the cloud's mean
+/// (voxels in first-seen order). Keeping the outermost point rather than the first one keeps
+/// the hull's extent (the first pick can lose up to a voxel edge at every extreme).
 fn voxel_thin(points: &[Point], voxel: f32) -> Vec<Point> {
-    let mut seen = HashSet::with_capacity(points.len());
-    points
-        .iter()
-        .copied()
-        .filter(|p| seen.insert(((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64)))
-        .collect()
+    if points.is_empty() {
+        return Vec::new();
+    }
+    let mean = Point::from(points.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / points.len() as f32);
+    let mut slot: HashMap<(i64, i64, i64), usize> = HashMap::with_capacity(points.len());
+    let mut kept: Vec<Point> = Vec::new();
+    for p in points {
+        let key = ((p.x / voxel).floor() as i64, (p.y / voxel).floor() as i64, (p.z / voxel).floor() as i64);
+        match slot.get(&key) {
+            Some(&i) => {
+                if (p - mean).norm_squared() > (kept[i] - mean).norm_squared() {
+                    kept[i] = *p;
+                }
+            }
+            None => {
+                slot.insert(key, kept.len());
+                kept.push(*p);
+            }
+        }
+    }
+    kept
 }
 
 /// Farthest-point sampling of at most `k` points, deterministic.
