@@ -77,6 +77,25 @@ impl SentenceEncoder {
         SentenceEncoder::load_on(dir, &Device::flex())
     }
 
+    /// The encoder of `dir`, loaded once per process and shared afterwards (the weights are
+    /// 91 MB and take about a second to read; an evaluation plans hundreds of goals). A failed
+    /// load is not cached, so fetching the files later in the same process works.
+    pub fn load_shared(dir: &Path) -> Result<std::sync::Arc<SentenceEncoder>, SentenceError> {
+        use std::collections::HashMap;
+        use std::sync::{Arc, Mutex, OnceLock};
+        static CACHE: OnceLock<Mutex<HashMap<PathBuf, Arc<SentenceEncoder>>>> = OnceLock::new();
+        let key = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
+        let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+        if let Some(enc) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
+            return Ok(enc);
+        }
+        let enc = Arc::new(SentenceEncoder::load(dir)?);
+        if let Ok(mut c) = cache.lock() {
+            c.insert(key, enc.clone());
+        }
+        Ok(enc)
+    }
+
     /// Loads the encoder from `dir` on `device`.
     pub fn load_on(dir: &Path, device: &Device) -> Result<SentenceEncoder, SentenceError> {
         let [config_file, tokenizer_file, weights_file] = MINILM_FILES.map(|f| dir.join(f));

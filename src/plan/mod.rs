@@ -199,7 +199,7 @@ pub fn parse_goal_grounded(scene: &Scene, goal: &str, encoder_dir: &std::path::P
         Ok(g) => Ok(GroundedGoal { goal: g, resolutions: Vec::new() }),
         Err(PlanError::Goal(e)) => {
             // No encoder fetched: grounding is off and the rule parser's error stands.
-            let encoder = match SentenceEncoder::load(encoder_dir) {
+            let encoder = match SentenceEncoder::load_shared(encoder_dir) {
                 Ok(enc) => enc,
                 Err(SentenceError::Missing(_)) => return Err(PlanError::Goal(e)),
                 Err(other) => return Err(PlanError::TextGuidance(other.to_string())),
@@ -207,7 +207,7 @@ pub fn parse_goal_grounded(scene: &Scene, goal: &str, encoder_dir: &std::path::P
             let objects = language::objects_from_scene(scene);
             // If grounding cannot help either, the rule parser's error is the clearer one
             // unless grounding found nearest candidates to show.
-            match language::grounding::parse_grounded(goal, &objects, Some(&encoder)) {
+            match language::grounding::parse_grounded(goal, &objects, Some(encoder.as_ref())) {
                 Ok(g) => Ok(g),
                 Err(ge @ (LanguageError::UnresolvedObject { .. } | LanguageError::UnresolvedRelation { .. })) => Err(PlanError::Goal(ge)),
                 Err(_) => Err(PlanError::Goal(e)),
@@ -523,7 +523,7 @@ fn geometries(model: &SceneModel, local: &[Vec<Point>], ts: &[Matrix4<f32>]) -> 
 /// The sbert guidance loss of `goal_text` for the prepared scene: ψ and the sentence encoder
 /// from `config`, ψ on `device`.
 fn text_goal_loss(config: &PlanConfig, goal_text: &str, prepared: &PreparedScene, device: &Device) -> Result<TextGoalLoss, PlanError> {
-    let encoder = SentenceEncoder::load(&config.sentence_encoder).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
+    let encoder = SentenceEncoder::load_shared(&config.sentence_encoder).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
     let embedding = encoder.encode_one(goal_text).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
     let (mapper, map_config) = load_text_map(&config.textmap, device).map_err(|e| PlanError::TextGuidance(format!("{e} (train one with `rearrange train-textmap`)")))?;
     TextGoalLoss::new(mapper, &map_config, &prepared.object_points, prepared.num_objects(), &embedding).map_err(|e| PlanError::TextGuidance(e.to_string()))
