@@ -108,3 +108,30 @@ fn a_one_megabyte_goal_is_refused_by_the_library() {
     let err = rearrange::plan::parse_goal(&scene, &goal).unwrap_err().to_string();
     assert!(err.contains("at most 4096"), "{err}");
 }
+
+#[test]
+fn a_closed_stdout_pipe_ends_the_program_without_a_panic() {
+    use rearrange::scene::{write_ply, PlyEncoding, Scene, Segment};
+    use std::io::Read;
+    use std::process::Stdio;
+    // A scene with 4000 one-point segments: `inspect` prints a line each, far more than a
+    // pipe buffer holds, so the writer meets the closed pipe (`rearrange inspect x.ply | head -1`).
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("many.ply");
+    let mut segments = vec![Segment { id: 0, label: "shelf".into(), is_env: true, points: vec![rearrange::geometry::Point::new(0.0, 0.0, 0.0)], colors: None }];
+    for i in 1..4000u32 {
+        segments.push(Segment { id: i, label: format!("thing_{i}"), is_env: false, points: vec![rearrange::geometry::Point::new(i as f32 * 1e-3, 0.0, 0.0)], colors: None });
+    }
+    write_ply(&path, &Scene { segments, camera: None, warnings: Vec::new() }, PlyEncoding::BinaryLittleEndian).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rearrange"))
+        .args(["inspect", path.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 1];
+    child.stdout.take().unwrap().read_exact(&mut first).unwrap(); // read one byte, then close
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!stderr.contains("panicked"), "stderr: {stderr}");
+}
