@@ -75,7 +75,10 @@ if [ "${PUBLISH:-0}" = 1 ]; then
   for step in "${STEPS[@]}"; do
     name="${step%%|*}"
     mkdir -p "docs/results/recorded/$name"
-    cp "$OUT/$name"/*.md "$OUT/$name"/*.json docs/results/recorded/$name/
+    cp "$OUT/$name"/*.json "docs/results/recorded/$name/"
+    for md in "$OUT/$name"/*.md; do
+      sed "s#($OUT/$name/#(#g" "$md" > "docs/results/recorded/$name/$(basename "$md")"
+    done
     cp "$OUT/$name"/*.png "docs/results/recorded/$name/" 2>/dev/null || true
   done
 fi
