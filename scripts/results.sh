@@ -5,7 +5,7 @@
 #
 #   scripts/results.sh [OUT]        # OUT defaults to runs/results-<UTC date>
 #
-# About 45 minutes on the 2-core reference machine; run it on an otherwise idle machine, since
+# About 35 minutes on the 2-core reference machine; run it on an otherwise idle machine, since
 # the latency columns are wall-clock. Nothing here trains. Copy OUT to docs/results/recorded/
 # to publish it (scripts/results.sh does that itself when PUBLISH=1).
 set -euo pipefail
