@@ -161,10 +161,9 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
                 let p = &g.judge.placed[k];
                 ious.push(crate::physics::judge::volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose) as f64);
                 inside.push(crate::physics::judge::surface_inside_share(proxy, &p.catalog().mesh, &p.pose) as f64);
-                let observed_cos = crate::physics::proxy::OBSERVED_FACE_DEG.to_radians().cos();
                 for face in &proxy.stable_faces {
                     if let Some(sink) = crate::physics::judge::resting_sink_m(proxy, &p.catalog().mesh, &p.pose, &face.normal) {
-                        let list = if -face.normal.z >= observed_cos {
+                        let list = if crate::physics::ObjectProxy::stood_on(&face.normal) {
                             &mut sink_observed
                         } else if proxy.side_seen(&face.normal) {
                             &mut sink_seen

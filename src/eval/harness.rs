@@ -313,26 +313,9 @@ pub struct EpisodeResult {
     /// Mean pairwise distance (m) of moved objects over checked candidates, when ≥ 2.
     pub diversity_m: Option<f64>,
     /// Moved objects of the emitted plan that rest on a side the camera did not see
-    /// ([`crate::physics::ObjectProxy::side_seen`]), for diagnosing false feasible claims.
+    /// ([`crate::plan::Plan::unseen_rests`]), for diagnosing false feasible claims.
     #[serde(default)]
     pub unseen_rests: Vec<String>,
-}
-
-/// Labels of the moved objects in `objects` that rest on a side of their proxy the camera did
-/// not see (the proxies are rebuilt from `scene` as the planner builds them).
-fn unseen_rests(scene: &crate::scene::Scene, objects: &[crate::plan::ObjectOutcome]) -> Vec<String> {
-    let ids: Vec<u32> = objects.iter().filter(|o| o.moved).map(|o| o.segment).collect();
-    let Ok(model) = crate::physics::SceneModel::build(scene, &ids) else { return Vec::new() };
-    objects
-        .iter()
-        .filter(|o| o.moved)
-        .filter_map(|o| {
-            let proxy = model.objects.iter().find(|p| p.segment == o.segment)?;
-            let t = crate::geometry::pose::matrix_from_rows(&o.transform);
-            let rot = crate::geometry::pose::iso_from_matrix(&t).rotation.to_rotation_matrix();
-            (!proxy.side_seen(&(rot.inverse() * -crate::geometry::Vec3::z()))).then(|| o.label.clone())
-        })
-        .collect()
 }
 
 impl EpisodeResult {
@@ -536,8 +519,7 @@ pub fn run_episode(cfg: &NamedConfig, ep: &Episode) -> EpisodeResult {
                     .filter(|(_, r)| r.passed)
                     .map(|(ts, _)| moved.iter().filter_map(|&i| Some(ts.get(i)?.transform_point(&objs.get(i)?.centroid()))).collect())
                     .collect();
-                let unseen = unseen_rests(scene, &p.output.objects);
-                EpisodeResult { unseen_rests: unseen, ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
+                EpisodeResult { unseen_rests: p.unseen_rests.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
             }
             Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
         },

@@ -443,13 +443,7 @@ impl PoseModel {
         if let Some(mlp) = &self.support_mlp {
             h = h + mlp.forward(support_features(&enc.support, x_t));
         }
-        let bias = enc.pad_bias.clone().map(|b| {
-            if g == 1 {
-                b
-            } else {
-                b.reshape([s, 1, n]).expand([s, g, n]).reshape([sg, n])
-            }
-        });
+        let bias = enc.pad_bias.clone().map(|b| repeat_scenes(b, g));
         for (i, block) in self.blocks.iter().enumerate() {
             h = block.forward(h, bias.clone(), enc.env_keys[i].clone(), enc.env_values[i].clone());
         }

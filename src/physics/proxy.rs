@@ -321,7 +321,19 @@ impl ObjectProxy {
     /// true object sinks more than 5 mm below the proxy's contact plane on 35% of unseen stable
     /// faces, against 1.6% of seen ones.
     pub fn side_seen(&self, normal: &Vec3) -> bool {
-        -normal.z >= OBSERVED_FACE_DEG.to_radians().cos() || normal.dot(&self.toward_camera) > 0.0
+        Self::stood_on(normal) || normal.dot(&self.toward_camera) > 0.0
+    }
+
+    /// Whether the side with outward normal `normal` (centred frame) is the one the object was
+    /// observed standing on (within [`OBSERVED_FACE_DEG`] of down).
+    pub fn stood_on(normal: &Vec3) -> bool {
+        -normal.z >= OBSERVED_FACE_DEG.to_radians().cos()
+    }
+
+    /// Whether, turned by `rot`, the object rests on a side that was observed
+    /// ([`Self::side_seen`] of the local direction that then points down).
+    pub fn rests_on_seen_side(&self, rot: &Rotation3<f32>) -> bool {
+        self.side_seen(&(rot.inverse() * -Vec3::z()))
     }
 
     /// The stable face best aligned with "down" under rotation `rot`, with the cosine between

@@ -160,6 +160,9 @@ pub struct Plan {
     pub centroids: Vec<Point>,
     /// Whether the sampler moved each object, scene object order.
     pub moved: Vec<bool>,
+    /// Labels of the moved objects that the chosen candidate rests on a side the camera did not
+    /// see ([`crate::physics::ObjectProxy::rests_on_seen_side`]); for diagnosing claims.
+    pub unseen_rests: Vec<String>,
 }
 
 impl Plan {
@@ -499,7 +502,16 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         config: serde_json::to_value(config).unwrap_or(serde_json::Value::Null),
         timing_ms: timing,
     };
-    Ok(Plan { output, goal, trace, candidates: full, reports, goal_met, chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: moved.clone() })
+    let unseen_rests = scene_model
+        .moved
+        .iter()
+        .filter_map(|&i| {
+            let rot = crate::geometry::pose::iso_from_matrix(full[chosen].get(i)?).rotation.to_rotation_matrix();
+            let proxy = &scene_model.objects[i];
+            (!proxy.rests_on_seen_side(&rot)).then(|| proxy.label.clone())
+        })
+        .collect();
+    Ok(Plan { output, goal, trace, candidates: full, reports, goal_met, chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: moved.clone(), unseen_rests })
 }
 
 /// The relation's arguments as printed: object labels, plus the level for `on_shelf`.
