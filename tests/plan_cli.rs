@@ -115,3 +115,20 @@ fn missing_weights_name_the_file() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("models/none/model"), "{err}");
 }
+
+#[test]
+fn guidance_flags_reach_the_config_and_bad_values_are_one_line() {
+    // Default: forward guidance only.
+    let (_, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--json", "--samples", "4", "--steps", "3", "--no-settle"]);
+    let g = &plan.config["guidance_config"];
+    assert_eq!((g["backward_steps"].as_u64(), g["recurrence"].as_u64()), (Some(0), Some(1)), "{g}");
+    // Full Universal Guidance, as the research code runs it.
+    let args = ["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--json", "--samples", "4", "--steps", "3", "--no-settle", "--backward-steps", "5", "--recurrence", "2", "--guidance-scale", "2"];
+    let (_, plan) = plan_json(&args);
+    let g = &plan.config["guidance_config"];
+    assert_eq!((g["backward_steps"].as_u64(), g["recurrence"].as_u64(), g["forward_scale"].as_f64()), (Some(5), Some(2), Some(2.0)), "{g}");
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--recurrence", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("recurrence must be at least 1") && err.lines().count() == 1, "{err}");
+}

@@ -33,7 +33,8 @@ fn read_back(path: &Path) -> BTreeMap<String, BTreeSet<i64>> {
 }
 
 fn config(samples: usize, steps: usize) -> PlanConfig {
-    let mut c = PlanConfig { samples, trace: true, ..PlanConfig::default() };
+    // Full Universal Guidance, so the self-recurrence repeats are recorded too.
+    let mut c = PlanConfig { samples, trace: true, guidance_config: rearrange::guidance::GuidanceConfig::universal(), ..PlanConfig::default() };
     c.sampler.steps = steps;
     let mc = rearrange::model::io::load_config(&c.model).unwrap();
     c.sampler.kind = default_sampler_for(mc.objective);
@@ -50,6 +51,7 @@ fn plan_recording_has_every_step_candidate_and_entity() {
     let p = plan(&scene, "shelf.ply", "mustard left of can", &cfg).unwrap();
     let trace = p.trace.as_ref().unwrap();
     let recurrence = cfg.guidance_config.recurrence;
+    assert_eq!(recurrence, 2);
     assert_eq!(trace.steps.len(), 3 * recurrence, "every self-recurrence repeat is recorded");
     record_plan(&Target { file: Some(rrd.clone()), spawn: false }, &scene, &p).unwrap();
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();

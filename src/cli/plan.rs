@@ -27,6 +27,17 @@ pub struct PlanArgs {
     /// Which loss steers sampling.
     #[arg(long, value_enum, default_value = "relational")]
     pub guidance: GuidanceArg,
+    /// Universal Guidance forward scale s0 (default 1; 0 = no forward guidance).
+    #[arg(long)]
+    pub guidance_scale: Option<f64>,
+    /// Universal Guidance backward gradient steps m per sampler step (default 0; 5 is the
+    /// research setting).
+    #[arg(long)]
+    pub backward_steps: Option<usize>,
+    /// Universal Guidance self-recurrence k per sampler step (default 1 = none; 2 is the
+    /// research setting). Multiplies the network evaluations by k.
+    #[arg(long)]
+    pub recurrence: Option<usize>,
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -109,6 +120,11 @@ impl PlanArgs {
             GuidanceArg::None => GuidanceMode::None,
             GuidanceArg::Sbert => GuidanceMode::Sbert,
         };
+        let g = &mut c.guidance_config;
+        g.forward_scale = self.guidance_scale.unwrap_or(g.forward_scale);
+        g.backward_steps = self.backward_steps.unwrap_or(g.backward_steps);
+        g.recurrence = self.recurrence.unwrap_or(g.recurrence);
+        c.guidance_config.validate().map_err(CliError::input)?;
         c.textmap = self.textmap.clone();
         c.sentence_encoder = self.sentence_encoder.clone();
         if !self.move_labels.is_empty() {

@@ -19,7 +19,7 @@
 //!   (`encode_one`); skipped with a note when the encoder's files are absent.
 //!
 //! End to end: the default planner configuration (`harness::default_config`) and full-T DDPM
-//! with Universal Guidance (`ddpm-full` of the samplers suite), each planning `runs`
+//! with full Universal Guidance (`harness::research_baseline`), each planning `runs`
 //! 5-object scenes with 2-relation goals (held-out generated scenes, or `--scene` repeated
 //! with planner seeds `seed..seed+runs`), judged on the truth with `harness::run_episode`
 //! when there is a truth (otherwise only the planner's own feasibility claim is reported).
@@ -29,7 +29,7 @@
 //! paths load anything else.
 
 use super::goals::{generate_goal, phrase_goal, GeneratedGoal};
-use super::harness::{bar, default_config, planner_config, run_episode, suite_configs, summarise, EpisodeResult, EvalSettings, Episode, Method, NamedConfig, Suite};
+use super::harness::{bar, default_config, planner_config, research_baseline, run_episode, summarise, EpisodeResult, EvalSettings, Episode, Method, NamedConfig};
 use super::judge::{GeneratedScene, TruthScene};
 use super::{peak_rss_mib, quantile, EvalError, GOAL_SEED_SALT, HELD_OUT_SEED_BASE};
 use crate::diffusion::sampler::{Hold, SamplerKind};
@@ -69,8 +69,8 @@ pub const DEFAULT_REPS: usize = 20;
 pub const DEFAULT_RUNS: usize = 10;
 /// Default sentences of the batched MiniLM benchmark.
 pub const DEFAULT_SENTENCES: usize = 64;
-/// Name of the full-T DDPM configuration in the samplers suite.
-pub const FULL_DDPM_NAME: &str = "ddpm-full";
+/// Name of the full-T DDPM + Universal Guidance configuration (the speed-up baseline).
+pub const FULL_DDPM_NAME: &str = crate::eval::harness::RESEARCH_BASELINE_NAME;
 /// Row names of the hot paths, in report order (the MiniLM rows only when the encoder exists).
 pub const HOT_PATHS: [&str; 9] =
     ["scene_prep", "shape_encoding", "denoiser_call", "guided_step", "physics_checks", "settle", "goal_parse", "minilm_batch", "minilm_one"];
@@ -621,10 +621,7 @@ pub fn run_bench(settings: &BenchSettings) -> Result<BenchReport, EvalError> {
     let mut notes = Vec::new();
     if settings.full_ddpm {
         if model_config.objective == Objective::Ddpm {
-            match suite_configs(Suite::Samplers, &eval_settings).into_iter().find(|c| c.name == FULL_DDPM_NAME) {
-                Some(c) => configs.push(c),
-                None => notes.push(format!("the samplers suite has no `{FULL_DDPM_NAME}` configuration")),
-            }
+            configs.push(research_baseline(&eval_settings));
         } else {
             notes.push(format!("full-T DDPM skipped: {} is a {:?} model", settings.model.display(), model_config.objective));
         }

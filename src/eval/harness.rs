@@ -223,13 +223,13 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
             }
         }
         Suite::Guidance => {
-            let g = GuidanceConfig::default();
+            let g = GuidanceConfig::universal();
             let fwd = GuidanceConfig::forward(g.forward_scale);
             let back = GuidanceConfig { recurrence: 1, ..g.clone() };
             out.push(planner_config("forward", "guidance", PlanConfig { guidance_config: fwd, ..def.clone() }));
             out.push(planner_config("forward+backward", "guidance", PlanConfig { guidance_config: back, ..def.clone() }));
-            out.push(planner_config("forward+backward+recurrence", "guidance", PlanConfig { guidance_config: g.clone(), ..def.clone() }));
-            out.push(unguided_equal_nfe(&def, &g));
+            out.push(planner_config("forward+backward+recurrence", "guidance", PlanConfig { guidance_config: g, ..def.clone() }));
+            out.push(unguided_equal_nfe(&def, &def.guidance_config));
         }
         Suite::Language => {
             out.push(planner_config("relational", "language", def.clone()));
@@ -237,6 +237,7 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
         }
         Suite::Baseline => {
             out.push(default_entry());
+            out.push(research_baseline(settings));
             out.push(unguided_equal_nfe(&def, &def.guidance_config));
             out.push(optimisation_entry(settings));
         }
@@ -248,6 +249,18 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
         }
     }
     out
+}
+
+/// Name of the research baseline configuration ([`research_baseline`]).
+pub const RESEARCH_BASELINE_NAME: &str = "ddpm-full-ug";
+
+/// The configuration the planner's default is measured against (issue 8's speed-up): the
+/// DDPM model sampled with full-T ancestral DDPM and full Universal Guidance
+/// ([`GuidanceConfig::universal`]: forward + backward + self-recurrence), as the research
+/// code runs it; same candidates, checks and settle as the default.
+pub fn research_baseline(settings: &EvalSettings) -> NamedConfig {
+    let c = PlanConfig { guidance_config: GuidanceConfig::universal(), ..base_config(settings, &settings.ddpm_model, SamplerKind::Ddpm, 0) };
+    planner_config(RESEARCH_BASELINE_NAME, "baseline", c)
 }
 
 /// Unguided sampling with rejection by the checks and the goal, at the network evaluations

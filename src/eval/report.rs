@@ -52,9 +52,14 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
     for c in &r.summaries {
         s.push_str(&summary_row(c));
     }
-    if let Some(full) = r.summaries.iter().find(|c| c.name == "ddpm-full") {
-        s.push_str("\nSpeed-up of each configuration over full-T DDPM with Universal Guidance (p50 latency ratio; joint success alongside):\n\n| config | speed-up | joint success | full-T joint success |\n|---|---|---|---|\n");
-        for c in r.summaries.iter().filter(|c| c.name != "ddpm-full") {
+    let baselines = [
+        (crate::eval::harness::RESEARCH_BASELINE_NAME, "full-T DDPM with full Universal Guidance (forward + backward + recurrence, the research baseline)"),
+        ("ddpm-full", "full-T DDPM with the default guidance"),
+    ];
+    for (name, what) in baselines {
+        let Some(full) = r.summaries.iter().find(|c| c.name == name) else { continue };
+        s.push_str(&format!("\nSpeed-up of each configuration over {what} (p50 latency ratio; joint success alongside):\n\n| config | speed-up | joint success | {name} joint success |\n|---|---|---|---|\n"));
+        for c in r.summaries.iter().filter(|c| c.name != name) {
             if let (Some(a), Some(b)) = (full.latency_p50_ms, c.latency_p50_ms) {
                 s.push_str(&format!("| {} | {:.1}x | {} | {} |\n", c.name, a / b.max(1e-9), pct(c.joint_success), pct(full.joint_success)));
             }

@@ -37,12 +37,18 @@ pub trait GuidanceLoss {
 
 /// Default forward-guidance scale `s₀`.
 pub const DEFAULT_FORWARD_SCALE: f64 = 1.0;
-/// Default number `m` of backward gradient steps.
-pub const DEFAULT_BACKWARD_STEPS: usize = 5;
+/// Default number `m` of backward gradient steps: none. On 200 held-out scenes forward
+/// guidance alone matched forward + backward + recurrence 2 (joint success 74.5% vs 73.0%) at
+/// less than half the latency (docs/results/guidance-200.md), so the planner defaults to it.
+pub const DEFAULT_BACKWARD_STEPS: usize = 0;
 /// Default backward learning rate (normalised pose units per unit loss gradient).
 pub const DEFAULT_BACKWARD_LR: f64 = 0.01;
-/// Default self-recurrence count `k` (1 = no recurrence).
-pub const DEFAULT_RECURRENCE: usize = 2;
+/// Default self-recurrence count `k`: 1, no recurrence (see [`DEFAULT_BACKWARD_STEPS`]).
+pub const DEFAULT_RECURRENCE: usize = 1;
+/// Backward steps `m` of full Universal Guidance ([`GuidanceConfig::universal`]).
+pub const UNIVERSAL_BACKWARD_STEPS: usize = 5;
+/// Self-recurrence `k` of full Universal Guidance ([`GuidanceConfig::universal`]).
+pub const UNIVERSAL_RECURRENCE: usize = 2;
 /// Default bound on the per-candidate norm of the forward gradient.
 pub const DEFAULT_MAX_GRAD_NORM: f64 = 10.0;
 
@@ -91,6 +97,13 @@ impl GuidanceConfig {
     /// Forward guidance only.
     pub fn forward(scale: f64) -> GuidanceConfig {
         GuidanceConfig { forward_scale: scale, backward_steps: 0, recurrence: 1, ..GuidanceConfig::default() }
+    }
+
+    /// Full Universal Guidance as Bansal et al. run it: forward guidance, [`UNIVERSAL_BACKWARD_STEPS`]
+    /// backward steps and self-recurrence [`UNIVERSAL_RECURRENCE`]; the research baseline the
+    /// planner's default is compared with.
+    pub fn universal() -> GuidanceConfig {
+        GuidanceConfig { backward_steps: UNIVERSAL_BACKWARD_STEPS, recurrence: UNIVERSAL_RECURRENCE, ..GuidanceConfig::default() }
     }
 
     /// `s(t)` for noise standard deviation `sigma`.

@@ -30,7 +30,7 @@ use super::convert::{to_glam, to_pose};
 use super::env::{ColliderKind, EnvModel};
 use super::error::PhysicsError;
 use super::polygon::{self, P2};
-use super::proxy::{ObjectProxy, MAX_BOTTOM_EXTENSION_M, STABLE_MARGIN_M, SUPPORT_BAND_M, TOP_VIEW_MARGIN_M};
+use super::proxy::{ObjectProxy, MAX_BOTTOM_EXTENSION_M, STABLE_MARGIN_M, SUPPORT_BAND_M};
 use crate::geometry::pose::iso_from_matrix;
 use crate::geometry::{Aabb, Iso, Point};
 use crate::scene::Scene;
@@ -63,8 +63,13 @@ pub const RIGID_TOL: f32 = 1e-3;
 /// Lateral slack (m) when deciding whether an observed object already stands on a seen board
 /// or object (otherwise a hidden board is inferred under it).
 pub const INFER_BOARD_SLACK_M: f32 = 0.05;
-/// An edge-only board is moved onto objects' seen bottoms within this distance (m).
-pub const REFINE_BOARD_RANGE_M: f32 = 0.02;
+/// An edge-only board's top is moved down to the ray bound ([`EnvModel::ray_top_bound`])
+/// when that lies at most this far (m) below it: the estimate sits 0.75 ·
+/// `EDGE_ROW_SPACING_M` above the edge's highest row, and depth noise put that row up to a
+/// row spacing above the true top on 200 held-out scenes; plus 1 mm of slack.
+pub const RAY_TOP_BELOW_EDGE_M: f32 = 1.75 * super::env::EDGE_ROW_SPACING_M + 0.001;
+/// ... and up to it when it lies at most this far (m) above it (three pixel rows).
+pub const RAY_TOP_ABOVE_EDGE_M: f32 = 3.0 * super::env::EDGE_ROW_SPACING_M;
 /// Floor of reported margins (m), keeping them finite.
 pub const MARGIN_FLOOR_M: f32 = -1.0;
 
@@ -325,28 +330,23 @@ impl SceneModel {
         for h in hidden {
             env.add_inferred_board(h);
         }
-        // A board of uncertain height (seen edge-on) is moved onto the bottoms of the objects
-        // standing on it, when the camera above it saw those bottoms (a low percentile of each
-        // object's heights, robust to depth noise).
+        // A board seen edge-on has its top somewhere in its front edge's highest pixel row
+        // (EDGE_ROW_SPACING_M); the rays that pass over it to the points behind (objects, back
+        // wall) bound it from above, to about a pixel pitch when the camera is level with it.
+        // On 200 held-out scenes this took edge-only boards with tops more than 5 mm too low
+        // from 7 of 124 to 0 (examples/board_tops.rs). A bound far below the edge's own rows
+        // comes from a ray that passed beside the board and is ignored.
         if let Some(cam) = scene.camera {
+            let all: Vec<Point> = scene.segments.iter().flat_map(|s| s.points.iter().copied()).collect();
             for b in 0..env.boards.len() {
                 if !env.inferred.get(b).copied().unwrap_or(false) {
                     continue;
                 }
                 let top = env.boards[b].top_z;
-                let mut bottoms: Vec<f32> = scene
-                    .objects()
-                    .filter_map(|o| {
-                        let c = o.centroid();
-                        let mut zs: Vec<f32> = o.points.iter().map(|p| p.z).filter(|z| z.is_finite()).collect();
-                        zs.sort_by(|a, b| a.total_cmp(b));
-                        let low = *zs.get(zs.len() / 50)?;
-                        (env.boards[b].contains_xy(c.x, c.y, -INFER_BOARD_SLACK_M) && (low - top).abs() <= REFINE_BOARD_RANGE_M && cam.z > low + TOP_VIEW_MARGIN_M).then_some(low)
-                    })
-                    .collect();
-                if !bottoms.is_empty() {
-                    bottoms.sort_by(|a, b| a.total_cmp(b));
-                    env.set_board_top(b, bottoms[bottoms.len() / 2]);
+                if let Some(bound) = env.ray_top_bound(b, &all, &cam) {
+                    if bound >= top - RAY_TOP_BELOW_EDGE_M && bound <= top + RAY_TOP_ABOVE_EDGE_M {
+                        env.set_board_top(b, bound);
+                    }
                 }
             }
         }

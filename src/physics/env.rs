@@ -88,6 +88,14 @@ pub const COLLIDER_PAD_M: f32 = 0.1;
 /// A highest horizontal slab is the shelf's top panel (roof), not a board, when every side
 /// wall ends within this distance (m) of its top; above a real top board the walls rise on.
 pub const ROOF_WALL_MARGIN_M: f32 = 0.03;
+/// Points closer than this (m) behind a board's estimated front plane do not bound its top
+/// ([`EnvModel::ray_top_bound`]): at 1 cm, front-face points pushed back by depth noise
+/// (and a front estimated 3 mm too far forward) gave bounds up to 13 mm below the true top
+/// on 200 held-out scenes; at 2.5 cm none did.
+pub const RAY_BEHIND_FRONT_M: f32 = 0.025;
+/// Points, or rays crossing the front plane, less than this (m) above a board's bottom are
+/// under the board and do not bound its top.
+pub const RAY_ABOVE_BOTTOM_M: f32 = 0.001;
 
 /// Which wall of the shelf.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
@@ -400,6 +408,36 @@ impl EnvModel {
         *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
 
+    /// An upper bound on board `i`'s top from the rays of the camera at `camera` to `points`
+    /// seen behind the board's front face.
+    ///
+    /// A point `p` behind the front plane `x = x_f` is only visible if its ray passes over the
+    /// board's front top edge (or under its bottom): the ray's height where it crosses the
+    /// front plane, `h = c_z + (p_z - c_z) (x_f - c_x) / (p_x - c_x)`, is at least the top
+    /// whenever it is above the board's bottom. Depth noise moves a point along its own ray,
+    /// so `h` is free of it. When the camera is level with or below the top, the lowest such
+    /// ray grazes the edge, so the bound is tight to about one pixel pitch. `None` when no ray
+    /// qualifies or the camera is not in front of the board.
+    pub fn ray_top_bound(&self, i: usize, points: &[Point], camera: &Point) -> Option<f32> {
+        let b = self.boards.get(i)?;
+        let bottom = *self.board_bottoms.get(i)?;
+        let x_f = b.min_xy[0];
+        if camera.x >= x_f {
+            return None;
+        }
+        let (y0, y1) = (b.min_xy[1] + FRONT_EDGE_INSET_M, b.max_xy[1] - FRONT_EDGE_INSET_M);
+        points
+            .iter()
+            .filter(|p| p.x >= x_f + RAY_BEHIND_FRONT_M && p.z > bottom + RAY_ABOVE_BOTTOM_M && p.coords.iter().all(|v| v.is_finite()))
+            .filter_map(|p| {
+                let f = (x_f - camera.x) / (p.x - camera.x);
+                let h = camera.z + (p.z - camera.z) * f;
+                let y = camera.y + (p.y - camera.y) * f;
+                (y >= y0 && y <= y1 && h > bottom + RAY_ABOVE_BOTTOM_M).then_some(h)
+            })
+            .min_by(f32::total_cmp)
+    }
+
     /// The highest board whose rectangle contains `(x, y)` (shrunk by `margin`) and whose top
     /// is at most `z + tol`.
     pub fn board_under(&self, x: f32, y: f32, z: f32, tol: f32, margin: f32) -> Option<usize> {
@@ -636,6 +674,36 @@ pub(crate) mod tests {
         assert!((env.walls[1].inner - 0.40).abs() < 0.011, "left {}", env.walls[1].inner);
         assert!((env.walls[2].inner + 0.40).abs() < 0.011, "right {}", env.walls[2].inner);
         assert_eq!(env.colliders.len(), 6);
+    }
+
+    #[test]
+    fn ray_top_bound_is_the_lowest_ray_over_the_front_edge() {
+        let env = EnvModel::from_points(&synthetic_shelf()).unwrap();
+        let (top, bottom, x_f) = (env.boards[1].top_z, env.board_bottoms[1], env.boards[1].min_xy[0]);
+        let cam = Point::new(-0.5, 0.05, top - 0.01);
+        // Points on the back wall (x = 0.8) along rays crossing the front plane at heights h;
+        // each is pushed a little along its own ray (depth noise), which must not matter.
+        let at = |h: f32, y: f32, noise: f32| {
+            let q = Point::new(x_f, y, h);
+            let d = (q - cam).normalize();
+            let t = (0.8 - cam.x) / d.x + noise;
+            cam + d * t
+        };
+        let over = [top + 0.0025, top + 0.006, top + 0.02];
+        let mut pts: Vec<Point> = over.iter().enumerate().map(|(k, &h)| at(h, -0.1 + 0.1 * k as f32, 0.003 * (k as f32 - 1.0))).collect();
+        // Under the board (reaching the board below), beside it (beyond the side inset) and on
+        // the front face itself: none bounds the top.
+        pts.push(at(bottom - 0.005, 0.0, 0.0));
+        pts.push(at(top - 0.01, 0.399, 0.0));
+        pts.push(Point::new(x_f + 0.002, 0.0, top - 0.005));
+        pts.push(Point::new(x_f + 0.015, 0.0, top - 0.005));
+        let bound = env.ray_top_bound(1, &pts, &cam).unwrap();
+        assert!((bound - (top + 0.0025)).abs() < 1e-4, "bound {bound}, top {top}");
+        assert!(bound >= top);
+        // A camera behind the front, or no qualifying ray: no bound.
+        assert_eq!(env.ray_top_bound(1, &pts, &Point::new(0.5, 0.0, top)), None);
+        assert_eq!(env.ray_top_bound(1, &pts[3..], &cam), None);
+        assert_eq!(env.ray_top_bound(9, &pts, &cam), None);
     }
 
     #[test]

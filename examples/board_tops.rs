@@ -1,0 +1,56 @@
+//! Shelf-model diagnostic: the board tops the planner's `SceneModel` estimates against the
+//! truth boards of held-out generated scenes, by how the board was seen (top face from above,
+//! underside from below, or only its front edge: "inferred"), with the estimate before the
+//! planner's refinements (`EnvModel::from_points_seen_from`) alongside.
+//!
+//! `cargo run --release --example board_tops -- [SCENES]` (default 200, seeds from 7000000).
+use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
+use rearrange::physics::{EnvModel, SceneModel};
+
+/// Estimates further than this (m) from every truth board count as missed.
+const MATCH_M: f32 = 0.05;
+
+fn nearest(tops: impl Iterator<Item = f32>, z: f32) -> Option<(usize, f32)> {
+    tops.enumerate().min_by(|a, b| (a.1 - z).abs().total_cmp(&(b.1 - z).abs())).filter(|(_, t)| (t - z).abs() < MATCH_M)
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let n: u64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
+    let mut rows: Vec<(&str, f32, f32)> = Vec::new();
+    let mut missed = 0;
+    for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + n {
+        let g = GeneratedScene::generate(seed, scene_objects(seed))?;
+        let model = SceneModel::build(&g.scene, &[])?;
+        let raw = EnvModel::from_points_seen_from(&g.scene.env_points(), g.scene.camera.as_ref())?;
+        let cam_z = g.scene.camera.map(|c| c.z).unwrap_or(f32::NAN);
+        for (i, truth) in g.judge.boards.iter().enumerate() {
+            let (Some((k, est)), Some((_, before))) = (nearest(model.env.boards.iter().map(|b| b.top_z), truth.top_z), nearest(raw.boards.iter().map(|b| b.top_z), truth.top_z)) else {
+                println!("{seed} board {i}: top {:.4} missed", truth.top_z);
+                missed += 1;
+                continue;
+            };
+            let kind = if model.env.inferred.get(k).copied().unwrap_or(false) { "inferred" } else if cam_z > truth.top_z { "above" } else { "below" };
+            let (err, err_before) = (1000.0 * (est - truth.top_z), 1000.0 * (before - truth.top_z));
+            println!("{seed} board {i}: top {:.4} {kind:8} camera {:+.3} m, error {err:+.1} mm (before refinement {err_before:+.1})", truth.top_z, cam_z - truth.top_z);
+            rows.push((kind, err, err_before));
+        }
+    }
+    println!("\n| seen | boards | p5 mm | p50 mm | p95 mm | min mm | max mm | > 5 mm low | > 5 mm high | > 5 mm low before refinement |");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for kind in ["above", "below", "inferred"] {
+        let mut e: Vec<f32> = rows.iter().filter(|r| r.0 == kind).map(|r| r.1).collect();
+        if e.is_empty() {
+            continue;
+        }
+        e.sort_by(f32::total_cmp);
+        let q = |p: f32| e[((e.len() - 1) as f32 * p).round() as usize];
+        let low_before = rows.iter().filter(|r| r.0 == kind && r.2 < -5.0).count();
+        println!(
+            "| {kind} | {} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {} | {} | {low_before} |",
+            e.len(), q(0.05), q(0.5), q(0.95), e[0], e[e.len() - 1],
+            e.iter().filter(|x| **x < -5.0).count(), e.iter().filter(|x| **x > 5.0).count()
+        );
+    }
+    println!("\nmissed boards: {missed}");
+    Ok(())
+}
