@@ -5,7 +5,7 @@
 #
 #   scripts/results.sh [OUT]        # OUT defaults to runs/results-<UTC date>
 #
-# About 35 minutes on the 2-core reference machine; run it on an otherwise idle machine, since
+# About 50 minutes on the 2-core reference machine; run it on an otherwise idle machine, since
 # the latency columns are wall-clock. Nothing here trains. Copy OUT to docs/results/recorded/
 # to publish it (scripts/results.sh does that itself when PUBLISH=1).
 set -euo pipefail
@@ -29,8 +29,8 @@ scripts/fetch-models.sh >/dev/null
 STEPS=(
   "default|--suite default --scenes 200"
   "samplers|--suite samplers --scenes 40"
-  "guidance|--suite guidance --scenes 50"
-  "baseline|--suite baseline --scenes 100"
+  "guidance|--suite guidance --scenes 200"
+  "baseline|--suite baseline --scenes 200"
   "language|--suite language --scenes 100"
   "agreement|--suite agreement --scenes 60"
   "prior|--suite prior --scenes 200"

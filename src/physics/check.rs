@@ -350,12 +350,13 @@ impl SceneModel {
                 }
             }
         }
+        let interior = env.interior();
         let mut objects = Vec::new();
         for seg in scene.objects() {
             let c = seg.centroid();
             let z_min = seg.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min);
             let support_z = support_of(&env, &c, z_min).map(|i| env.boards[i].top_z);
-            objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z)?);
+            objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);
         }
         SceneModel::from_parts(env, objects, moved_ids)
     }

@@ -408,6 +408,21 @@ impl EnvModel {
         *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
 
+    /// The shelf's free space: in front of the back wall's inner face and between the side
+    /// walls' (unbounded where a wall was not seen, and in z). Objects at rest lie inside it.
+    pub fn interior(&self) -> Aabb {
+        let inf = f32::INFINITY;
+        let mut free = Aabb { min: Point::new(-inf, -inf, -inf), max: Point::new(inf, inf, inf) };
+        for w in &self.walls {
+            match w.side {
+                WallSide::Back => free.max.x = free.max.x.min(w.inner),
+                WallSide::Left => free.max.y = free.max.y.min(w.inner),
+                WallSide::Right => free.min.y = free.min.y.max(w.inner),
+            }
+        }
+        free
+    }
+
     /// An upper bound on board `i`'s top from the rays of the camera at `camera` to `points`
     /// seen behind the board's front face.
     ///
@@ -674,6 +689,9 @@ pub(crate) mod tests {
         assert!((env.walls[1].inner - 0.40).abs() < 0.011, "left {}", env.walls[1].inner);
         assert!((env.walls[2].inner + 0.40).abs() < 0.011, "right {}", env.walls[2].inner);
         assert_eq!(env.colliders.len(), 6);
+        let free = env.interior();
+        assert_eq!((free.max.x, free.max.y, free.min.y), (env.walls[0].inner, env.walls[1].inner, env.walls[2].inner));
+        assert!(free.min.x.is_infinite() && free.min.z.is_infinite() && free.max.z.is_infinite());
     }
 
     #[test]

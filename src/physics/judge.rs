@@ -601,7 +601,7 @@ mod sink_tests {
         let mesh = crate::sim::mesh::cuboid(0.06, 0.04, 0.10);
         let pose = Iso::translation(1.0, 0.0, 0.05);
         let seen = visible_box_points(min, max, cam, 0.004);
-        let proxy = ObjectProxy::from_cloud(1, "box", &seen, Some(&cam), Some(0.0)).unwrap();
+        let proxy = ObjectProxy::from_cloud(1, "box", &seen, Some(&cam), Some(0.0), None).unwrap();
         let down = -Vec3::z();
         let up = Vec3::z();
         let on_bottom = resting_sink_m(&proxy, &mesh, &pose, &down).unwrap();
@@ -610,7 +610,7 @@ mod sink_tests {
         assert!(on_top.abs() < 0.003, "top seen from above: {on_top}");
         // The same box with its top 2 cm cut off the cloud: turned over, it sinks 2 cm.
         let short: Vec<Point> = seen.iter().copied().filter(|p| p.z <= 0.08).collect();
-        let proxy = ObjectProxy::from_cloud(1, "box", &short, Some(&cam), Some(0.0)).unwrap();
+        let proxy = ObjectProxy::from_cloud(1, "box", &short, Some(&cam), Some(0.0), None).unwrap();
         let on_top = resting_sink_m(&proxy, &mesh, &pose, &up).unwrap();
         assert!((on_top - 0.02).abs() < 0.003, "short proxy: {on_top}");
         // Sides: the bottom and the camera-facing sides are seen, the back is not.

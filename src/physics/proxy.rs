@@ -234,13 +234,18 @@ impl ObjectProxy {
     /// flat on it — points below it (by at most [`MAX_SUNK_M`], depth noise) are lifted onto it,
     /// and the footprint of the lowest [`BOTTOM_BAND_M`] of points is added at its height, which
     /// also extends a hidden bottom (up to [`MAX_BOTTOM_EXTENSION_M`]: hidden by the board's
-    /// front edge or by an object in front) down to it.
+    /// front edge or by an object in front) down to it. `interior`, when known, is the free
+    /// space of the shelf (inside its back and side walls, [`EnvModel::interior`]): an object
+    /// at rest does not reach into a wall, so completed points beyond it are clamped onto it.
+    ///
+    /// [`EnvModel::interior`]: super::env::EnvModel::interior
     pub fn from_cloud(
         segment: u32,
         label: &str,
         points: &[Point],
         camera: Option<&Point>,
         support_z: Option<f32>,
+        interior: Option<&Aabb>,
     ) -> Result<ObjectProxy, PhysicsError> {
         let finite: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
         if finite.len() < MIN_PROXY_POINTS {
@@ -251,6 +256,11 @@ impl ObjectProxy {
         let denoised = denoise(&finite);
         let completion = complete_by_symmetry(&denoised, camera);
         let mut cloud = completion.points;
+        if let Some(free) = interior {
+            for p in &mut cloud {
+                *p = Point::from(p.coords.sup(&free.min.coords).inf(&free.max.coords));
+            }
+        }
         // Rest the bottom on the board: points sunk into it (depth noise) are lifted onto its
         // top, and the footprint of the lowest seen band is laid on it (a hidden bottom is
         // extruded down; a seen one becomes exactly flat).
@@ -596,7 +606,7 @@ pub(crate) mod tests {
         let (min, max) = (Point::new(0.5, -0.05, 0.0), Point::new(0.6, 0.05, 0.2));
         let cam = Point::new(-0.5, 0.0, 0.6);
         let pts = visible_box_points(min, max, cam, 0.005);
-        let proxy = ObjectProxy::from_cloud(1, "box", &pts, Some(&cam), Some(0.0)).unwrap();
+        let proxy = ObjectProxy::from_cloud(1, "box", &pts, Some(&cam), Some(0.0), None).unwrap();
         let iou = iou_with_box(&proxy, min, max);
         assert!(iou > 0.85, "iou {iou}");
         // upright box: the bottom (-z) is a stable face
@@ -605,6 +615,23 @@ pub(crate) mod tests {
         assert!(proxy.proxy_points().len() <= PROXY_POINTS_MAX);
         let com = proxy.centroid + proxy.mass_centre.coords;
         assert!((com - nalgebra::center(&min, &max)).norm() < 0.01, "com {com}");
+    }
+
+    #[test]
+    fn completion_stops_at_the_shelf_walls() {
+        // A box 10 cm wide but only 4 cm deep against a back wall at x = 0.54, seen face-on
+        // at its own height (top unseen): the depth prior (depth = width) would reach 6 cm
+        // into the wall.
+        let (min, max) = (Point::new(0.5, -0.05, 0.0), Point::new(0.54, 0.05, 0.2));
+        let cam = Point::new(-0.5, 0.0, 0.1);
+        let pts = visible_box_points(min, max, cam, 0.005);
+        let free = Aabb { min: Point::new(f32::NEG_INFINITY, -0.3, f32::NEG_INFINITY), max: Point::new(0.54, 0.3, f32::INFINITY) };
+        let open = ObjectProxy::from_cloud(1, "box", &pts, Some(&cam), Some(0.0), None).unwrap();
+        let walled = ObjectProxy::from_cloud(1, "box", &pts, Some(&cam), Some(0.0), Some(&free)).unwrap();
+        let back = |p: &ObjectProxy| p.centroid.x + p.local_bounds.max.x;
+        assert!(back(&open) > 0.56, "the unclamped proxy reaches into the wall: {}", back(&open));
+        assert!(back(&walled) <= 0.54 + 1e-4, "clamped at the wall: {}", back(&walled));
+        assert!(iou_with_box(&walled, min, max) > iou_with_box(&open, min, max));
     }
 
     #[test]
@@ -630,7 +657,7 @@ pub(crate) mod tests {
                 }
             }
         }
-        let proxy = ObjectProxy::from_cloud(2, "yawed", &pts, Some(&cam), None).unwrap();
+        let proxy = ObjectProxy::from_cloud(2, "yawed", &pts, Some(&cam), None, None).unwrap();
         assert!(!proxy.depth_from_prior);
         // true volume 0.16*0.06*0.2
         let true_vol = 8.0 * hx * hy * hz;
@@ -645,7 +672,7 @@ pub(crate) mod tests {
                 pts.push(Point::new(0.5 + 0.04 * th.cos(), 0.04 * th.sin(), 0.12 * zk as f32 / 29.0));
             }
         }
-        let proxy = ObjectProxy::from_cloud(3, "can", &pts, Some(&cam), None).unwrap();
+        let proxy = ObjectProxy::from_cloud(3, "can", &pts, Some(&cam), None, None).unwrap();
         let true_vol = std::f32::consts::PI * 0.04 * 0.04 * 0.12;
         assert!((proxy.volume_m3 / true_vol - 1.0).abs() < 0.15, "vol {} vs {}", proxy.volume_m3, true_vol);
         let com = proxy.centroid + proxy.mass_centre.coords;
@@ -654,9 +681,9 @@ pub(crate) mod tests {
 
     #[test]
     fn too_few_points_is_an_error() {
-        let err = ObjectProxy::from_cloud(1, "tiny", &[Point::origin(); 3], None, None).unwrap_err();
+        let err = ObjectProxy::from_cloud(1, "tiny", &[Point::origin(); 3], None, None, None).unwrap_err();
         assert!(matches!(err, PhysicsError::TooFewPoints { .. }));
         let flat: Vec<Point> = (0..10).map(|i| Point::new(0.0, i as f32 * 0.01, 0.0)).collect();
-        assert!(ObjectProxy::from_cloud(1, "line", &flat, None, None).is_err());
+        assert!(ObjectProxy::from_cloud(1, "line", &flat, None, None, None).is_err());
     }
 }
