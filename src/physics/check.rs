@@ -296,6 +296,51 @@ pub struct SceneModel {
     rest: Vec<Placed>,
 }
 
+/// Probes this far (m) below an object's lowest seen points test whether its bottom is hidden.
+pub const BOTTOM_PROBE_DROP_M: f32 = 0.02;
+/// Lowest seen points: within this band (m) of the lowest.
+pub const BOTTOM_PROBE_BAND_M: f32 = 0.01;
+/// A probe is hidden by another object's point within this angle (rad) of its ray...
+pub const BOTTOM_PROBE_ANGLE_RAD: f32 = 0.01;
+/// ... that is at least this much (m) nearer the camera.
+pub const BOTTOM_PROBE_GAP_M: f32 = 0.02;
+/// Lowest seen points probed per object (evenly picked).
+pub const BOTTOM_PROBES: usize = 40;
+
+/// Whether object `k` (in `scene.objects()` order) has its bottom hidden behind another
+/// object: for most of its lowest seen points, the camera ray to a point
+/// [`BOTTOM_PROBE_DROP_M`] below passes through another object's points nearer the camera.
+/// Such an object can reach far below what it shows (a bottle behind a can), so it is not
+/// taken to stand on an unseen board at its lowest seen point.
+fn bottom_hidden_by_object(scene: &Scene, k: usize, cam: &Point) -> bool {
+    let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
+    let Some(seg) = objects.get(k) else { return false };
+    let finite: Vec<&Point> = seg.points.iter().filter(|p| p.coords.iter().all(|v| v.is_finite())).collect();
+    let z_min = finite.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+    let low: Vec<&Point> = finite.iter().copied().filter(|p| p.z <= z_min + BOTTOM_PROBE_BAND_M).collect();
+    if low.is_empty() {
+        return false;
+    }
+    let step = low.len().div_ceil(BOTTOM_PROBES).max(1);
+    let cos_max = BOTTOM_PROBE_ANGLE_RAD.cos();
+    let probes: Vec<&Point> = low.iter().copied().step_by(step).collect();
+    let hidden = probes
+        .iter()
+        .filter(|p| {
+            let q = Point::new(p.x, p.y, p.z - BOTTOM_PROBE_DROP_M);
+            let (u, rq) = ((q - cam).normalize(), (q - cam).norm());
+            objects.iter().enumerate().any(|(j, o)| {
+                j != k && o.points.iter().any(|r| {
+                    let d = r - cam;
+                    let n = d.norm();
+                    n < rq - BOTTOM_PROBE_GAP_M && n > 0.0 && d.dot(&u) >= cos_max * n
+                })
+            })
+        })
+        .count();
+    2 * hidden >= probes.len()
+}
+
 impl SceneModel {
     /// Builds the shelf model and the proxies of a scene; `moved_ids` (segment ids) are the
     /// objects candidates move, in candidate order. Each proxy is extended down to the board
@@ -308,22 +353,37 @@ impl SceneModel {
             .objects()
             .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
             .collect();
+        // Objects seen standing on another object (its points right below their lowest).
+        let stacked: Vec<bool> = lows
+            .iter()
+            .enumerate()
+            .map(|(k, (c, z_min))| {
+                scene.objects().enumerate().any(|(j, o)| {
+                    j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
+                })
+            })
+            .collect();
+        // An object not stacked whose lowest seen points lie right behind another object
+        // (from the camera) may reach much further down than it shows.
+        let hidden_bottom: Vec<bool> = match &scene.camera {
+            Some(cam) => (0..lows.len()).map(|k| !stacked[k] && bottom_hidden_by_object(scene, k, cam)).collect(),
+            None => vec![false; lows.len()],
+        };
         // An observed object stands on the highest seen board below its lowest seen point
         // within MAX_BOTTOM_EXTENSION_M (its bottom may be hidden by the board's front edge or
-        // by objects in front); otherwise on an unseen board at its lowest point.
-        let support_of = |env: &EnvModel, c: &Point, z_min: f32| {
-            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M).filter(|&b| z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
+        // by objects in front), at any depth when its bottom is hidden behind another object;
+        // otherwise on an unseen board at its lowest point.
+        let support_of = |env: &EnvModel, k: usize, c: &Point, z_min: f32| {
+            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
+                .filter(|&b| hidden_bottom[k] || z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
         };
         let mut hidden: Vec<f32> = Vec::new();
         for (k, (c, z_min)) in lows.iter().enumerate() {
-            if !z_min.is_finite() {
+            if !z_min.is_finite() || hidden_bottom[k] {
                 continue;
             }
-            let on_board = support_of(&env, c, *z_min).is_some();
-            let on_object = scene.objects().enumerate().any(|(j, o)| {
-                j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
-            });
-            if !on_board && !on_object && !hidden.iter().any(|h| (h - z_min).abs() <= SUPPORT_TOL_M) {
+            let on_board = support_of(&env, k, c, *z_min).is_some();
+            if !on_board && !stacked[k] && !hidden.iter().any(|h| (h - z_min).abs() <= SUPPORT_TOL_M) {
                 hidden.push(*z_min);
             }
         }
@@ -352,10 +412,9 @@ impl SceneModel {
         }
         let interior = env.interior();
         let mut objects = Vec::new();
-        for seg in scene.objects() {
-            let c = seg.centroid();
-            let z_min = seg.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min);
-            let support_z = support_of(&env, &c, z_min).map(|i| env.boards[i].top_z);
+        for (k, seg) in scene.objects().enumerate() {
+            let (c, z_min) = lows[k];
+            let support_z = support_of(&env, k, &c, z_min).map(|i| env.boards[i].top_z);
             objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);
         }
         SceneModel::from_parts(env, objects, moved_ids)
@@ -738,6 +797,38 @@ pub(crate) mod tests {
         assert!(iou > 0.8, "iou {iou}");
         let tops: Vec<f32> = model.env.boards.iter().map(|b| b.top_z).collect();
         assert!((tops[1] - 0.42).abs() < 0.004, "tops {tops:?}");
+    }
+
+    #[test]
+    fn bottom_hidden_behind_an_object_reaches_the_board_without_a_phantom_board() {
+        // A tall box (25 cm) behind a shorter one (18 cm) on the middle board: from the
+        // camera above, the front box hides the tall one's lowest ~17 cm, more than the
+        // bottom extension allowed when nothing is in front.
+        let front = b(0.5, 0.0, 0.04, 0.08, 0.18);
+        let back = b(0.7, 0.0, 0.04, 0.04, 0.25);
+        let c = cam();
+        let hits_front = |p: &Point| {
+            // Slab test of the segment camera -> p against the front box.
+            let d = p - c;
+            let (mut t0, mut t1) = (0.0f32, 1.0f32);
+            for a in 0..3 {
+                let (lo, hi) = ((front.0[a] - c[a]) / d[a], (front.1[a] - c[a]) / d[a]);
+                t0 = t0.max(lo.min(hi));
+                t1 = t1.min(lo.max(hi));
+            }
+            t0 <= t1
+        };
+        let seen_back: Vec<Point> = visible_box_points(back.0, back.1, c, 0.005).into_iter().filter(|p| !hits_front(p)).collect();
+        let lowest = seen_back.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
+        assert!(lowest - 0.42 > MAX_BOTTOM_EXTENSION_M, "the test needs a deep hidden bottom: {lowest}");
+        let mut scene = scene_with_boxes(&[front]);
+        scene.segments.push(seg(2, "tall", false, seen_back));
+        let model = SceneModel::build(&scene, &[2]).unwrap();
+        assert_eq!(model.env.boards.len(), 3, "no board inferred under the tall box: {:?}", model.env.boards);
+        let tall = &model.objects[1];
+        let z_low = tall.centroid.z + tall.local_bounds.min.z;
+        assert!((z_low - 0.42).abs() < 0.005, "the proxy reaches the board: {z_low}");
+        assert!(check_candidate(&model, &[Matrix4::identity()]).passed);
     }
 
     #[test]

@@ -79,7 +79,8 @@ pub const MIN_FACE_AREA_FRACTION: f32 = 0.005;
 /// normal is within this angle (degrees) of the observed "down".
 pub const OBSERVED_FACE_DEG: f32 = 30.0;
 /// Largest hidden gap (m) between an object's lowest seen point and its board that the
-/// proxy is extended over (a board's front edge or an object in front can hide that much).
+/// proxy is extended over when nothing is seen in front of its bottom (a board's front edge
+/// can hide that much); behind another object the gap is not limited (`SceneModel::build`).
 pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
 
 /// The completed cloud and the symmetry estimate behind it.
@@ -233,8 +234,9 @@ impl ObjectProxy {
     /// `support_z` is the top of the board the object stands on, if known: the bottom is laid
     /// flat on it — points below it (by at most [`MAX_SUNK_M`], depth noise) are lifted onto it,
     /// and the footprint of the lowest [`BOTTOM_BAND_M`] of points is added at its height, which
-    /// also extends a hidden bottom (up to [`MAX_BOTTOM_EXTENSION_M`]: hidden by the board's
-    /// front edge or by an object in front) down to it. `interior`, when known, is the free
+    /// also extends a hidden bottom (hidden by the board's front edge or by an object in
+    /// front) down to it; the caller decides how far that may be (`SceneModel::build`: up to
+    /// [`MAX_BOTTOM_EXTENSION_M`], or any depth behind another object). `interior`, when known, is the free
     /// space of the shelf (inside its back and side walls, [`EnvModel::interior`]): an object
     /// at rest does not reach into a wall, so completed points beyond it are clamped onto it.
     ///
@@ -267,7 +269,7 @@ impl ObjectProxy {
         let z_min = cloud.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
         if let Some(top) = support_z.filter(|t| t.is_finite()) {
             let gap = z_min - top;
-            if gap >= -MAX_SUNK_M && gap <= MAX_BOTTOM_EXTENSION_M {
+            if gap >= -MAX_SUNK_M {
                 for p in &mut cloud {
                     p.z = p.z.max(top);
                 }
