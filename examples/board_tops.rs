@@ -1,7 +1,8 @@
 //! Shelf-model diagnostic: the board tops the planner's `SceneModel` estimates against the
 //! truth boards of held-out generated scenes, by how the board was seen (top face from above,
 //! underside from below, or only its front edge: "inferred"), with the estimate before the
-//! planner's refinements (`EnvModel::from_points_seen_from`) alongside.
+//! planner's refinements (`EnvModel::from_points_seen_from`) alongside, and the boards it
+//! estimates where there is none.
 //!
 //! `cargo run --release --example board_tops -- [SCENES]` (default 200, seeds from 7000000).
 use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
@@ -17,12 +18,18 @@ fn nearest(tops: impl Iterator<Item = f32>, z: f32) -> Option<(usize, f32)> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: u64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let mut rows: Vec<(&str, f32, f32)> = Vec::new();
-    let mut missed = 0;
+    let (mut missed, mut phantom) = (0, 0);
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + n {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
         let model = SceneModel::build(&g.scene, &[])?;
         let raw = EnvModel::from_points_seen_from(&g.scene.env_points(), g.scene.camera.as_ref())?;
         let cam_z = g.scene.camera.map(|c| c.z).unwrap_or(f32::NAN);
+        for b in &model.env.boards {
+            if nearest(g.judge.boards.iter().map(|t| t.top_z), b.top_z).is_none() {
+                println!("{seed}: estimated board at {:.4} matches no true board", b.top_z);
+                phantom += 1;
+            }
+        }
         for (i, truth) in g.judge.boards.iter().enumerate() {
             let (Some((k, est)), Some((_, before))) = (nearest(model.env.boards.iter().map(|b| b.top_z), truth.top_z), nearest(raw.boards.iter().map(|b| b.top_z), truth.top_z)) else {
                 println!("{seed} board {i}: top {:.4} missed", truth.top_z);
@@ -51,6 +58,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             e.iter().filter(|x| **x < -5.0).count(), e.iter().filter(|x| **x > 5.0).count()
         );
     }
-    println!("\nmissed boards: {missed}");
+    println!("\nmissed boards: {missed}; estimated boards matching no true board: {phantom}");
     Ok(())
 }
