@@ -395,7 +395,7 @@ impl SceneModel {
         // wall) bound it from above, to about a pixel pitch when the camera is level with it.
         // On 200 held-out scenes this took edge-only boards with tops more than 5 mm too low
         // from 7 of 124 to 0 (examples/board_tops.rs). A bound far below the edge's own rows
-        // comes from a ray that passed beside the board and is ignored.
+        // (a ray that passed beside the board) is ignored.
         if let Some(cam) = scene.camera {
             let all: Vec<Point> = scene.segments.iter().flat_map(|s| s.points.iter().copied()).collect();
             for b in 0..env.boards.len() {
