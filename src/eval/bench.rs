@@ -29,7 +29,7 @@
 //! paths load anything else.
 
 use super::goals::{generate_goal, phrase_goal, GeneratedGoal};
-use super::harness::{bar, default_config, planner_config, research_baseline, run_episode, summarise, EpisodeResult, EvalSettings, Episode, Method, NamedConfig};
+use super::harness::{bar, default_config, planner_config, research_baseline, run_episode, RESEARCH_BASELINE_NAME, summarise, EpisodeResult, EvalSettings, Episode, Method, NamedConfig};
 use super::judge::{GeneratedScene, TruthScene};
 use super::{peak_rss_mib, quantile, EvalError, GOAL_SEED_SALT, HELD_OUT_SEED_BASE};
 use crate::diffusion::sampler::{Hold, SamplerKind};
@@ -69,8 +69,6 @@ pub const DEFAULT_REPS: usize = 20;
 pub const DEFAULT_RUNS: usize = 10;
 /// Default sentences of the batched MiniLM benchmark.
 pub const DEFAULT_SENTENCES: usize = 64;
-/// Name of the full-T DDPM + Universal Guidance configuration (the speed-up baseline).
-pub const FULL_DDPM_NAME: &str = crate::eval::harness::RESEARCH_BASELINE_NAME;
 /// Row names of the hot paths, in report order (the MiniLM rows only when the encoder exists).
 pub const HOT_PATHS: [&str; 9] =
     ["scene_prep", "shape_encoding", "denoiser_call", "guided_step", "physics_checks", "settle", "goal_parse", "minilm_batch", "minilm_one"];
@@ -167,7 +165,7 @@ pub struct TimingRow {
 /// One end-to-end configuration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct EndToEndRow {
-    /// Configuration name (`default`, `ddpm-full`).
+    /// Configuration name (`default`, `ddpm-full-ug`).
     pub name: String,
     /// Sampler and guidance in words.
     pub sampler: String,
@@ -587,7 +585,7 @@ fn target_rows(report: &BenchReport) -> Vec<TargetCheck> {
         met: v.map(ok),
     };
     let def = report.end_to_end.iter().find(|r| r.name == "default");
-    let full = report.end_to_end.iter().find(|r| r.name == FULL_DDPM_NAME);
+    let full = report.end_to_end.iter().find(|r| r.name == RESEARCH_BASELINE_NAME);
     out.push(row("end to end p50, default", def.and_then(|r| r.p50_ms), &|v| format!("{v:.0} ms"), format!("<= {:.0} ms", targets::E2E_P50_MS), &|v| v <= targets::E2E_P50_MS));
     out.push(row("peak RSS, default", def.and_then(|r| r.peak_rss_mib), &|v| format!("{v:.0} MiB"), format!("<= {:.0} MiB", targets::PEAK_RSS_MIB), &|v| v <= targets::PEAK_RSS_MIB));
     out.push(row("speed-up over full-T DDPM + UG (p50)", report.speedup, &|v| format!("{v:.1}x"), format!(">= {:.0}x", targets::SPEEDUP), &|v| v >= targets::SPEEDUP));
@@ -688,7 +686,7 @@ pub fn run_bench(settings: &BenchSettings) -> Result<BenchReport, EvalError> {
     progress.finish_and_clear();
 
     let p50 = |name: &str| end_to_end.iter().find(|r| r.name == name).and_then(|r| r.p50_ms);
-    let speedup = match (p50(FULL_DDPM_NAME), p50("default")) {
+    let speedup = match (p50(RESEARCH_BASELINE_NAME), p50("default")) {
         (Some(full), Some(def)) => Some(full / def.max(1e-9)),
         _ => None,
     };
@@ -823,7 +821,7 @@ mod tests {
         assert!(r.speedup.is_some_and(|v| v.is_finite() && v > 0.0));
         assert_eq!(r.episodes.len(), 1);
         let md = bench_markdown(&r);
-        assert!(md.contains("shape_encoding") && md.contains(FULL_DDPM_NAME));
+        assert!(md.contains("shape_encoding") && md.contains(RESEARCH_BASELINE_NAME));
         // The report serialises.
         assert!(serde_json::to_string(&r).is_ok());
     }
