@@ -217,7 +217,7 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
             for &s in &STEP_COUNTS {
                 out.push(planner_config(&format!("ddim-{s}"), "ddim", base_config(settings, &settings.ddpm_model, SamplerKind::Ddim, s)));
             }
-            out.push(planner_config("ddpm-full", "ddpm", base_config(settings, &settings.ddpm_model, SamplerKind::Ddpm, 0)));
+            out.push(planner_config(FULL_T_NAME, "ddpm", base_config(settings, &settings.ddpm_model, SamplerKind::Ddpm, 0)));
             for &s in &STEP_COUNTS {
                 out.push(planner_config(&format!("flow-{s}"), "flow", base_config(settings, &settings.flow_model, SamplerKind::FlowEuler, s)));
             }
@@ -250,6 +250,9 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
     }
     out
 }
+
+/// Name of full-T DDPM under the default guidance in the samplers suite.
+pub const FULL_T_NAME: &str = "ddpm-full";
 
 /// Name of the research baseline configuration ([`research_baseline`]).
 pub const RESEARCH_BASELINE_NAME: &str = "ddpm-full-ug";

@@ -54,7 +54,7 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
     }
     let baselines = [
         (crate::eval::harness::RESEARCH_BASELINE_NAME, "full-T DDPM with full Universal Guidance (forward + backward + recurrence, the research baseline)"),
-        ("ddpm-full", "full-T DDPM with the default guidance"),
+        (crate::eval::harness::FULL_T_NAME, "full-T DDPM with the default guidance"),
     ];
     for (name, what) in baselines {
         let Some(full) = r.summaries.iter().find(|c| c.name == name) else { continue };

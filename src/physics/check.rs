@@ -307,17 +307,14 @@ pub const BOTTOM_PROBE_GAP_M: f32 = 0.02;
 /// Lowest seen points probed per object (evenly picked).
 pub const BOTTOM_PROBES: usize = 40;
 
-/// Whether object `k` (in `scene.objects()` order) has its bottom hidden behind another
-/// object: for most of its lowest seen points, the camera ray to a point
+/// Whether object `k` of `objects` (lowest seen height `z_min`) has its bottom hidden behind
+/// another object: for most of its lowest seen points, the camera ray to a point
 /// [`BOTTOM_PROBE_DROP_M`] below passes through another object's points nearer the camera.
 /// Such an object can reach far below what it shows (a bottle behind a can), so it is not
 /// taken to stand on an unseen board at its lowest seen point.
-fn bottom_hidden_by_object(scene: &Scene, k: usize, cam: &Point) -> bool {
-    let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
+fn bottom_hidden_by_object(objects: &[&crate::scene::Segment], k: usize, z_min: f32, cam: &Point) -> bool {
     let Some(seg) = objects.get(k) else { return false };
-    let finite: Vec<&Point> = seg.points.iter().filter(|p| p.coords.iter().all(|v| v.is_finite())).collect();
-    let z_min = finite.iter().map(|p| p.z).fold(f32::INFINITY, f32::min);
-    let low: Vec<&Point> = finite.iter().copied().filter(|p| p.z <= z_min + BOTTOM_PROBE_BAND_M).collect();
+    let low: Vec<&Point> = seg.points.iter().filter(|p| p.coords.iter().all(|v| v.is_finite()) && p.z <= z_min + BOTTOM_PROBE_BAND_M).collect();
     if low.is_empty() {
         return false;
     }
@@ -347,10 +344,11 @@ impl SceneModel {
     /// under it when its lowest points were hidden.
     pub fn build(scene: &Scene, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
         let mut env = EnvModel::from_points_seen_from(&scene.env_points(), scene.camera.as_ref())?;
+        let segments: Vec<&crate::scene::Segment> = scene.objects().collect();
         // Boards seen edge-on leave no horizontal layer; an object standing with nothing seen
         // under it (no board within the snap range, no other object below) marks one.
-        let lows: Vec<(Point, f32)> = scene
-            .objects()
+        let lows: Vec<(Point, f32)> = segments
+            .iter()
             .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
             .collect();
         // Objects seen standing on another object (its points right below their lowest).
@@ -358,24 +356,34 @@ impl SceneModel {
             .iter()
             .enumerate()
             .map(|(k, (c, z_min))| {
-                scene.objects().enumerate().any(|(j, o)| {
+                segments.iter().enumerate().any(|(j, o)| {
                     j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
                 })
             })
             .collect();
-        // An object not stacked whose lowest seen points lie right behind another object
-        // (from the camera) may reach much further down than it shows.
-        let hidden_bottom: Vec<bool> = match &scene.camera {
-            Some(cam) => (0..lows.len()).map(|k| !stacked[k] && bottom_hidden_by_object(scene, k, cam)).collect(),
-            None => vec![false; lows.len()],
-        };
         // An observed object stands on the highest seen board below its lowest seen point
         // within MAX_BOTTOM_EXTENSION_M (its bottom may be hidden by the board's front edge or
         // by objects in front), at any depth when its bottom is hidden behind another object;
         // otherwise on an unseen board at its lowest point.
+        let near_board = |env: &EnvModel, c: &Point, z_min: f32| {
+            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M).filter(|&b| z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
+        };
+        // Whether the bottom is hidden behind another object only matters for an object not
+        // stacked and with no board within reach, so the ray probes run only for those.
+        let hidden_bottom: Vec<bool> = match &scene.camera {
+            Some(cam) => lows
+                .iter()
+                .enumerate()
+                .map(|(k, (c, z_min))| z_min.is_finite() && !stacked[k] && near_board(&env, c, *z_min).is_none() && bottom_hidden_by_object(&segments, k, *z_min, cam))
+                .collect(),
+            None => vec![false; lows.len()],
+        };
         let support_of = |env: &EnvModel, k: usize, c: &Point, z_min: f32| {
-            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
-                .filter(|&b| hidden_bottom[k] || z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
+            if hidden_bottom[k] {
+                env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
+            } else {
+                near_board(env, c, z_min)
+            }
         };
         let mut hidden: Vec<f32> = Vec::new();
         for (k, (c, z_min)) in lows.iter().enumerate() {
@@ -393,10 +401,10 @@ impl SceneModel {
         // A board seen edge-on has its top somewhere in its front edge's highest pixel row
         // (EDGE_ROW_SPACING_M); the rays that pass over it to the points behind (objects, back
         // wall) bound it from above, to about a pixel pitch when the camera is level with it.
-        // On 200 held-out scenes this took edge-only boards with tops more than 5 mm too low
-        // from 7 of 124 to 0 (examples/board_tops.rs). A bound far below the edge's own rows
-        // (a ray that passed beside the board) is ignored.
-        if let Some(cam) = scene.camera {
+        // On 200 held-out scenes this took such boards with tops more than 5 mm too low from
+        // 13 of 124 to 0 (examples/board_tops.rs). A bound far below the edge's own rows (a
+        // ray that passed beside the board) is ignored.
+        if let Some(cam) = scene.camera.filter(|_| env.inferred.iter().any(|&b| b)) {
             let all: Vec<Point> = scene.segments.iter().flat_map(|s| s.points.iter().copied()).collect();
             for b in 0..env.boards.len() {
                 if !env.inferred.get(b).copied().unwrap_or(false) {
@@ -412,7 +420,7 @@ impl SceneModel {
         }
         let interior = env.interior();
         let mut objects = Vec::new();
-        for (k, seg) in scene.objects().enumerate() {
+        for (k, seg) in segments.iter().enumerate() {
             let (c, z_min) = lows[k];
             let support_z = support_of(&env, k, &c, z_min).map(|i| env.boards[i].top_z);
             objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);

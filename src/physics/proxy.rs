@@ -236,9 +236,10 @@ impl ObjectProxy {
     /// and the footprint of the lowest [`BOTTOM_BAND_M`] of points is added at its height, which
     /// also extends a hidden bottom (hidden by the board's front edge or by an object in
     /// front) down to it; the caller decides how far that may be (`SceneModel::build`: up to
-    /// [`MAX_BOTTOM_EXTENSION_M`], or any depth behind another object). `interior`, when known, is the free
-    /// space of the shelf (inside its back and side walls, [`EnvModel::interior`]): an object
-    /// at rest does not reach into a wall, so completed points beyond it are clamped onto it.
+    /// [`MAX_BOTTOM_EXTENSION_M`], or any depth behind another object). `interior`, when
+    /// known, is the free space of the shelf (inside its back and side walls,
+    /// [`EnvModel::interior`]): an object at rest does not reach into a wall, so completed
+    /// points beyond it are clamped onto it.
     ///
     /// [`EnvModel::interior`]: super::env::EnvModel::interior
     pub fn from_cloud(
