@@ -17,6 +17,7 @@ pub mod check;
 pub mod settle;
 pub mod judge;
 pub mod project;
+pub mod size_prior;
 
 pub use check::{check_candidate, check_candidates, CheckKind, CheckReport, Failure, ObjectCheck, Partner, SceneModel, Support};
 pub use env::{EnvModel, ShelfCollider, ColliderKind, Wall, WallSide};

@@ -20,6 +20,11 @@
 //!   an elongated object lies across the view. In that case, with the top seen from above the
 //!   seen depth extent is the depth; otherwise the depth is assumed equal to the width (a conservative prior: a larger proxy errs towards
 //!   "collides", never towards "valid").
+//! * When the label names a known object, its size prior ([`super::size_prior`]) sets the
+//!   depth instead: the object's footprint, over its stable poses and yaws, fitted to the
+//!   seen front contour (a lying bottle's mirrored back falls short, a face-on box has no
+//!   axis cue); when no fit is close enough, the estimate is clamped into the depth range
+//!   the seen width and height allow.
 //! * Mirror every point: `(s, t, z) -> (2 s_c - s, 2 t_c - t, z)`.
 //!
 //! Depth noise is removed first ([`denoise`]: projection onto local least-squares planes).
@@ -30,6 +35,7 @@
 use super::convert::{to_glam, to_point};
 use super::error::PhysicsError;
 use super::polygon;
+use super::size_prior::{FrontFit, SizePrior};
 use crate::geometry::{Aabb, Point, Vec3};
 use nalgebra::Rotation3;
 use parry3d::shape::{ConvexPolyhedron, Shape};
@@ -96,13 +102,20 @@ pub struct Completion {
     pub depth_m: f32,
     /// Seen extent across the view direction (m).
     pub width_m: f32,
-    /// Whether the depth came from the width prior (face-on, top not seen).
+    /// Whether the depth came from the width prior (face-on, top not seen, no known size).
     pub depth_from_prior: bool,
+    /// The depth range (m) the known object's size prior allowed, when it applied.
+    pub depth_range: Option<(f32, f32)>,
+    /// The known object's footprint fitted to the seen front, when the fit was trusted.
+    pub front_fit: Option<FrontFit>,
 }
 
 /// Completes a partial single-view cloud by a half-turn about an estimated vertical axis
-/// (module docs give the derivation). `camera: None` assumes a view along +x.
-pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Completion {
+/// (module docs give the derivation). `camera: None` assumes a view along +x. `prior`, the
+/// known object's size prior when the label names one, sets the depth from a fit of its
+/// footprint to the seen front ([`SizePrior::fit_front`]) or, failing that, keeps the
+/// estimate within the range its stable poses allow ([`SizePrior::depth_range`]).
+pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Option<&SizePrior>) -> Completion {
     let n = points.len().max(1) as f32;
     let c = Point::from(points.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
     let mut v = match camera {
@@ -126,7 +139,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
         z_max = z_max.max(p.z);
     }
     if points.is_empty() {
-        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false };
+        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false, depth_range: None, front_fit: None };
     }
     let width = t_max - t_min;
     let seen_depth = s_max - s_min;
@@ -168,6 +181,18 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
     } else {
         (seen_depth.max(width), width > seen_depth)
     };
+    let seen_height = z_max - z_min;
+    let depth_range = prior.and_then(|p| p.depth_range(width, seen_height));
+    let front_fit = prior.and_then(|p| p.fit_front(&st, seen_height));
+    let mut from_prior = from_prior;
+    // The seen extent is a hard lower bound: a label that disagrees with it loses.
+    if let Some(fit) = front_fit {
+        depth = fit.depth_m.max(seen_depth);
+        from_prior = false;
+    } else if let Some((lo, hi)) = depth_range {
+        depth = depth.clamp(lo, hi).max(seen_depth);
+        from_prior = false;
+    }
     depth = depth.max(MIN_DEPTH_M);
     let s_c = s_min + 0.5 * depth;
     let t_c = 0.5 * (t_min + t_max);
@@ -186,6 +211,8 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>) -> Complet
         depth_m: depth,
         width_m: width,
         depth_from_prior: from_prior,
+        depth_range,
+        front_fit,
     }
 }
 
@@ -257,7 +284,7 @@ impl ObjectProxy {
         let n = finite.len() as f32;
         let centroid = Point::from(finite.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
         let denoised = denoise(&finite);
-        let completion = complete_by_symmetry(&denoised, camera);
+        let completion = complete_by_symmetry(&denoised, camera, super::size_prior::for_label(label));
         let mut cloud = completion.points;
         if let Some(free) = interior {
             for p in &mut cloud {

@@ -1,0 +1,288 @@
+//! Known-object size prior: the depth a single view cannot see, bounded by the object's known
+//! shape.
+//!
+//! A segment's label names an object of the catalogue (the planner's object database, the
+//! same one the goal's nouns resolve against). Such an object rests on one of its stable
+//! poses, turned by some yaw θ about z, so its footprint is one of a few known convex polygons
+//! `F_k` (one per stable pose `k`, of height `h_k`). Seen from a horizontal view direction `v`
+//! (lateral direction `u`), the footprint spans
+//!
+//! `w_k(θ) = extent of R(θ) F_k along u` (the width the camera sees) and
+//! `d_k(θ) = extent of R(θ) F_k along v` (the depth it cannot see).
+//!
+//! Occlusion only hides parts, so the true width and height are at least the seen ones (less a
+//! noise tolerance), and the bottom may be hidden by up to a board edge's or a neighbour's
+//! height. Every pose and yaw consistent with the seen width `w` and height `h`,
+//!
+//! `w_k(θ) ≥ w − WIDTH_TOL`, `h − HEIGHT_BELOW_TOL ≤ h_k ≤ h + HEIGHT_ABOVE_TOL`,
+//!
+//! gives a possible depth; [`SizePrior::depth_range`] returns the smallest and largest.
+//! Completion by symmetry then keeps its estimate inside that range: a bottle whose back the
+//! mirror image under-reaches gets at least its smallest consistent depth, and a box seen
+//! face-on no longer gets a depth as large as its width (its seen face fixes the yaw).
+//! Labels outside the catalogue get no prior and keep the plain completion.
+
+use crate::sim::catalog::catalog;
+use std::sync::OnceLock;
+
+/// Seen width may exceed the true width by this much (depth noise at the silhouette, m).
+pub const PRIOR_WIDTH_TOL_M: f32 = 0.01;
+/// Seen height may exceed the true resting height by this much (m).
+pub const PRIOR_HEIGHT_BELOW_TOL_M: f32 = 0.01;
+/// The true resting height may exceed the seen height by this much (a bottom hidden behind a
+/// board's front edge or a neighbour, a top cut by the board above; m).
+pub const PRIOR_HEIGHT_ABOVE_TOL_M: f32 = 0.06;
+/// Yaw steps over the half turn (a footprint's extents repeat every 180°).
+pub const PRIOR_YAW_STEPS: usize = 90;
+
+/// One stable rest of a known object: its height and its footprint (convex, centred).
+#[derive(Clone, Debug, PartialEq)]
+struct Rest {
+    height_m: f32,
+    footprint: Vec<[f32; 2]>,
+}
+
+/// The stable rests of one known object.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SizePrior {
+    rests: Vec<Rest>,
+}
+
+/// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
+pub fn for_label(label: &str) -> Option<&'static SizePrior> {
+    static PRIORS: OnceLock<Vec<(&'static str, SizePrior)>> = OnceLock::new();
+    let priors = PRIORS.get_or_init(|| {
+        catalog()
+            .iter()
+            .map(|o| {
+                let rests = o
+                    .stable_poses
+                    .iter()
+                    .map(|sp| {
+                        let verts: Vec<_> = o.mesh.vertices.iter().map(|v| sp.rotation * v).collect();
+                        let (lo, hi) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)));
+                        let xy: Vec<[f32; 2]> = verts.iter().map(|v| [v.x, v.y]).collect();
+                        Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy) }
+                    })
+                    .collect();
+                (o.name, SizePrior { rests })
+            })
+            .collect()
+    });
+    priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p)
+}
+
+impl SizePrior {
+    /// The prior of a box-shaped object `x × y × z` standing on each of its faces (tests).
+    #[cfg(test)]
+    pub(crate) fn cuboid(x: f32, y: f32, z: f32) -> SizePrior {
+        let rect = |a: f32, b: f32| vec![[-a / 2.0, -b / 2.0], [a / 2.0, -b / 2.0], [a / 2.0, b / 2.0], [-a / 2.0, b / 2.0]];
+        SizePrior { rests: vec![Rest { height_m: z, footprint: rect(x, y) }, Rest { height_m: y, footprint: rect(x, z) }, Rest { height_m: x, footprint: rect(y, z) }] }
+    }
+
+    /// The smallest and largest depth along the view (m) of any stable pose and yaw whose
+    /// width and height are consistent with the seen `width_m` and `height_m` (module docs);
+    /// `None` when none is (the label does not describe what was seen).
+    pub fn depth_range(&self, width_m: f32, height_m: f32) -> Option<(f32, f32)> {
+        let mut range: Option<(f32, f32)> = None;
+        for rest in &self.rests {
+            if rest.height_m < height_m - PRIOR_HEIGHT_BELOW_TOL_M || rest.height_m > height_m + PRIOR_HEIGHT_ABOVE_TOL_M {
+                continue;
+            }
+            for k in 0..PRIOR_YAW_STEPS {
+                let theta = std::f32::consts::PI * k as f32 / PRIOR_YAW_STEPS as f32;
+                let (s, c) = theta.sin_cos();
+                let (mut u_lo, mut u_hi, mut v_lo, mut v_hi) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
+                for p in &rest.footprint {
+                    // Rotated by θ; v is the view direction (depth), u the lateral one (width).
+                    let dv = c * p[0] - s * p[1];
+                    let du = s * p[0] + c * p[1];
+                    u_lo = u_lo.min(du);
+                    u_hi = u_hi.max(du);
+                    v_lo = v_lo.min(dv);
+                    v_hi = v_hi.max(dv);
+                }
+                if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
+                    continue;
+                }
+                let depth = v_hi - v_lo;
+                range = Some(range.map_or((depth, depth), |(lo, hi)| (lo.min(depth), hi.max(depth))));
+            }
+        }
+        range
+    }
+}
+
+/// Width (m) of the lateral bins of the front-contour fit.
+pub const FIT_BIN_M: f32 = 0.005;
+/// Largest RMS misfit (m) of a front-contour fit that is trusted.
+pub const FIT_MAX_RMS_M: f32 = 0.004;
+/// Fewest lateral bins with points for a front-contour fit.
+pub const FIT_MIN_BINS: usize = 6;
+/// Yaw steps over the full turn for the front-contour fit (a footprint's front is not
+/// symmetric under a half-turn).
+pub const FIT_YAW_STEPS: usize = 180;
+
+/// The front edge `s` of a convex polygon (points `(s, t)`) at lateral offset `t`: the
+/// smallest `s` of the polygon on the line `t = const`, `None` outside it.
+fn front_at(poly: &[[f32; 2]], t: f32) -> Option<f32> {
+    let mut best: Option<f32> = None;
+    for k in 0..poly.len() {
+        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+        let (lo, hi) = if a[1] <= b[1] { (a, b) } else { (b, a) };
+        if t < lo[1] || t > hi[1] {
+            continue;
+        }
+        let s = if hi[1] - lo[1] < 1e-9 { lo[0].min(hi[0]) } else { lo[0] + (hi[0] - lo[0]) * (t - lo[1]) / (hi[1] - lo[1]) };
+        best = Some(best.map_or(s, |x: f32| x.min(s)));
+    }
+    best
+}
+
+/// A known object's footprint fitted to the seen front of its cloud.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FrontFit {
+    /// Extent of the fitted footprint along the view direction (m).
+    pub depth_m: f32,
+    /// RMS misfit of the front contour (m).
+    pub rms_m: f32,
+}
+
+impl SizePrior {
+    /// Fits a stable rest and yaw of the object to the front of a cloud seen along `v`:
+    /// `points` are `(s, t)` = (depth along `v`, lateral offset along `u`), `height_m` the seen
+    /// height. The seen front contour `s_obs(t)` (the nearest point per [`FIT_BIN_M`] bin of
+    /// `t`) is compared with each rotated footprint's front edge `f(t)` shifted by `(Δs, Δt)`:
+    /// for a given `Δt` the best `Δs` is the mean of `s_obs(t) − f(t − Δt)`, and the misfit is
+    /// the RMS of what remains. `Δt` ranges over the shifts that keep every seen bin inside
+    /// the footprint (the object may reach beyond what was seen, hidden by a neighbour).
+    /// Returns the best fit's depth when its misfit is at most [`FIT_MAX_RMS_M`].
+    pub fn fit_front(&self, points: &[(f32, f32)], height_m: f32) -> Option<FrontFit> {
+        let (t_min, t_max) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        if !(t_max > t_min) {
+            return None;
+        }
+        let bins = ((t_max - t_min) / FIT_BIN_M).floor() as usize + 1;
+        let mut front = vec![f32::INFINITY; bins];
+        for &(s, t) in points {
+            let k = (((t - t_min) / FIT_BIN_M) as usize).min(bins - 1);
+            front[k] = front[k].min(s);
+        }
+        let seen: Vec<(f32, f32)> = front.iter().enumerate().filter(|(_, s)| s.is_finite()).map(|(k, &s)| (t_min + (k as f32 + 0.5) * FIT_BIN_M, s)).collect();
+        if seen.len() < FIT_MIN_BINS {
+            return None;
+        }
+        let mut best: Option<FrontFit> = None;
+        for rest in &self.rests {
+            if rest.height_m < height_m - PRIOR_HEIGHT_BELOW_TOL_M || rest.height_m > height_m + PRIOR_HEIGHT_ABOVE_TOL_M {
+                continue;
+            }
+            for k in 0..FIT_YAW_STEPS {
+                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                let (sn, cs) = theta.sin_cos();
+                let poly: Vec<[f32; 2]> = rest.footprint.iter().map(|p| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]]).collect();
+                let (p_lo, p_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+                let (s_lo, s_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+                // Shifts Δt with [t_min, t_max] inside [p_lo + Δt, p_hi + Δt].
+                let (dt_lo, dt_hi) = (t_max - p_hi, t_min - p_lo);
+                if dt_lo > dt_hi + 1e-6 {
+                    continue;
+                }
+                let steps = ((dt_hi - dt_lo) / FIT_BIN_M).ceil() as usize;
+                for j in 0..=steps {
+                    let dt = if steps == 0 { 0.5 * (dt_lo + dt_hi) } else { dt_lo + (dt_hi - dt_lo) * j as f32 / steps as f32 };
+                    let diffs: Option<Vec<f32>> = seen.iter().map(|&(t, s)| front_at(&poly, t - dt).map(|f| s - f)).collect();
+                    let Some(diffs) = diffs else { continue };
+                    let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
+                    let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
+                    if best.is_none_or(|b| rms < b.rms_m) {
+                        best = Some(FrontFit { depth_m: s_hi - s_lo, rms_m: rms });
+                    }
+                }
+            }
+        }
+        best.filter(|b| b.rms_m <= FIT_MAX_RMS_M)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_standing_box_ranges_from_its_thin_side_to_its_diagonal() {
+        // 38 × 89 × 175 mm (the sugar box), standing, 89 mm of width seen: any yaw that
+        // shows at least 79 mm, from face-on (38 mm deep) to the diagonal (96.8 mm).
+        let p = SizePrior::cuboid(0.038, 0.089, 0.175);
+        let (lo, hi) = p.depth_range(0.089, 0.175).unwrap();
+        assert!((lo - 0.038).abs() < 2e-3, "{lo}");
+        assert!(hi > 0.09 && hi < 0.0969, "{hi}");
+    }
+
+    #[test]
+    fn a_narrow_seen_width_allows_any_yaw_and_the_full_range() {
+        let p = SizePrior::cuboid(0.038, 0.089, 0.175);
+        let (lo, hi) = p.depth_range(0.03, 0.175).unwrap();
+        assert!((lo - 0.038).abs() < 2e-3, "{lo}");
+        assert!(hi > 0.095, "the diagonal {hi}");
+    }
+
+    #[test]
+    fn an_inconsistent_view_gets_no_prior() {
+        let p = SizePrior::cuboid(0.038, 0.089, 0.175);
+        assert!(p.depth_range(0.30, 0.175).is_none());
+        assert!(p.depth_range(0.05, 0.40).is_none());
+    }
+
+    /// The front (camera-facing) points of a `w × d` rectangle turned by `yaw`, as `(s, t)`.
+    fn seen_front(w: f32, d: f32, yaw: f32) -> Vec<(f32, f32)> {
+        let (sn, cs) = yaw.sin_cos();
+        let mut out = Vec::new();
+        for k in 0..=200 {
+            let f = k as f32 / 200.0;
+            // The two sides facing the camera (smallest s) of the turned rectangle.
+            for (a, b) in [((-d / 2.0, -w / 2.0), (-d / 2.0, w / 2.0)), ((-d / 2.0, -w / 2.0), (d / 2.0, -w / 2.0)), ((-d / 2.0, w / 2.0), (d / 2.0, w / 2.0))] {
+                let p = (a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f);
+                out.push((cs * p.0 - sn * p.1, sn * p.0 + cs * p.1));
+            }
+        }
+        // Keep what the camera sees: per lateral bin, the nearest point.
+        let mut front: std::collections::BTreeMap<i32, (f32, f32)> = Default::default();
+        for p in out {
+            let k = (p.1 / 0.002).round() as i32;
+            let e = front.entry(k).or_insert(p);
+            if p.0 < e.0 {
+                *e = p;
+            }
+        }
+        front.into_values().collect()
+    }
+
+    #[test]
+    fn the_front_of_a_turned_box_fixes_its_depth() {
+        let p = SizePrior::cuboid(0.038, 0.089, 0.175);
+        for yaw in [0.0f32, 0.3, 0.7, 1.2] {
+            let pts = seen_front(0.089, 0.038, yaw);
+            let fit = p.fit_front(&pts, 0.175).unwrap();
+            let (sn, cs) = yaw.sin_cos();
+            let truth = 0.038 * cs.abs() + 0.089 * sn.abs();
+            assert!((fit.depth_m - truth).abs() < 6e-3, "yaw {yaw}: fit {fit:?}, true depth {truth}");
+        }
+    }
+
+    #[test]
+    fn a_front_no_rest_explains_is_not_fitted() {
+        // A 30 cm wide flat front cannot be the sugar box.
+        let pts: Vec<(f32, f32)> = (0..60).map(|k| (0.0, k as f32 * 0.005)).collect();
+        assert!(SizePrior::cuboid(0.038, 0.089, 0.175).fit_front(&pts, 0.175).is_none());
+    }
+
+    #[test]
+    fn catalogue_labels_have_priors_and_others_do_not() {
+        let can = for_label("tomato_soup_can").unwrap();
+        // A standing can (66 mm across, 101 mm tall) is 66 mm deep at every yaw.
+        let (lo, hi) = can.depth_range(0.06, 0.10).unwrap();
+        assert!((lo - 0.066).abs() < 3e-3 && (hi - 0.066).abs() < 3e-3, "{lo} {hi}");
+        assert!(for_label("box").is_none());
+    }
+}
