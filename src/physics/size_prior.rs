@@ -42,10 +42,101 @@ struct Rest {
     footprint: Vec<[f32; 2]>,
 }
 
-/// The stable rests of one known object.
+impl Rest {
+    /// The footprint turned by each of the [`FIT_YAW_STEPS`] yaws of the front-contour fit.
+    fn turned(&self) -> Vec<TurnedFootprint> {
+        (0..FIT_YAW_STEPS)
+            .map(|k| {
+                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                TurnedFootprint::new(&self.footprint, theta)
+            })
+            .collect()
+    }
+}
+
+/// A footprint turned by a yaw, as `(s, t)` points, with its extents and the edges of its
+/// front (the side facing the camera, smallest `s`) sorted by `t`, for [`Self::front_at`].
 #[derive(Clone, Debug, PartialEq)]
+struct TurnedFootprint {
+    /// Extent along the view direction `s` (lowest, highest).
+    s_range: (f32, f32),
+    /// Extent along the lateral direction `t` (lowest, highest).
+    t_range: (f32, f32),
+    /// Front edges as (end with the smaller `t`, end with the larger `t`), by ascending `t`.
+    front: Vec<([f32; 2], [f32; 2])>,
+}
+
+impl TurnedFootprint {
+    fn new(footprint: &[[f32; 2]], theta: f32) -> TurnedFootprint {
+        let (sn, cs) = theta.sin_cos();
+        let poly: Vec<[f32; 2]> = footprint.iter().map(|p| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]]).collect();
+        let t_range = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
+        let s_range = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+        let edges: Vec<([f32; 2], [f32; 2])> = (0..poly.len())
+            .map(|k| {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                if a[1] <= b[1] { (a, b) } else { (b, a) }
+            })
+            .collect();
+        // An edge is on the front when no other edge is nearer the camera at its middle
+        // (edges along the view, of one `t`, are kept: they are the front at that `t`).
+        let mut front: Vec<([f32; 2], [f32; 2])> = edges
+            .iter()
+            .copied()
+            .filter(|&(lo, hi)| {
+                if hi[1] - lo[1] < EDGE_ALONG_VIEW_M {
+                    return true;
+                }
+                let t = 0.5 * (lo[1] + hi[1]);
+                let own = edge_s(lo, hi, t);
+                edges.iter().all(|&(l, h)| t < l[1] || t > h[1] || edge_s(l, h, t) >= own - FRONT_EDGE_EPS_M)
+            })
+            .collect();
+        front.sort_by(|a, b| a.0[1].total_cmp(&b.0[1]));
+        TurnedFootprint { s_range, t_range, front }
+    }
+
+    /// The front edge `s` at lateral offset `t`: the smallest `s` of the footprint on the line
+    /// `t = const`, `None` outside it. Front edges overlap only at shared ends, so those that
+    /// hold `t` are found by a binary search and a short walk back.
+    fn front_at(&self, t: f32) -> Option<f32> {
+        let end = self.front.partition_point(|e| e.0[1] <= t);
+        let mut best: Option<f32> = None;
+        for &(lo, hi) in self.front[..end].iter().rev() {
+            if hi[1] < t {
+                break;
+            }
+            let s = edge_s(lo, hi, t);
+            best = Some(best.map_or(s, |x: f32| x.min(s)));
+        }
+        best
+    }
+}
+
+/// `s` of the edge from `lo` to `hi` (`lo[1] ≤ t ≤ hi[1]`) at lateral offset `t`; the
+/// nearer end for an edge along the view.
+fn edge_s(lo: [f32; 2], hi: [f32; 2], t: f32) -> f32 {
+    if hi[1] - lo[1] < 1e-9 { lo[0].min(hi[0]) } else { lo[0] + (hi[0] - lo[0]) * (t - lo[1]) / (hi[1] - lo[1]) }
+}
+
+/// Lateral span (m) below which a footprint edge counts as running along the view.
+const EDGE_ALONG_VIEW_M: f32 = 1e-6;
+/// Slack (m) when deciding whether an edge is on a footprint's front.
+const FRONT_EDGE_EPS_M: f32 = 1e-6;
+
+/// The stable rests of one known object.
+#[derive(Debug)]
 pub struct SizePrior {
     rests: Vec<Rest>,
+    /// Per rest, its footprint at every fit yaw; built on the first fit (a round fruit has
+    /// hundreds of rests, about 25 MB of turned edges).
+    turned: OnceLock<Vec<Vec<TurnedFootprint>>>,
+}
+
+impl SizePrior {
+    fn new(rests: Vec<Rest>) -> SizePrior {
+        SizePrior { rests, turned: OnceLock::new() }
+    }
 }
 
 /// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
@@ -65,7 +156,7 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
                         Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy) }
                     })
                     .collect();
-                (o.name, SizePrior { rests })
+                (o.name, SizePrior::new(rests))
             })
             .collect()
     });
@@ -77,7 +168,8 @@ impl SizePrior {
     #[cfg(test)]
     pub(crate) fn cuboid(x: f32, y: f32, z: f32) -> SizePrior {
         let rect = |a: f32, b: f32| vec![[-a / 2.0, -b / 2.0], [a / 2.0, -b / 2.0], [a / 2.0, b / 2.0], [-a / 2.0, b / 2.0]];
-        SizePrior { rests: vec![Rest { height_m: z, footprint: rect(x, y) }, Rest { height_m: y, footprint: rect(x, z) }, Rest { height_m: x, footprint: rect(y, z) }] }
+        let rest = |h: f32, footprint: Vec<[f32; 2]>| Rest { height_m: h, footprint };
+        SizePrior::new(vec![rest(z, rect(x, y)), rest(y, rect(x, z)), rest(x, rect(y, z))])
     }
 
     /// The smallest and largest depth along the view (m) of any stable pose and yaw whose
@@ -123,22 +215,6 @@ pub const FIT_MIN_BINS: usize = 6;
 /// symmetric under a half-turn).
 pub const FIT_YAW_STEPS: usize = 180;
 
-/// The front edge `s` of a convex polygon (points `(s, t)`) at lateral offset `t`: the
-/// smallest `s` of the polygon on the line `t = const`, `None` outside it.
-fn front_at(poly: &[[f32; 2]], t: f32) -> Option<f32> {
-    let mut best: Option<f32> = None;
-    for k in 0..poly.len() {
-        let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
-        let (lo, hi) = if a[1] <= b[1] { (a, b) } else { (b, a) };
-        if t < lo[1] || t > hi[1] {
-            continue;
-        }
-        let s = if hi[1] - lo[1] < 1e-9 { lo[0].min(hi[0]) } else { lo[0] + (hi[0] - lo[0]) * (t - lo[1]) / (hi[1] - lo[1]) };
-        best = Some(best.map_or(s, |x: f32| x.min(s)));
-    }
-    best
-}
-
 /// A known object's footprint fitted to the seen front of its cloud.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FrontFit {
@@ -173,16 +249,14 @@ impl SizePrior {
             return None;
         }
         let mut best: Option<FrontFit> = None;
-        for rest in &self.rests {
+        let turned_rests = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
+        for (rest, turned_rest) in self.rests.iter().zip(turned_rests) {
             if rest.height_m < height_m - PRIOR_HEIGHT_BELOW_TOL_M || rest.height_m > height_m + PRIOR_HEIGHT_ABOVE_TOL_M {
                 continue;
             }
-            for k in 0..FIT_YAW_STEPS {
-                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
-                let (sn, cs) = theta.sin_cos();
-                let poly: Vec<[f32; 2]> = rest.footprint.iter().map(|p| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]]).collect();
-                let (p_lo, p_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
-                let (s_lo, s_hi) = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+            for turned in turned_rest {
+                let (p_lo, p_hi) = turned.t_range;
+                let (s_lo, s_hi) = turned.s_range;
                 // Shifts Δt with [t_min, t_max] inside [p_lo + Δt, p_hi + Δt].
                 let (dt_lo, dt_hi) = (t_max - p_hi, t_min - p_lo);
                 if dt_lo > dt_hi + 1e-6 {
@@ -191,7 +265,7 @@ impl SizePrior {
                 let steps = ((dt_hi - dt_lo) / FIT_BIN_M).ceil() as usize;
                 for j in 0..=steps {
                     let dt = if steps == 0 { 0.5 * (dt_lo + dt_hi) } else { dt_lo + (dt_hi - dt_lo) * j as f32 / steps as f32 };
-                    let diffs: Option<Vec<f32>> = seen.iter().map(|&(t, s)| front_at(&poly, t - dt).map(|f| s - f)).collect();
+                    let diffs: Option<Vec<f32>> = seen.iter().map(|&(t, s)| turned.front_at(t - dt).map(|f| s - f)).collect();
                     let Some(diffs) = diffs else { continue };
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
                     let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
