@@ -1,4 +1,4 @@
-//! Known-object size prior: the depth a single view cannot see, bounded by the object's known
+//! Known-object size prior: the depth a single view cannot see, from the object's known
 //! shape.
 //!
 //! A segment's label names an object of the catalogue (the planner's object database, the
@@ -10,16 +10,19 @@
 //! `w_k(θ) = extent of R(θ) F_k along u` (the width the camera sees) and
 //! `d_k(θ) = extent of R(θ) F_k along v` (the depth it cannot see).
 //!
-//! Occlusion only hides parts, so the true width and height are at least the seen ones (less a
-//! noise tolerance), and the bottom may be hidden by up to a board edge's or a neighbour's
-//! height. Every pose and yaw consistent with the seen width `w` and height `h`,
+//! Occlusion only hides parts, so the true height is at least the seen one (less a noise
+//! tolerance), and the bottom may be hidden by up to a board edge's or a neighbour's height:
+//! the rests that fit the seen height `h` are those with
+//! `h − HEIGHT_BELOW_TOL ≤ h_k ≤ h + HEIGHT_ABOVE_TOL` (`Rest::fits_height`).
 //!
-//! `w_k(θ) ≥ w − WIDTH_TOL`, `h − HEIGHT_BELOW_TOL ≤ h_k ≤ h + HEIGHT_ABOVE_TOL`,
+//! * [`SizePrior::fit_front`] finds the rest, yaw and shift whose footprint's front edge best
+//!   matches the seen front contour; its depth `d_k(θ)` is the object's depth. This is what
+//!   completion uses first (a lying bottle, whose mirror image under-reaches its back; a box
+//!   seen face-on, which gives the mirror no axis cue).
+//! * When no fit is close enough, [`SizePrior::depth_range`] bounds the depth: every rest and
+//!   yaw consistent with the seen width, `w_k(θ) ≥ w − WIDTH_TOL`, gives a possible depth, and
+//!   the mirror estimate is clamped between the smallest and the largest.
 //!
-//! gives a possible depth; [`SizePrior::depth_range`] returns the smallest and largest.
-//! Completion by symmetry then keeps its estimate inside that range: a bottle whose back the
-//! mirror image under-reaches gets at least its smallest consistent depth, and a box seen
-//! face-on no longer gets a depth as large as its width (its seen face fixes the yaw).
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
 use crate::sim::catalog::catalog;
@@ -43,6 +46,11 @@ struct Rest {
 }
 
 impl Rest {
+    /// Whether this rest's height is consistent with a seen height (module docs).
+    fn fits_height(&self, seen_height_m: f32) -> bool {
+        self.height_m >= seen_height_m - PRIOR_HEIGHT_BELOW_TOL_M && self.height_m <= seen_height_m + PRIOR_HEIGHT_ABOVE_TOL_M
+    }
+
     /// The footprint turned by each of the [`FIT_YAW_STEPS`] yaws of the front-contour fit.
     fn turned(&self) -> Vec<TurnedFootprint> {
         (0..FIT_YAW_STEPS)
@@ -68,10 +76,8 @@ struct TurnedFootprint {
 
 impl TurnedFootprint {
     fn new(footprint: &[[f32; 2]], theta: f32) -> TurnedFootprint {
-        let (sn, cs) = theta.sin_cos();
-        let poly: Vec<[f32; 2]> = footprint.iter().map(|p| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]]).collect();
-        let t_range = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[1]), b.max(p[1])));
-        let s_range = poly.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[0]), b.max(p[0])));
+        let poly = turn(footprint, theta);
+        let (s_range, t_range) = extents(&poly);
         let edges: Vec<([f32; 2], [f32; 2])> = (0..poly.len())
             .map(|k| {
                 let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
@@ -111,6 +117,18 @@ impl TurnedFootprint {
         }
         best
     }
+}
+
+/// `footprint` turned by `theta` about z, as `(s, t)` = (along the view, lateral) points.
+fn turn(footprint: &[[f32; 2]], theta: f32) -> Vec<[f32; 2]> {
+    let (sn, cs) = theta.sin_cos();
+    footprint.iter().map(|p| [cs * p[0] - sn * p[1], sn * p[0] + cs * p[1]]).collect()
+}
+
+/// The `(lowest, highest)` extents of `(s, t)` points along `s` and along `t`.
+fn extents(points: &[[f32; 2]]) -> ((f32, f32), (f32, f32)) {
+    let range = |k: usize| points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p[k]), b.max(p[k])));
+    (range(0), range(1))
 }
 
 /// `s` of the edge from `lo` to `hi` (`lo[1] ≤ t ≤ hi[1]`) at lateral offset `t`; the
@@ -177,23 +195,10 @@ impl SizePrior {
     /// `None` when none is (the label does not describe what was seen).
     pub fn depth_range(&self, width_m: f32, height_m: f32) -> Option<(f32, f32)> {
         let mut range: Option<(f32, f32)> = None;
-        for rest in &self.rests {
-            if rest.height_m < height_m - PRIOR_HEIGHT_BELOW_TOL_M || rest.height_m > height_m + PRIOR_HEIGHT_ABOVE_TOL_M {
-                continue;
-            }
+        for rest in self.rests.iter().filter(|r| r.fits_height(height_m)) {
             for k in 0..PRIOR_YAW_STEPS {
                 let theta = std::f32::consts::PI * k as f32 / PRIOR_YAW_STEPS as f32;
-                let (s, c) = theta.sin_cos();
-                let (mut u_lo, mut u_hi, mut v_lo, mut v_hi) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
-                for p in &rest.footprint {
-                    // Rotated by θ; v is the view direction (depth), u the lateral one (width).
-                    let dv = c * p[0] - s * p[1];
-                    let du = s * p[0] + c * p[1];
-                    u_lo = u_lo.min(du);
-                    u_hi = u_hi.max(du);
-                    v_lo = v_lo.min(dv);
-                    v_hi = v_hi.max(dv);
-                }
+                let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, theta));
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
                     continue;
                 }
@@ -250,10 +255,7 @@ impl SizePrior {
         }
         let mut best: Option<FrontFit> = None;
         let turned_rests = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
-        for (rest, turned_rest) in self.rests.iter().zip(turned_rests) {
-            if rest.height_m < height_m - PRIOR_HEIGHT_BELOW_TOL_M || rest.height_m > height_m + PRIOR_HEIGHT_ABOVE_TOL_M {
-                continue;
-            }
+        for (_, turned_rest) in self.rests.iter().zip(turned_rests).filter(|(r, _)| r.fits_height(height_m)) {
             for turned in turned_rest {
                 let (p_lo, p_hi) = turned.t_range;
                 let (s_lo, s_hi) = turned.s_range;
