@@ -1,14 +1,15 @@
 //! Diagnostic: per label, how the collision proxies' world-axis extents differ from the true
 //! meshes' over generated scenes (negative: the proxy is too small).
-//! `cargo run --release --example proxy_dims -- [SCENES] [FIRST_SEED]`
-use rearrange::eval::{judge::placed_geometry, scene_objects, GeneratedScene};
+//! `cargo run --release --example proxy_dims -- [SCENES] [FIRST_SEED]` (default 100 from the
+//! first held-out seed).
+use rearrange::eval::{judge::placed_geometry, scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
 use rearrange::physics::SceneModel;
 use std::collections::BTreeMap;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let n: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(100);
-    let first: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(7_000_000);
+    let first: u64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(HELD_OUT_SEED_BASE);
     let mut per_label: BTreeMap<String, Vec<[f32; 4]>> = BTreeMap::new();
     for seed in first..first + n {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;

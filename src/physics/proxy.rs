@@ -104,7 +104,8 @@ pub struct Completion {
     pub width_m: f32,
     /// Whether the depth came from the width prior (face-on, top not seen, no known size).
     pub depth_from_prior: bool,
-    /// The depth range (m) the known object's size prior allowed, when it applied.
+    /// The depth range (m) the known object's size prior allowed, when it bounded the depth
+    /// (no trusted front fit).
     pub depth_range: Option<(f32, f32)>,
     /// The known object's footprint fitted to the seen front, when the fit was trusted.
     pub front_fit: Option<FrontFit>,
@@ -171,7 +172,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
     let s_right = band_depth(&|t| t <= t_min + SILHOUETTE_BAND_M);
     let s_left = band_depth(&|t| t >= t_max - SILHOUETTE_BAND_M);
     let axis_cue = s_right - s_min >= FACE_ON_EPS_M && s_left - s_min >= FACE_ON_EPS_M;
-    let (mut depth, from_prior) = if axis_cue {
+    let (mut depth, mut from_prior) = if axis_cue {
         // s_c = (s_left + s_right)/2, so depth = 2 (s_c - s_min).
         ((s_left + s_right - 2.0 * s_min).max(seen_depth), false)
     } else if top_seen {
@@ -182,9 +183,9 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         (seen_depth.max(width), width > seen_depth)
     };
     let seen_height = z_max - z_min;
-    let depth_range = prior.and_then(|p| p.depth_range(width, seen_height));
     let front_fit = prior.and_then(|p| p.fit_front(&st, seen_height));
-    let mut from_prior = from_prior;
+    // Only consulted when no fit is trusted.
+    let depth_range = if front_fit.is_none() { prior.and_then(|p| p.depth_range(width, seen_height)) } else { None };
     // The seen extent is a hard lower bound: a label that disagrees with it loses.
     if let Some(fit) = front_fit {
         depth = fit.depth_m.max(seen_depth);

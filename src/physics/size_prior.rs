@@ -35,8 +35,6 @@ pub const PRIOR_HEIGHT_BELOW_TOL_M: f32 = 0.01;
 /// The true resting height may exceed the seen height by this much (a bottom hidden behind a
 /// board's front edge or a neighbour, a top cut by the board above; m).
 pub const PRIOR_HEIGHT_ABOVE_TOL_M: f32 = 0.06;
-/// Yaw steps over the half turn (a footprint's extents repeat every 180°).
-pub const PRIOR_YAW_STEPS: usize = 90;
 
 /// One stable rest of a known object: its height and its footprint (convex, centred).
 #[derive(Clone, Debug, PartialEq)]
@@ -155,6 +153,13 @@ impl SizePrior {
     fn new(rests: Vec<Rest>) -> SizePrior {
         SizePrior { rests, turned: OnceLock::new() }
     }
+
+    /// The turned footprints ([`FIT_YAW_STEPS`] yaws) of each rest consistent with a seen
+    /// height.
+    fn turned_rests_of_height(&self, seen_height_m: f32) -> impl Iterator<Item = &Vec<TurnedFootprint>> {
+        let turned = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
+        self.rests.iter().zip(turned).filter(move |(r, _)| r.fits_height(seen_height_m)).map(|(_, t)| t)
+    }
 }
 
 /// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
@@ -193,12 +198,12 @@ impl SizePrior {
     /// The smallest and largest depth along the view (m) of any stable pose and yaw whose
     /// width and height are consistent with the seen `width_m` and `height_m` (module docs);
     /// `None` when none is (the label does not describe what was seen).
+    /// The yaws are the fit's over the first half-turn: extents repeat every 180°.
     pub fn depth_range(&self, width_m: f32, height_m: f32) -> Option<(f32, f32)> {
         let mut range: Option<(f32, f32)> = None;
-        for rest in self.rests.iter().filter(|r| r.fits_height(height_m)) {
-            for k in 0..PRIOR_YAW_STEPS {
-                let theta = std::f32::consts::PI * k as f32 / PRIOR_YAW_STEPS as f32;
-                let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, theta));
+        for turned_rest in self.turned_rests_of_height(height_m) {
+            for turned in &turned_rest[..FIT_YAW_STEPS / 2] {
+                let ((v_lo, v_hi), (u_lo, u_hi)) = (turned.s_range, turned.t_range);
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
                     continue;
                 }
@@ -254,8 +259,8 @@ impl SizePrior {
             return None;
         }
         let mut best: Option<FrontFit> = None;
-        let turned_rests = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
-        for (_, turned_rest) in self.rests.iter().zip(turned_rests).filter(|(r, _)| r.fits_height(height_m)) {
+        let mut diffs: Vec<f32> = Vec::with_capacity(seen.len());
+        for turned_rest in self.turned_rests_of_height(height_m) {
             for turned in turned_rest {
                 let (p_lo, p_hi) = turned.t_range;
                 let (s_lo, s_hi) = turned.s_range;
@@ -267,8 +272,12 @@ impl SizePrior {
                 let steps = ((dt_hi - dt_lo) / FIT_BIN_M).ceil() as usize;
                 for j in 0..=steps {
                     let dt = if steps == 0 { 0.5 * (dt_lo + dt_hi) } else { dt_lo + (dt_hi - dt_lo) * j as f32 / steps as f32 };
-                    let diffs: Option<Vec<f32>> = seen.iter().map(|&(t, s)| turned.front_at(t - dt).map(|f| s - f)).collect();
-                    let Some(diffs) = diffs else { continue };
+                    // s_obs(t) − f(t − Δt) per seen bin; a bin outside the footprint rules the shift out.
+                    diffs.clear();
+                    let inside = seen.iter().all(|&(t, s)| turned.front_at(t - dt).map(|f| diffs.push(s - f)).is_some());
+                    if !inside {
+                        continue;
+                    }
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
                     let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
                     if best.is_none_or(|b| rms < b.rms_m) {
