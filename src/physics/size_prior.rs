@@ -25,7 +25,10 @@
 //!
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
+use super::convert::{to_glam, to_point};
+use crate::geometry::{Point, Vec3};
 use crate::sim::catalog::catalog;
+use nalgebra::Rotation3;
 use std::sync::OnceLock;
 
 /// Seen width may exceed the true width by this much (depth noise at the silhouette, m).
@@ -36,11 +39,16 @@ pub const PRIOR_HEIGHT_BELOW_TOL_M: f32 = 0.01;
 /// board's front edge or a neighbour, a top cut by the board above; m).
 pub const PRIOR_HEIGHT_ABOVE_TOL_M: f32 = 0.06;
 
-/// One stable rest of a known object: its height and its footprint (convex, centred).
+/// One stable rest of a known object: its height, its footprint (convex, about the object's
+/// origin), and the rotation and lowest point that place the object's hull in it.
 #[derive(Clone, Debug, PartialEq)]
 struct Rest {
     height_m: f32,
     footprint: Vec<[f32; 2]>,
+    /// Object frame to rest frame (the stable pose's rotation).
+    rotation: Rotation3<f32>,
+    /// Lowest z of the rotated hull (m).
+    z_lo: f32,
 }
 
 impl Rest {
@@ -141,25 +149,74 @@ const EDGE_ALONG_VIEW_M: f32 = 1e-6;
 const FRONT_EDGE_EPS_M: f32 = 1e-6;
 
 /// The stable rests of one known object.
-#[derive(Debug)]
 pub struct SizePrior {
     rests: Vec<Rest>,
+    /// Hull vertices of the object (object frame).
+    hull: Vec<Point>,
+    /// Outward planes `(n, b)` of the hull, `n · p ≤ b` inside (object frame).
+    planes: Vec<(Vec3, f32)>,
     /// Per rest, its footprint at every fit yaw; built on the first fit (a round fruit has
     /// hundreds of rests, about 25 MB of turned edges).
     turned: OnceLock<Vec<Vec<TurnedFootprint>>>,
 }
 
 impl SizePrior {
-    fn new(rests: Vec<Rest>) -> SizePrior {
-        SizePrior { rests, turned: OnceLock::new() }
+    /// The prior of an object with hull vertices `vertices` (object frame) resting in each
+    /// of `rotations`; `None` when the vertices span no volume.
+    fn from_solid(vertices: &[Point], rotations: impl Iterator<Item = Rotation3<f32>>) -> Option<SizePrior> {
+        let pts: Vec<_> = vertices.iter().map(to_glam).collect();
+        let (hv, tris) = parry3d::transformation::try_convex_hull(&pts).ok()?;
+        if hv.len() < 4 || tris.len() < 4 {
+            return None;
+        }
+        let hull: Vec<Point> = hv.iter().map(|v| to_point(*v)).collect();
+        let planes = tris
+            .iter()
+            .filter_map(|t| {
+                let (a, b, c) = (hull[t[0] as usize], hull[t[1] as usize], hull[t[2] as usize]);
+                let n = (b - a).cross(&(c - a));
+                (n.norm() > 1e-12).then(|| {
+                    let n = n.normalize();
+                    (n, n.dot(&a.coords))
+                })
+            })
+            .collect();
+        let rests = rotations
+            .map(|rotation| {
+                let verts: Vec<Point> = hull.iter().map(|v| rotation * v).collect();
+                let (lo, hi) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)));
+                let xy: Vec<[f32; 2]> = verts.iter().map(|v| [v.x, v.y]).collect();
+                Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy), rotation, z_lo: lo }
+            })
+            .collect();
+        Some(SizePrior { rests, hull, planes, turned: OnceLock::new() })
     }
 
     /// The turned footprints ([`FIT_YAW_STEPS`] yaws) of each rest consistent with a seen
     /// height.
-    fn turned_rests_of_height(&self, seen_height_m: f32) -> impl Iterator<Item = &Vec<TurnedFootprint>> {
+    /// With each, the rest's index.
+    fn turned_rests_of_height(&self, seen_height_m: f32) -> impl Iterator<Item = (usize, &Vec<TurnedFootprint>)> {
         let turned = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
-        self.rests.iter().zip(turned).filter(move |(r, _)| r.fits_height(seen_height_m)).map(|(_, t)| t)
+        self.rests.iter().zip(turned).enumerate().filter(move |(_, (r, _))| r.fits_height(seen_height_m)).map(|(i, (_, t))| (i, t))
     }
+
+    /// The object's hull vertices placed in the world by a 3-D fit. The fit's `(s, t)` frame
+    /// has its origin at `centre` (x, y) and `s` along the horizontal unit `view_dir`. A
+    /// rest-frame point `(x, y)` lies at `(s, t) = R(yaw) (x, y) + (Δs, Δt)`, and `(s, t)` at
+    /// `centre + s v + t u` with `u = ẑ × v`, so the object turns by
+    /// `R = R_z(atan2(v_y, v_x) + yaw) R_rest` and its origin lands at
+    /// `centre + Δs v + Δt u`, lifted so that its bottom is at the fit's `bottom_z`.
+    pub fn placed_hull(&self, fit: &SolidFit, centre: &Point, view_dir: &Vec3) -> Option<Vec<Point>> {
+        let rest = self.rests.get(fit.front.rest)?;
+        let heading = view_dir.y.atan2(view_dir.x) + fit.front.yaw_rad;
+        let rotation = Rotation3::from_axis_angle(&Vec3::z_axis(), heading) * rest.rotation;
+        let u = Vec3::new(-view_dir.y, view_dir.x, 0.0);
+        let (ds, dt) = fit.front.shift;
+        let xy = centre.coords + view_dir * ds + u * dt;
+        let origin = Point::new(xy.x, xy.y, fit.bottom_z - rest.z_lo);
+        Some(self.hull.iter().map(|v| origin + rotation * v.coords).collect())
+    }
+
 }
 
 /// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
@@ -168,19 +225,7 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
     let priors = PRIORS.get_or_init(|| {
         catalog()
             .iter()
-            .map(|o| {
-                let rests = o
-                    .stable_poses
-                    .iter()
-                    .map(|sp| {
-                        let verts: Vec<_> = o.mesh.vertices.iter().map(|v| sp.rotation * v).collect();
-                        let (lo, hi) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)));
-                        let xy: Vec<[f32; 2]> = verts.iter().map(|v| [v.x, v.y]).collect();
-                        Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy) }
-                    })
-                    .collect();
-                (o.name, SizePrior::new(rests))
-            })
+            .filter_map(|o| Some((o.name, SizePrior::from_solid(&o.mesh.vertices, o.stable_poses.iter().map(|sp| sp.rotation))?)))
             .collect()
     });
     priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p)
@@ -190,9 +235,10 @@ impl SizePrior {
     /// The prior of a box-shaped object `x × y × z` standing on each of its faces (tests).
     #[cfg(test)]
     pub(crate) fn cuboid(x: f32, y: f32, z: f32) -> SizePrior {
-        let rect = |a: f32, b: f32| vec![[-a / 2.0, -b / 2.0], [a / 2.0, -b / 2.0], [a / 2.0, b / 2.0], [-a / 2.0, b / 2.0]];
-        let rest = |h: f32, footprint: Vec<[f32; 2]>| Rest { height_m: h, footprint };
-        SizePrior::new(vec![rest(z, rect(x, y)), rest(y, rect(x, z)), rest(x, rect(y, z))])
+        let corners: Vec<Point> = (0..8).map(|k| Point::new(if k & 1 == 0 { -x } else { x } / 2.0, if k & 2 == 0 { -y } else { y } / 2.0, if k & 4 == 0 { -z } else { z } / 2.0)).collect();
+        let quarter = std::f32::consts::FRAC_PI_2;
+        let rotations = [Rotation3::identity(), Rotation3::from_axis_angle(&Vec3::x_axis(), quarter), Rotation3::from_axis_angle(&Vec3::y_axis(), quarter)];
+        SizePrior::from_solid(&corners, rotations.into_iter()).expect("a box has volume")
     }
 
     /// The smallest and largest depth along the view (m) of any stable pose and yaw whose
@@ -201,7 +247,7 @@ impl SizePrior {
     /// The yaws are the fit's over the first half-turn: extents repeat every 180°.
     pub fn depth_range(&self, width_m: f32, height_m: f32) -> Option<(f32, f32)> {
         let mut range: Option<(f32, f32)> = None;
-        for turned_rest in self.turned_rests_of_height(height_m) {
+        for (_, turned_rest) in self.turned_rests_of_height(height_m) {
             for turned in &turned_rest[..FIT_YAW_STEPS / 2] {
                 let ((v_lo, v_hi), (u_lo, u_hi)) = (turned.s_range, turned.t_range);
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
@@ -232,6 +278,12 @@ pub struct FrontFit {
     pub depth_m: f32,
     /// RMS misfit of the front contour (m).
     pub rms_m: f32,
+    /// Index of the fitted rest (the catalogue object's stable pose).
+    pub rest: usize,
+    /// Yaw of the footprint in the `(s, t)` frame (rad).
+    pub yaw_rad: f32,
+    /// Shift `(Δs, Δt)` of the footprint's origin from the cloud's centroid (m).
+    pub shift: (f32, f32),
 }
 
 impl SizePrior {
@@ -242,11 +294,17 @@ impl SizePrior {
     /// for a given `Δt` the best `Δs` is the mean of `s_obs(t) − f(t − Δt)`, and the misfit is
     /// the RMS of what remains. `Δt` ranges over the shifts that keep every seen bin inside
     /// the footprint (the object may reach beyond what was seen, hidden by a neighbour).
-    /// Returns the best fit's depth when its misfit is at most [`FIT_MAX_RMS_M`].
+    /// Returns the best fit when its misfit is at most [`FIT_MAX_RMS_M`].
     pub fn fit_front(&self, points: &[(f32, f32)], height_m: f32) -> Option<FrontFit> {
+        self.front_fits(points, height_m).into_iter().next()
+    }
+
+    /// Every rest and yaw whose best shift fits within [`FIT_MAX_RMS_M`] ([`Self::fit_front`]),
+    /// best first.
+    pub fn front_fits(&self, points: &[(f32, f32)], height_m: f32) -> Vec<FrontFit> {
         let (t_min, t_max) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if !(t_max > t_min) {
-            return None;
+            return Vec::new();
         }
         let bins = ((t_max - t_min) / FIT_BIN_M).floor() as usize + 1;
         let mut front = vec![f32::INFINITY; bins];
@@ -256,12 +314,12 @@ impl SizePrior {
         }
         let seen: Vec<(f32, f32)> = front.iter().enumerate().filter(|(_, s)| s.is_finite()).map(|(k, &s)| (t_min + (k as f32 + 0.5) * FIT_BIN_M, s)).collect();
         if seen.len() < FIT_MIN_BINS {
-            return None;
+            return Vec::new();
         }
-        let mut best: Option<FrontFit> = None;
+        let mut fits: Vec<FrontFit> = Vec::new();
         let mut diffs: Vec<f32> = Vec::with_capacity(seen.len());
-        for turned_rest in self.turned_rests_of_height(height_m) {
-            for turned in turned_rest {
+        for (rest, turned_rest) in self.turned_rests_of_height(height_m) {
+            for (k, turned) in turned_rest.iter().enumerate() {
                 let (p_lo, p_hi) = turned.t_range;
                 let (s_lo, s_hi) = turned.s_range;
                 // Shifts Δt with [t_min, t_max] inside [p_lo + Δt, p_hi + Δt].
@@ -270,6 +328,7 @@ impl SizePrior {
                     continue;
                 }
                 let steps = ((dt_hi - dt_lo) / FIT_BIN_M).ceil() as usize;
+                let mut best: Option<FrontFit> = None;
                 for j in 0..=steps {
                     let dt = if steps == 0 { 0.5 * (dt_lo + dt_hi) } else { dt_lo + (dt_hi - dt_lo) * j as f32 / steps as f32 };
                     // s_obs(t) − f(t − Δt) per seen bin; a bin outside the footprint rules the shift out.
@@ -280,14 +339,71 @@ impl SizePrior {
                     }
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
                     let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
-                    if best.is_none_or(|b| rms < b.rms_m) {
-                        best = Some(FrontFit { depth_m: s_hi - s_lo, rms_m: rms });
+                    if rms <= FIT_MAX_RMS_M && best.is_none_or(|b| rms < b.rms_m) {
+                        let yaw_rad = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                        best = Some(FrontFit { depth_m: s_hi - s_lo, rms_m: rms, rest, yaw_rad, shift: (mean, dt) });
                     }
                 }
+                fits.extend(best);
             }
         }
-        best.filter(|b| b.rms_m <= FIT_MAX_RMS_M)
+        // Stable: among equal misfits the first found stays first.
+        fits.sort_by(|a, b| a.rms_m.total_cmp(&b.rms_m));
+        fits
     }
+
+    /// The front fit (of `fits`) whose whole object best explains the seen cloud in 3-D:
+    /// `points` are `(s, t, z)`, `bottom_z` the height of the object's bottom when known
+    /// (its board), else it hangs from the seen top `top_z`. Each seen point `p`, taken into
+    /// the object frame, has the hull distance `d(p) = max_i (n_i · p − b_i)` (positive
+    /// outside, minus the depth to the nearest face inside); the misfit is the RMS of `d`,
+    /// each term clipped at [`SOLID_CLIP_M`] (a concave object's inner wall). Only the
+    /// [`SOLID_CANDIDATES`] best front fits are tried.
+    pub fn fit_solid(&self, fits: &[FrontFit], points: &[(f32, f32, f32)], bottom_z: Option<f32>, top_z: f32) -> Option<SolidFit> {
+        let stride = (points.len() / SOLID_POINTS).max(1);
+        let sample: Vec<(f32, f32, f32)> = points.iter().step_by(stride).copied().collect();
+        if sample.is_empty() {
+            return None;
+        }
+        let mut best: Option<SolidFit> = None;
+        for fit in fits.iter().take(SOLID_CANDIDATES) {
+            let Some(rest) = self.rests.get(fit.rest) else { continue };
+            let bottom = bottom_z.unwrap_or(top_z - rest.height_m);
+            let (sn, cs) = fit.yaw_rad.sin_cos();
+            let back = rest.rotation.inverse();
+            let mut sum = 0.0f32;
+            for &(s, t, z) in &sample {
+                // (s, t) = R(yaw) (x, y) + shift, so (x, y) = R(−yaw) ((s, t) − shift).
+                let (ds, dt) = (s - fit.shift.0, t - fit.shift.1);
+                let p = back * Point::new(cs * ds + sn * dt, -sn * ds + cs * dt, z - bottom + rest.z_lo);
+                let d = self.planes.iter().map(|(n, b)| n.dot(&p.coords) - b).fold(f32::NEG_INFINITY, f32::max);
+                sum += d.clamp(-SOLID_CLIP_M, SOLID_CLIP_M).powi(2);
+            }
+            let rms = (sum / sample.len() as f32).sqrt();
+            if best.is_none_or(|b| rms < b.rms_m) {
+                best = Some(SolidFit { front: *fit, bottom_z: bottom, rms_m: rms });
+            }
+        }
+        best
+    }
+}
+
+/// Front fits tried in 3-D by [`SizePrior::fit_solid`].
+pub const SOLID_CANDIDATES: usize = 64;
+/// Seen points (at most, by stride) scored by [`SizePrior::fit_solid`].
+pub const SOLID_POINTS: usize = 256;
+/// Largest hull distance (m) one point adds to the 3-D misfit.
+pub const SOLID_CLIP_M: f32 = 0.02;
+
+/// A known object placed by its front fit and checked against the whole seen cloud.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolidFit {
+    /// The front fit (rest, yaw, shift).
+    pub front: FrontFit,
+    /// Height of the object's bottom (m).
+    pub bottom_z: f32,
+    /// RMS hull distance of the seen points (m).
+    pub rms_m: f32,
 }
 
 #[cfg(test)]
@@ -369,5 +485,47 @@ mod tests {
         let (lo, hi) = can.depth_range(0.06, 0.10).unwrap();
         assert!((lo - 0.066).abs() < 3e-3 && (hi - 0.066).abs() < 3e-3, "{lo} {hi}");
         assert!(for_label("box").is_none());
+    }
+
+    #[test]
+    fn a_box_seen_from_the_front_is_placed_whole() {
+        // The sugar box standing, turned by 0.4 rad, its front and lid seen from a camera
+        // along +s; the 3-D fit must place the whole box, back included.
+        let (d, w, h, yaw) = (0.038f32, 0.089f32, 0.175f32, 0.4f32);
+        let p = SizePrior::cuboid(d, w, h);
+        let front = seen_front(w, d, yaw);
+        let mut pts: Vec<(f32, f32, f32)> = Vec::new();
+        for &(s, t) in &front {
+            for k in 0..=20 {
+                pts.push((s, t, h * k as f32 / 20.0));
+            }
+        }
+        let st: Vec<(f32, f32)> = pts.iter().map(|&(s, t, _)| (s, t)).collect();
+        let fits = p.front_fits(&st, h);
+        let solid = p.fit_solid(&fits, &pts, Some(0.0), h).unwrap();
+        assert!(solid.rms_m < 2e-3, "{solid:?}");
+        let hull = p.placed_hull(&solid, &Point::origin(), &Vec3::x()).unwrap();
+        let (sn, cs) = yaw.sin_cos();
+        // The true corners, turned by the yaw.
+        let truth: Vec<[f32; 2]> = [(-d, -w), (d, -w), (d, w), (-d, w)].iter().map(|&(x, y)| [cs * x / 2.0 - sn * y / 2.0, sn * x / 2.0 + cs * y / 2.0]).collect();
+        for axis in 0..2 {
+            let lo = truth.iter().map(|c| c[axis]).fold(f32::INFINITY, f32::min);
+            let hi = truth.iter().map(|c| c[axis]).fold(f32::NEG_INFINITY, f32::max);
+            let plo = hull.iter().map(|q| q[axis]).fold(f32::INFINITY, f32::min);
+            let phi = hull.iter().map(|q| q[axis]).fold(f32::NEG_INFINITY, f32::max);
+            assert!((plo - lo).abs() < 5e-3 && (phi - hi).abs() < 5e-3, "axis {axis}: placed {plo}..{phi}, true {lo}..{hi}");
+        }
+        let (zlo, zhi) = hull.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), q| (a.min(q.z), b.max(q.z)));
+        assert!(zlo.abs() < 1e-4 && (zhi - h).abs() < 1e-4, "{zlo} {zhi}");
+    }
+
+    #[test]
+    fn a_cloud_the_object_cannot_explain_fits_badly() {
+        // A 20 cm cube of points is far from any pose of the sugar box.
+        let p = SizePrior::cuboid(0.038, 0.089, 0.175);
+        let fits = p.front_fits(&seen_front(0.089, 0.038, 0.0), 0.175);
+        let cube: Vec<(f32, f32, f32)> = (0..1000).map(|k| ((k % 10) as f32 * 0.02, ((k / 10) % 10) as f32 * 0.02 - 0.1, (k / 100) as f32 * 0.02)).collect();
+        let solid = p.fit_solid(&fits, &cube, Some(0.0), 0.175).unwrap();
+        assert!(solid.rms_m > 0.01, "{solid:?}");
     }
 }
