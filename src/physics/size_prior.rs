@@ -23,6 +23,11 @@
 //!   yaw consistent with the seen width, `w_k(θ) ≥ w − WIDTH_TOL`, gives a possible depth, and
 //!   the mirror estimate is clamped between the smallest and the largest.
 //!
+//! * [`SizePrior::fit_solid`] scores the best front fits in 3-D: each seen point's distance
+//!   to the object's hull in the fitted pose, bottom on its board. [`SizePrior::placed_hull`]
+//!   then places the whole object, which vetoes the proxy's resting faces it reaches through
+//!   (`proxy::faces_clear_of_model`).
+//!
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
 use super::convert::{to_glam, to_point};
@@ -49,6 +54,9 @@ struct Rest {
     rotation: Rotation3<f32>,
     /// Lowest z of the rotated hull (m).
     z_lo: f32,
+    /// Whether an object comes to rest on it robustly ([`crate::sim::place::usable_pose`]:
+    /// tipping it takes at least 8°); only such rests are fitted.
+    robust: bool,
 }
 
 impl Rest {
@@ -155,15 +163,15 @@ pub struct SizePrior {
     hull: Vec<Point>,
     /// Outward planes `(n, b)` of the hull, `n · p ≤ b` inside (object frame).
     planes: Vec<(Vec3, f32)>,
-    /// Per rest, its footprint at every fit yaw; built on the first fit (a round fruit has
-    /// hundreds of rests, about 25 MB of turned edges).
+    /// Per robust rest, its footprint at every fit yaw (empty for the others); built on the
+    /// first fit.
     turned: OnceLock<Vec<Vec<TurnedFootprint>>>,
 }
 
 impl SizePrior {
     /// The prior of an object with hull vertices `vertices` (object frame) resting in each
     /// of `rotations`; `None` when the vertices span no volume.
-    fn from_solid(vertices: &[Point], rotations: impl Iterator<Item = Rotation3<f32>>) -> Option<SizePrior> {
+    fn from_solid(vertices: &[Point], rotations: impl Iterator<Item = (Rotation3<f32>, bool)>) -> Option<SizePrior> {
         let pts: Vec<_> = vertices.iter().map(to_glam).collect();
         let (hv, tris) = parry3d::transformation::try_convex_hull(&pts).ok()?;
         if hv.len() < 4 || tris.len() < 4 {
@@ -182,22 +190,21 @@ impl SizePrior {
             })
             .collect();
         let rests = rotations
-            .map(|rotation| {
+            .map(|(rotation, robust)| {
                 let verts: Vec<Point> = hull.iter().map(|v| rotation * v).collect();
                 let (lo, hi) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)));
                 let xy: Vec<[f32; 2]> = verts.iter().map(|v| [v.x, v.y]).collect();
-                Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy), rotation, z_lo: lo }
+                Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy), rotation, z_lo: lo, robust }
             })
             .collect();
         Some(SizePrior { rests, hull, planes, turned: OnceLock::new() })
     }
 
-    /// The turned footprints ([`FIT_YAW_STEPS`] yaws) of each rest consistent with a seen
-    /// height.
-    /// With each, the rest's index.
+    /// The turned footprints ([`FIT_YAW_STEPS`] yaws) of each robust rest consistent with a
+    /// seen height. With each, the rest's index.
     fn turned_rests_of_height(&self, seen_height_m: f32) -> impl Iterator<Item = (usize, &Vec<TurnedFootprint>)> {
-        let turned = self.turned.get_or_init(|| self.rests.iter().map(Rest::turned).collect());
-        self.rests.iter().zip(turned).enumerate().filter(move |(_, (r, _))| r.fits_height(seen_height_m)).map(|(i, (_, t))| (i, t))
+        let turned = self.turned.get_or_init(|| self.rests.iter().map(|r| if r.robust { r.turned() } else { Vec::new() }).collect());
+        self.rests.iter().zip(turned).enumerate().filter(move |(_, (r, _))| r.robust && r.fits_height(seen_height_m)).map(|(i, (_, t))| (i, t))
     }
 
     /// The object's hull vertices placed in the world by a 3-D fit. The fit's `(s, t)` frame
@@ -225,7 +232,7 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
     let priors = PRIORS.get_or_init(|| {
         catalog()
             .iter()
-            .filter_map(|o| Some((o.name, SizePrior::from_solid(&o.mesh.vertices, o.stable_poses.iter().map(|sp| sp.rotation))?)))
+            .filter_map(|o| Some((o.name, SizePrior::from_solid(&o.mesh.vertices, o.stable_poses.iter().map(|sp| (sp.rotation, crate::sim::place::usable_pose(sp))))?)))
             .collect()
     });
     priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p)
@@ -238,7 +245,7 @@ impl SizePrior {
         let corners: Vec<Point> = (0..8).map(|k| Point::new(if k & 1 == 0 { -x } else { x } / 2.0, if k & 2 == 0 { -y } else { y } / 2.0, if k & 4 == 0 { -z } else { z } / 2.0)).collect();
         let quarter = std::f32::consts::FRAC_PI_2;
         let rotations = [Rotation3::identity(), Rotation3::from_axis_angle(&Vec3::x_axis(), quarter), Rotation3::from_axis_angle(&Vec3::y_axis(), quarter)];
-        SizePrior::from_solid(&corners, rotations.into_iter()).expect("a box has volume")
+        SizePrior::from_solid(&corners, rotations.into_iter().map(|r| (r, true))).expect("a box has volume")
     }
 
     /// The smallest and largest depth along the view (m) of any stable pose and yaw whose
@@ -247,9 +254,10 @@ impl SizePrior {
     /// The yaws are the fit's over the first half-turn: extents repeat every 180°.
     pub fn depth_range(&self, width_m: f32, height_m: f32) -> Option<(f32, f32)> {
         let mut range: Option<(f32, f32)> = None;
-        for (_, turned_rest) in self.turned_rests_of_height(height_m) {
-            for turned in &turned_rest[..FIT_YAW_STEPS / 2] {
-                let ((v_lo, v_hi), (u_lo, u_hi)) = (turned.s_range, turned.t_range);
+        for rest in self.rests.iter().filter(|r| r.fits_height(height_m)) {
+            for k in 0..FIT_YAW_STEPS / 2 {
+                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, theta));
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
                     continue;
                 }
