@@ -92,9 +92,10 @@ pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
 /// fit ([`SizePrior::fit_solid`]) may veto resting faces ([`faces_clear_of_model`]).
 pub const SOLID_MAX_RMS_M: f32 = 0.005;
 /// How far (m) a known object placed by its fit may reach beyond a proxy face's plane for
-/// the face to stay a resting face ([`faces_clear_of_model`]). On 200 held-out scenes 0 gave
-/// the highest precision: 3 mm and 1.5 mm let more sinking faces through (90.6%, 91.3%), and
-/// −2 mm vetoed faces the object truly rests on (91.4%).
+/// the face to stay a resting face ([`faces_clear_of_model`]). On 200 held-out scenes (with
+/// no limit on the fit's RMS) 0 gave the highest precision, 93.0%: 3 mm and 1.5 mm let more
+/// sinking faces through (90.6%, 91.3%), and −2 mm vetoed faces the object truly rests on
+/// (91.4%).
 pub const MODEL_FACE_TOL_M: f32 = 0.0;
 
 /// The completed cloud and the symmetry estimate behind it.
@@ -420,7 +421,8 @@ impl ObjectProxy {
 /// `h_model − h` into the support. Faces with `h_model − h >` [`MODEL_FACE_TOL_M`] are
 /// dropped, except the one the object was seen standing on ([`ObjectProxy::stood_on`]).
 /// On 200 held-out scenes (`rearrange eval --suite default --scenes 200`) this raised the
-/// share of feasible claims that are truly valid from 89.6% to 93.0% (docs/results.md).
+/// share of feasible claims that are truly valid from 89.6% to 93.7%, and joint success from
+/// 78.5% to 81.0% (docs/results.md, session 6).
 fn faces_clear_of_model(faces: Vec<StableFace>, hull_points: &[Point], model: &[Point]) -> Vec<StableFace> {
     let reach = |pts: &[Point], n: &Vec3| pts.iter().map(|p| p.coords.dot(n)).fold(f32::NEG_INFINITY, f32::max);
     faces

@@ -69,7 +69,7 @@ impl Rest {
     fn turned(&self) -> Vec<TurnedFootprint> {
         (0..FIT_YAW_STEPS)
             .map(|k| {
-                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                let theta = fit_yaw(k);
                 TurnedFootprint::new(&self.footprint, theta)
             })
             .collect()
@@ -157,6 +157,7 @@ const EDGE_ALONG_VIEW_M: f32 = 1e-6;
 const FRONT_EDGE_EPS_M: f32 = 1e-6;
 
 /// The stable rests of one known object.
+#[derive(Debug)]
 pub struct SizePrior {
     rests: Vec<Rest>,
     /// Hull vertices of the object (object frame).
@@ -256,7 +257,7 @@ impl SizePrior {
         let mut range: Option<(f32, f32)> = None;
         for rest in self.rests.iter().filter(|r| r.fits_height(height_m)) {
             for k in 0..FIT_YAW_STEPS / 2 {
-                let theta = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                let theta = fit_yaw(k);
                 let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, theta));
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
                     continue;
@@ -278,6 +279,11 @@ pub const FIT_MIN_BINS: usize = 6;
 /// Yaw steps over the full turn for the front-contour fit (a footprint's front is not
 /// symmetric under a half-turn).
 pub const FIT_YAW_STEPS: usize = 180;
+
+/// The `k`-th yaw (rad) of the front-contour fit, `2π k / FIT_YAW_STEPS`.
+fn fit_yaw(k: usize) -> f32 {
+    std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32
+}
 
 /// A known object's footprint fitted to the seen front of its cloud.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -348,7 +354,7 @@ impl SizePrior {
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
                     let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
                     if rms <= FIT_MAX_RMS_M && best.is_none_or(|b| rms < b.rms_m) {
-                        let yaw_rad = std::f32::consts::TAU * k as f32 / FIT_YAW_STEPS as f32;
+                        let yaw_rad = fit_yaw(k);
                         best = Some(FrontFit { depth_m: s_hi - s_lo, rms_m: rms, rest, yaw_rad, shift: (mean, dt) });
                     }
                 }
