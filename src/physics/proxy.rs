@@ -127,7 +127,7 @@ pub struct Completion {
 /// Completes a partial single-view cloud by a half-turn about an estimated vertical axis
 /// (module docs give the derivation). `camera: None` assumes a view along +x. `prior`, the
 /// known object's size prior when the label names one, sets the depth from a fit of its
-/// footprint to the seen front ([`SizePrior::fit_front`]) or, failing that, keeps the
+/// footprint to the seen front ([`SizePrior::front_fits`]) or, failing that, keeps the
 /// estimate within the range its stable poses allow ([`SizePrior::depth_range`]). With a
 /// prior the whole object is also placed by its best 3-D fit (bottom at `support_z`, the top
 /// of its board, when known).
@@ -211,7 +211,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         from_prior = false;
     }
     depth = depth.max(MIN_DEPTH_M);
-    let model_points = prior.and_then(|p| {
+    let model_points = prior.filter(|_| !fits.is_empty()).and_then(|p| {
         let stz: Vec<(f32, f32, f32)> = st.iter().zip(points).map(|(&(s, t), q)| (s, t, q.z)).collect();
         let solid = p.fit_solid(&fits, &stz, support_z.filter(|z| z.is_finite()), z_max)?;
         (solid.rms_m <= SOLID_MAX_RMS_M).then(|| p.placed_hull(&solid, &c, &v)).flatten()
@@ -424,10 +424,9 @@ impl ObjectProxy {
 /// share of feasible claims that are truly valid from 89.6% to 93.7%, and joint success from
 /// 78.5% to 81.0% (docs/results.md, session 6).
 fn faces_clear_of_model(faces: Vec<StableFace>, hull_points: &[Point], model: &[Point]) -> Vec<StableFace> {
-    let reach = |pts: &[Point], n: &Vec3| pts.iter().map(|p| p.coords.dot(n)).fold(f32::NEG_INFINITY, f32::max);
     faces
         .into_iter()
-        .filter(|f| ObjectProxy::stood_on(&f.normal) || reach(model, &f.normal) - reach(hull_points, &f.normal) <= MODEL_FACE_TOL_M)
+        .filter(|f| ObjectProxy::stood_on(&f.normal) || support_height(model, &f.normal) - support_height(hull_points, &f.normal) <= MODEL_FACE_TOL_M)
         .collect()
 }
 
@@ -593,10 +592,16 @@ fn stable_faces(verts: &[Point], tris: &[[u32; 3]], hull_points: &[Point], com: 
     out
 }
 
+/// The support height `max_p p · n` of points along `n`: the plane a body touches when it
+/// rests on its side `n`; −∞ for no points.
+pub(crate) fn support_height(points: &[Point], n: &Vec3) -> f32 {
+    points.iter().map(|p| p.coords.dot(n)).fold(f32::NEG_INFINITY, f32::max)
+}
+
 /// Contact polygon of the hull resting on the plane with outward normal `n` (pointing down
 /// into the support), and the centre of mass's margin inside it.
 pub(crate) fn face_support(hull_points: &[Point], com: &Point, n: &Vec3) -> Option<StableFace> {
-    let h = hull_points.iter().map(|p| p.coords.dot(n)).fold(f32::NEG_INFINITY, f32::max);
+    let h = support_height(hull_points, n);
     if !h.is_finite() {
         return None;
     }

@@ -134,7 +134,7 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
 fn settle_collider(o: &ObjectProxy, down_local: &crate::geometry::Vec3) -> SharedShape {
     let mut local = o.proxy_points();
     // Keep the whole resting face: every vertex within the support band of the lowest one.
-    let h = o.hull_points.iter().map(|p| p.coords.dot(down_local)).fold(f32::NEG_INFINITY, f32::max);
+    let h = super::proxy::support_height(&o.hull_points, down_local);
     local.extend(o.hull_points.iter().filter(|p| p.coords.dot(down_local) >= h - SUPPORT_BAND_M));
     let pts: Vec<parry3d::math::Vector> = local.iter().map(to_glam).collect();
     let Ok((verts, tris)) = parry3d::transformation::try_convex_hull(&pts) else {

@@ -15,7 +15,7 @@
 //! the rests that fit the seen height `h` are those with
 //! `h − HEIGHT_BELOW_TOL ≤ h_k ≤ h + HEIGHT_ABOVE_TOL` (`Rest::fits_height`).
 //!
-//! * [`SizePrior::fit_front`] finds the rest, yaw and shift whose footprint's front edge best
+//! * [`SizePrior::front_fits`] finds the rest, yaw and shift whose footprint's front edge best
 //!   matches the seen front contour; its depth `d_k(θ)` is the object's depth. This is what
 //!   completion uses first (a lying bottle, whose mirror image under-reaches its back; a box
 //!   seen face-on, which gives the mirror no axis cue).
@@ -34,6 +34,7 @@ use super::convert::{to_glam, to_point};
 use crate::geometry::{Point, Vec3};
 use crate::sim::catalog::catalog;
 use nalgebra::Rotation3;
+use parry3d::shape::ConvexPolyhedron;
 use std::sync::OnceLock;
 
 /// Seen width may exceed the true width by this much (depth noise at the silhouette, m).
@@ -67,12 +68,7 @@ impl Rest {
 
     /// The footprint turned by each of the [`FIT_YAW_STEPS`] yaws of the front-contour fit.
     fn turned(&self) -> Vec<TurnedFootprint> {
-        (0..FIT_YAW_STEPS)
-            .map(|k| {
-                let theta = fit_yaw(k);
-                TurnedFootprint::new(&self.footprint, theta)
-            })
-            .collect()
+        (0..FIT_YAW_STEPS).map(|k| TurnedFootprint::new(&self.footprint, fit_yaw(k))).collect()
     }
 }
 
@@ -174,22 +170,22 @@ impl SizePrior {
     /// of `rotations`; `None` when the vertices span no volume.
     fn from_solid(vertices: &[Point], rotations: impl Iterator<Item = (Rotation3<f32>, bool)>) -> Option<SizePrior> {
         let pts: Vec<_> = vertices.iter().map(to_glam).collect();
-        let (hv, tris) = parry3d::transformation::try_convex_hull(&pts).ok()?;
-        if hv.len() < 4 || tris.len() < 4 {
-            return None;
-        }
-        let hull: Vec<Point> = hv.iter().map(|v| to_point(*v)).collect();
-        let planes = tris
+        // parry merges coplanar hull triangles into polygonal faces: one plane each.
+        let poly = ConvexPolyhedron::from_convex_hull(&pts)?;
+        let hull: Vec<Point> = poly.points().iter().map(|v| to_point(*v)).collect();
+        let adjacent = poly.vertices_adj_to_face();
+        let planes: Vec<(Vec3, f32)> = poly
+            .faces()
             .iter()
-            .filter_map(|t| {
-                let (a, b, c) = (hull[t[0] as usize], hull[t[1] as usize], hull[t[2] as usize]);
-                let n = (b - a).cross(&(c - a));
-                (n.norm() > 1e-12).then(|| {
-                    let n = n.normalize();
-                    (n, n.dot(&a.coords))
-                })
+            .filter_map(|f| {
+                let n = Vec3::new(f.normal.x, f.normal.y, f.normal.z);
+                let on_face = hull.get(*adjacent.get(f.first_vertex_or_edge as usize)? as usize)?;
+                Some((n, n.dot(&on_face.coords)))
             })
             .collect();
+        if hull.len() < 4 || planes.len() < 4 {
+            return None;
+        }
         let rests = rotations
             .map(|(rotation, robust)| {
                 let verts: Vec<Point> = hull.iter().map(|v| rotation * v).collect();
@@ -224,7 +220,6 @@ impl SizePrior {
         let origin = Point::new(xy.x, xy.y, fit.bottom_z - rest.z_lo);
         Some(self.hull.iter().map(|v| origin + rotation * v.coords).collect())
     }
-
 }
 
 /// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
@@ -257,8 +252,7 @@ impl SizePrior {
         let mut range: Option<(f32, f32)> = None;
         for rest in self.rests.iter().filter(|r| r.fits_height(height_m)) {
             for k in 0..FIT_YAW_STEPS / 2 {
-                let theta = fit_yaw(k);
-                let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, theta));
+                let ((v_lo, v_hi), (u_lo, u_hi)) = extents(&turn(&rest.footprint, fit_yaw(k)));
                 if u_hi - u_lo < width_m - PRIOR_WIDTH_TOL_M {
                     continue;
                 }
@@ -301,20 +295,15 @@ pub struct FrontFit {
 }
 
 impl SizePrior {
-    /// Fits a stable rest and yaw of the object to the front of a cloud seen along `v`:
+    /// Fits the stable rests and yaws of the object to the front of a cloud seen along `v`:
     /// `points` are `(s, t)` = (depth along `v`, lateral offset along `u`), `height_m` the seen
     /// height. The seen front contour `s_obs(t)` (the nearest point per [`FIT_BIN_M`] bin of
     /// `t`) is compared with each rotated footprint's front edge `f(t)` shifted by `(Δs, Δt)`:
     /// for a given `Δt` the best `Δs` is the mean of `s_obs(t) − f(t − Δt)`, and the misfit is
     /// the RMS of what remains. `Δt` ranges over the shifts that keep every seen bin inside
     /// the footprint (the object may reach beyond what was seen, hidden by a neighbour).
-    /// Returns the best fit when its misfit is at most [`FIT_MAX_RMS_M`].
-    pub fn fit_front(&self, points: &[(f32, f32)], height_m: f32) -> Option<FrontFit> {
-        self.front_fits(points, height_m).into_iter().next()
-    }
-
-    /// Every rest and yaw whose best shift fits within [`FIT_MAX_RMS_M`] ([`Self::fit_front`]),
-    /// best first.
+    /// Returns, for every rest and yaw, its best shift when that fits within
+    /// [`FIT_MAX_RMS_M`], best first (the first is the object's fit).
     pub fn front_fits(&self, points: &[(f32, f32)], height_m: f32) -> Vec<FrontFit> {
         let (t_min, t_max) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if !(t_max > t_min) {
@@ -478,7 +467,7 @@ mod tests {
         let p = SizePrior::cuboid(0.038, 0.089, 0.175);
         for yaw in [0.0f32, 0.3, 0.7, 1.2] {
             let pts = seen_front(0.089, 0.038, yaw);
-            let fit = p.fit_front(&pts, 0.175).unwrap();
+            let fit = *p.front_fits(&pts, 0.175).first().unwrap();
             let (sn, cs) = yaw.sin_cos();
             let truth = 0.038 * cs.abs() + 0.089 * sn.abs();
             assert!((fit.depth_m - truth).abs() < 6e-3, "yaw {yaw}: fit {fit:?}, true depth {truth}");
@@ -489,7 +478,7 @@ mod tests {
     fn a_front_no_rest_explains_is_not_fitted() {
         // A 30 cm wide flat front cannot be the sugar box.
         let pts: Vec<(f32, f32)> = (0..60).map(|k| (0.0, k as f32 * 0.005)).collect();
-        assert!(SizePrior::cuboid(0.038, 0.089, 0.175).fit_front(&pts, 0.175).is_none());
+        assert!(SizePrior::cuboid(0.038, 0.089, 0.175).front_fits(&pts, 0.175).is_empty());
     }
 
     #[test]
