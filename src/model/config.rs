@@ -42,6 +42,11 @@ pub struct ModelConfig {
     /// with `false`, so older weights keep working.
     #[serde(default)]
     pub support_features: bool,
+    /// Feed each object token its box gaps to every other object (see
+    /// [`super::network::pair_features`]). Files written before this field existed load with
+    /// `false`.
+    #[serde(default)]
+    pub pair_features: bool,
 }
 
 impl Default for ModelConfig {
@@ -61,6 +66,7 @@ impl Default for ModelConfig {
             patch_widths: vec![64, 128],
             time_frequencies: 32,
             support_features: true,
+            pair_features: true,
         }
     }
 }

@@ -13,6 +13,11 @@
 //! object's lowest point to every board top (see [`support_features`]): an object must end on
 //! a board within a centimetre, and a gap is far easier to drive to zero than an absolute
 //! height to learn from patch tokens.
+//!
+//! With [`ModelConfig::pair_features`] it also gets `Σ_j MLP_q(q_ij(x_t))`, the gaps between
+//! its box and every other object's box under the same noisy poses (see [`pair_features`]):
+//! objects must not overlap, and an overlap is again a quantity to drive to zero rather than
+//! something to infer from two tokens' raw poses.
 
 use super::scene::SceneBatch;
 use super::ModelConfig;
@@ -29,6 +34,17 @@ pub const TIME_EMBEDDING_SCALE: f64 = 1_000.0;
 /// Length scales (metres) of the two `tanh` encodings of each board gap: fine (resting within
 /// a centimetre) and coarse (which board is near).
 pub const SUPPORT_GAP_SCALES_M: [f32; 2] = [0.02, 0.2];
+/// Length scales (metres) of the `tanh` encodings of each pair gap: fine (touching or
+/// overlapping by a centimetre or two) and coarse (near each other).
+pub const PAIR_GAP_SCALES_M: [f32; 2] = [0.02, 0.1];
+/// Length scale (metres) of the `tanh` encoding of the offset between two objects' boxes.
+pub const PAIR_OFFSET_SCALE_M: f32 = 0.1;
+/// Points of each object cloud boxed by [`pair_features`]: the first ones in farthest-point
+/// order, which spread over the whole cloud, so the box is nearly the full cloud's at a
+/// quarter of the cost.
+pub const PAIR_BOX_POINTS: usize = 64;
+/// Inputs per object pair of [`pair_features`]: gaps at each scale plus the offset, per axis.
+pub const PAIR_FEATURES: usize = 3 * (PAIR_GAP_SCALES_M.len() + 1);
 /// Floor on rotation-column norms in the feature's Gram-Schmidt (noisy columns can vanish).
 const GRAM_SCHMIDT_EPS: f32 = 1e-6;
 
@@ -222,11 +238,11 @@ pub struct SceneEncoding {
     pub env_values: Vec<Tensor<4>>,
     /// Padding bias per slot `[S, N]` (`None` when no slot is padding).
     pub pad_bias: Option<Tensor<2>>,
-    /// Inputs of [`support_features`] (used when the model has support features).
+    /// Inputs of [`support_features`] and [`pair_features`].
     pub support: SupportInputs,
 }
 
-/// Per-scene inputs of the board-gap features.
+/// Per-scene geometric inputs of the board-gap and pair-gap features.
 #[derive(Clone, Debug)]
 pub struct SupportInputs {
     /// Centred object clouds per slot (decimetres, zeros for padding), `[S, N, P, 3]`.
@@ -237,6 +253,10 @@ pub struct SupportInputs {
     pub valid: Tensor<2>,
     /// Normaliser half-extent `h_z` (metres), `[S]`.
     pub z_half_extent: Tensor<1>,
+    /// Normaliser half-extents `h` per axis (metres), `[S, 3]`.
+    pub half_extent: Tensor<2>,
+    /// 1 for a real object slot, 0 for padding, `[S, N]`.
+    pub slot_valid: Tensor<2>,
 }
 
 impl SupportInputs {
@@ -246,8 +266,68 @@ impl SupportInputs {
             tops: self.tops.detach(),
             valid: self.valid.detach(),
             z_half_extent: self.z_half_extent.detach(),
+            half_extent: self.half_extent.detach(),
+            slot_valid: self.slot_valid.detach(),
         }
     }
+}
+
+/// Rotation columns `c1, c2, c3 = c1 × c2` of noisy poses `x_t` `[SG, N, 9]` by Gram-Schmidt,
+/// each `[SG, N, 3]`.
+fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
+    let a1 = x_t.clone().narrow(2, 3, 3);
+    let a2 = x_t.clone().narrow(2, 6, 3);
+    let c1 = a1.clone() / a1.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
+    let b2 = a2.clone() - c1.clone() * (c1.clone() * a2).sum_dim(2);
+    let c2 = b2.clone() / b2.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
+    let comp = |t: &Tensor<3>, i: usize| t.clone().narrow(2, i, 1);
+    let c3 = Tensor::cat(
+        vec![
+            comp(&c1, 1) * comp(&c2, 2) - comp(&c1, 2) * comp(&c2, 1),
+            comp(&c1, 2) * comp(&c2, 0) - comp(&c1, 0) * comp(&c2, 2),
+            comp(&c1, 0) * comp(&c2, 1) - comp(&c1, 1) * comp(&c2, 0),
+        ],
+        2,
+    );
+    [c1, c2, c3]
+}
+
+/// Pair-gap features of noisy poses `x_t` `[S·G, N, 9]`, `[S·G, N, N, PAIR_FEATURES]`, and the
+/// pair mask `[S·G, N, N, 1]` (1 where both slots are real and `i ≠ j`).
+///
+/// Each object's cloud `{p}` (centred, decimetres; its first [`PAIR_BOX_POINTS`]) is turned
+/// by its noisy rotation `R` and boxed: world box centre `o_i = h ⊙ t_i + (max_p R p + min_p R p) / 20` and half-size
+/// `e_i = (max_p R p − min_p R p) / 20` (metres, relative to the environment centre). For the
+/// pair `(i, j)`, per axis `a`, the gap `q_a = |o_j,a − o_i,a| − e_i,a − e_j,a` is negative on
+/// every axis exactly when the boxes overlap; it is encoded as
+/// `[tanh(q_a / s) for s in PAIR_GAP_SCALES_M] ++ [tanh((o_j,a − o_i,a) / PAIR_OFFSET_SCALE_M)]`
+/// (the offset says which way to move). Clouds are single-view, so a box is the seen part's.
+pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
+    let [sg, n, _] = x_t.dims();
+    let [s, _, p, _] = inputs.slot_points.dims();
+    let g = sg / s.max(1);
+    let p = p.min(PAIR_BOX_POINTS);
+    let [c1, c2, c3] = rotation_columns(&x_t);
+    // Rows of Rᵀ are the columns of R: (p · Rᵀ)_a = Σ_k p_k c_k,a = (R p)_a.
+    let rt = Tensor::cat(vec![c1.reshape([sg, n, 1, 3]), c2.reshape([sg, n, 1, 3]), c3.reshape([sg, n, 1, 3])], 2);
+    let points = inputs.slot_points.clone().narrow(2, 0, p);
+    let points = if g == 1 { points } else { points.reshape([s, 1, n, p, 3]).expand([s, g, n, p, 3]).reshape([sg, n, p, 3]) };
+    let turned = points.matmul(rt); // [SG, N, P, 3], decimetres
+    let hi = turned.clone().max_dim(2).reshape([sg, n, 3]) / super::scene::LOCAL_SCALE;
+    let lo = turned.min_dim(2).reshape([sg, n, 3]) / super::scene::LOCAL_SCALE;
+    let half = repeat_scenes(inputs.half_extent.clone(), g).reshape([sg, 1, 3]).expand([sg, n, 3]);
+    let device = x_t.device();
+    let centre = x_t.narrow(2, 0, 3) * half + (hi.clone() + lo.clone()) * 0.5;
+    let extent = (hi - lo) * 0.5;
+    let offset = centre.clone().reshape([sg, 1, n, 3]).expand([sg, n, n, 3]) - centre.reshape([sg, n, 1, 3]).expand([sg, n, n, 3]);
+    let reach = extent.clone().reshape([sg, n, 1, 3]).expand([sg, n, n, 3]) + extent.reshape([sg, 1, n, 3]).expand([sg, n, n, 3]);
+    let gap = offset.clone().abs() - reach;
+    let mut parts: Vec<Tensor<4>> = PAIR_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh()).collect();
+    parts.push((offset / PAIR_OFFSET_SCALE_M).tanh());
+    let valid = repeat_scenes(inputs.slot_valid.clone(), g); // [SG, N]
+    let both = valid.clone().reshape([sg, n, 1, 1]).expand([sg, n, n, 1]) * valid.reshape([sg, 1, n, 1]).expand([sg, n, n, 1]);
+    let not_self = Tensor::<2>::eye(n, &device).neg().add_scalar(1.0).reshape([1, n, n, 1]).expand([sg, n, n, 1]);
+    (Tensor::cat(parts, 3), both * not_self)
 }
 
 /// Repeats each scene's row `G` times (scene-major): `[S, d] -> [S·G, d]`.
@@ -274,14 +354,9 @@ pub fn support_features(support: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
     let s = support.slot_points.dims()[0];
     let b = support.tops.dims()[1];
     let g = sg / s.max(1);
-    let a1 = x_t.clone().narrow(2, 3, 3);
-    let a2 = x_t.clone().narrow(2, 6, 3);
-    let c1 = a1.clone() / a1.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
-    let b2 = a2.clone() - c1.clone() * (c1.clone() * a2).sum_dim(2);
-    let c2 = b2.clone() / b2.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
+    let [c1, c2, c3] = rotation_columns(&x_t);
     let comp = |t: &Tensor<3>, i: usize| t.clone().narrow(2, i, 1);
-    let r33 = comp(&c1, 0) * comp(&c2, 1) - comp(&c1, 1) * comp(&c2, 0);
-    let row = Tensor::cat(vec![comp(&c1, 2), comp(&c2, 2), r33], 2); // [SG, N, 3]
+    let row = Tensor::cat(vec![comp(&c1, 2), comp(&c2, 2), comp(&c3, 2)], 2); // [SG, N, 3]
     // min_p (R p)_z: points [S, N, P, 3] · rows [S, N, 3, G] -> [S, N, P, G] -> min over P.
     let rows = row.reshape([s, g, n, 3]).permute([0, 2, 3, 1]);
     let heights = support.slot_points.clone().matmul(rows).min_dim(2).reshape([s, n, g]);
@@ -333,6 +408,7 @@ pub struct PoseModel {
     pose_mlp: Mlp,
     time_mlp: Mlp,
     support_mlp: Option<Mlp>,
+    pair_mlp: Option<Mlp>,
     blocks: Vec<Block>,
     out_norm: LayerNorm,
     head: Linear,
@@ -358,6 +434,7 @@ impl PoseModel {
             support_mlp: config
                 .support_features
                 .then(|| Mlp::new((SUPPORT_GAP_SCALES_M.len() + 1) * super::scene::MAX_SUPPORTS, d, d, device)),
+            pair_mlp: config.pair_features.then(|| Mlp::new(PAIR_FEATURES, d, d, device)),
             blocks: (0..config.layers).map(|_| Block::new(config, device)).collect(),
             out_norm: LayerNormConfig::new(d).init(device),
             head: LinearConfig::new(d, 9).init(device),
@@ -400,6 +477,8 @@ impl PoseModel {
             tops: batch.support_tops.clone(),
             valid: batch.support_valid.clone(),
             z_half_extent: batch.z_half_extent.clone(),
+            half_extent: batch.half_extent.clone(),
+            slot_valid: batch.slot_valid.clone(),
         };
         let object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
         // Environment: mini-PointNet per patch + centre embedding.
@@ -441,7 +520,11 @@ impl PoseModel {
         let time = self.time_mlp.forward(self.time_embedding(tau)).reshape([sg, 1, d]).expand([sg, n, d]);
         let mut h = tokens + self.pose_mlp.forward(x_t.clone()) + time;
         if let Some(mlp) = &self.support_mlp {
-            h = h + mlp.forward(support_features(&enc.support, x_t));
+            h = h + mlp.forward(support_features(&enc.support, x_t.clone()));
+        }
+        if let Some(mlp) = &self.pair_mlp {
+            let (pairs, mask) = pair_features(&enc.support, x_t);
+            h = h + (mlp.forward(pairs) * mask).sum_dim(2).reshape([sg, n, d]);
         }
         let bias = enc.pad_bias.clone().map(|b| repeat_scenes(b, g));
         for (i, block) in self.blocks.iter().enumerate() {
@@ -551,6 +634,76 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn pair_features_are_the_gaps_between_turned_boxes() {
+        use crate::geometry::Pose9;
+        use nalgebra::{Rotation3, Vector3};
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        let three = scene(3, 5, &cfg);
+        let two = scene(2, 6, &cfg);
+        let batch = SceneBatch::new(&[&three, &two], &[&[true, true, true], &[true, true]], &cfg, &device).unwrap();
+        let enc = PoseModel::seeded(&cfg, &device, 1).encode(&batch);
+        // Scene 0: objects 0 and 1 overlap, object 2 is turned and far away; scene 1: side by side.
+        let poses = [
+            [
+                Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.2, 0.0, 0.1)),
+                Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.21, 0.01, 0.1)),
+                Pose9::from_rt(&Rotation3::from_euler_angles(0.4, 0.2, 1.1), &Vector3::new(0.2, 0.4, 0.3)),
+            ],
+            [
+                Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.2, -0.2, 0.1)),
+                Pose9::from_rt(&Rotation3::from_euler_angles(0.0, 0.0, 0.7), &Vector3::new(0.2, 0.2, 0.1)),
+                Pose9::from_rt(&Rotation3::identity(), &Vector3::zeros()), // padding slot
+            ],
+        ];
+        let scenes = [&three, &two];
+        let mut x = Vec::new();
+        for (k, cand) in poses.iter().enumerate() {
+            for pose in cand {
+                x.extend(scenes[k].normalizer.to_normalized(pose));
+            }
+        }
+        let x_t = Tensor::<3>::from_data(TensorData::new(x, [2, 3, 9]), &device);
+        let (f, mask) = pair_features(&enc.support, x_t);
+        let (f, mask): (Vec<f32>, Vec<f32>) = (f.into_data().iter::<f32>().collect(), mask.into_data().iter::<f32>().collect());
+        let p = cfg.points_per_object;
+        let boxed = |k: usize, n: usize| -> (Vector3<f32>, Vector3<f32>) {
+            let pose = poses[k][n];
+            let pts = &scenes[k].object_points[n * p * 3..(n * p + p.min(PAIR_BOX_POINTS)) * 3];
+            let turned: Vec<Vector3<f32>> = pts.chunks(3).map(|q| pose.rotation() * Vector3::new(q[0], q[1], q[2]) / crate::model::scene::LOCAL_SCALE).collect();
+            let hi = turned.iter().fold(Vector3::repeat(f32::MIN), |a, v| a.sup(v));
+            let lo = turned.iter().fold(Vector3::repeat(f32::MAX), |a, v| a.inf(v));
+            (pose.translation() + (hi + lo) * 0.5, (hi - lo) * 0.5)
+        };
+        let mut overlaps = Vec::new();
+        for k in 0..2 {
+            let real = scenes[k].num_objects();
+            for i in 0..3 {
+                for j in 0..3 {
+                    let row = (k * 3 + i) * 3 + j;
+                    let want_mask = if i < real && j < real && i != j { 1.0 } else { 0.0 };
+                    assert_eq!(mask[row], want_mask, "scene {k} pair ({i}, {j})");
+                    if want_mask == 0.0 {
+                        continue;
+                    }
+                    let ((oi, ei), (oj, ej)) = (boxed(k, i), boxed(k, j));
+                    let feats = &f[row * PAIR_FEATURES..(row + 1) * PAIR_FEATURES];
+                    for a in 0..3 {
+                        let gap = (oj[a] - oi[a]).abs() - ei[a] - ej[a];
+                        let want = (gap / PAIR_GAP_SCALES_M[0]).tanh();
+                        assert!((feats[a] - want).abs() < 1e-3, "scene {k} pair ({i}, {j}) axis {a}: {} vs {want}", feats[a]);
+                        let offset = ((oj[a] - oi[a]) / PAIR_OFFSET_SCALE_M).tanh();
+                        assert!((feats[6 + a] - offset).abs() < 1e-3);
+                    }
+                    overlaps.push((k, i, j, feats[..3].iter().all(|&q| q < 0.0)));
+                }
+            }
+        }
+        let overlapping: Vec<(usize, usize, usize)> = overlaps.iter().filter(|o| o.3).map(|o| (o.0, o.1, o.2)).collect();
+        assert_eq!(overlapping, vec![(0, 0, 1), (0, 1, 0)], "only the two nested boxes overlap");
     }
 
     #[test]

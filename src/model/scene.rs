@@ -35,7 +35,12 @@ pub const MAX_SUPPORTS: usize = 8;
 /// network conditions on; empty when no board can be found in `env`.
 pub fn support_tops(env: &[Point]) -> Vec<f32> {
     let Ok(model) = EnvModel::from_points(env) else { return Vec::new() };
-    let mut tops: Vec<f32> = model.boards.iter().map(|b| b.top_z).filter(|z| z.is_finite()).collect();
+    sorted_tops(model.boards.iter().map(|b| b.top_z))
+}
+
+/// Finite tops, ascending, the lowest [`MAX_SUPPORTS`] kept.
+fn sorted_tops(tops: impl Iterator<Item = f32>) -> Vec<f32> {
+    let mut tops: Vec<f32> = tops.filter(|z| z.is_finite()).collect();
     tops.sort_by(|a, b| a.total_cmp(b));
     tops.truncate(MAX_SUPPORTS);
     tops
@@ -112,6 +117,17 @@ impl PreparedScene {
         Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops })
     }
 
+    /// The same scene conditioned on known board tops (world z) instead of those detected in
+    /// the environment cloud: the simulator's exact tops in training, the perceived shelf's
+    /// (camera-aware, refined) boards at planning time. A model without support features
+    /// ignores them; an empty list keeps the detected tops.
+    pub fn with_support_tops(mut self, tops: &[f32], config: &ModelConfig) -> PreparedScene {
+        if config.support_features && !tops.is_empty() {
+            self.support_tops = sorted_tops(tops.iter().copied());
+        }
+        self
+    }
+
     /// Number of objects.
     pub fn num_objects(&self) -> usize {
         self.centroids.len()
@@ -140,6 +156,10 @@ pub struct SceneBatch {
     pub support_valid: Tensor<2>,
     /// Half-extent `h_z` of each scene's normaliser (metres), `[S]`: world `z - c_z = h_z · z_n`.
     pub z_half_extent: Tensor<1>,
+    /// Half-extents `h` of each scene's normaliser per axis (metres), `[S, 3]`.
+    pub half_extent: Tensor<2>,
+    /// 1 for a real object slot, 0 for padding, `[S, N]`.
+    pub slot_valid: Tensor<2>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -164,6 +184,7 @@ impl SceneBatch {
         let mut tops = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut valid = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut z_half = Vec::with_capacity(s_count);
+        let mut half = Vec::with_capacity(s_count * 3);
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
         for (scene, mv) in scenes.iter().zip(moved) {
@@ -183,6 +204,7 @@ impl SceneBatch {
                 valid[si * MAX_SUPPORTS + b] = 1.0;
             }
             z_half.push(scene.normalizer.half_extent[2]);
+            half.extend_from_slice(&scene.normalizer.half_extent);
             for i in 0..n_max {
                 if i < n {
                     slot.push(row);
@@ -197,6 +219,7 @@ impl SceneBatch {
             }
         }
         let padded = pad.iter().any(|&b| b != 0.0);
+        let slot_valid: Vec<f32> = pad.iter().map(|&b| if b == 0.0 { 1.0 } else { 0.0 }).collect();
         Ok(SceneBatch {
             object_points: Tensor::from_data(TensorData::new(points, [total, p, 3]), device),
             slot_index: Tensor::from_data(TensorData::new(slot, [s_count * n_max]), device),
@@ -207,6 +230,8 @@ impl SceneBatch {
             support_tops: Tensor::from_data(TensorData::new(tops, [s_count, MAX_SUPPORTS]), device),
             support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
             z_half_extent: Tensor::from_data(TensorData::new(z_half, [s_count]), device),
+            half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
+            slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
             scenes: s_count,
             objects: n_max,
         })

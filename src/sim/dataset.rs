@@ -30,6 +30,10 @@ pub struct Example {
     pub seed: u64,
     /// Environment (shelf) cloud, world frame.
     pub env_points: Vec<Point>,
+    /// Top height (world z) of every board of the shelf, from the simulator (bottom first);
+    /// empty in version-1 files, which did not store them. Training conditions the network
+    /// on these exact tops; at planning time the perceived boards stand in for them.
+    pub board_tops: Vec<f32>,
     /// 1-8 objects.
     pub objects: Vec<ExampleObject>,
 }
@@ -64,8 +68,12 @@ pub const EXAMPLE_SHELF_ATTEMPTS: usize = 4;
 pub const VALIDATION_MODULUS: u64 = 10;
 /// File magic.
 pub const DATASET_MAGIC: [u8; 4] = *b"RRDS";
-/// File format version.
-pub const DATASET_VERSION: u32 = 1;
+/// File format version written (version 2 added the board tops).
+pub const DATASET_VERSION: u32 = 2;
+/// Oldest version read (no board tops).
+pub const DATASET_VERSION_MIN: u32 = 1;
+/// Most board tops an example may claim (a corrupt-file guard; shelves have 2-4).
+const MAX_STORED_BOARDS: u32 = 64;
 /// Byte offset of the example count in the header.
 const COUNT_OFFSET: u64 = 8;
 /// Scenes generated in parallel before their examples are written (bounds memory).
@@ -153,7 +161,8 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
             let (target_rotation, target_center) = if fixed[k] { (Rotation3::identity(), c) } else { (d.rotation.to_rotation_matrix(), d * c) };
             out.push(ExampleObject { label: labels[k].clone(), points, target_rotation, target_center, moved: !fixed[k] });
         }
-        return Ok(Example { seed, env_points, objects: out });
+        let board_tops = shelf.boards.iter().map(|b| b.top_z).collect();
+        return Ok(Example { seed, env_points, board_tops, objects: out });
     }
     Err(last.unwrap_or(SimError::PlacementFailed { objects: n, attempts: EXAMPLE_SHELF_ATTEMPTS, seed }))
 }
@@ -206,6 +215,10 @@ pub fn write_example<W: Write>(w: &mut W, ex: &Example) -> std::io::Result<()> {
     };
     w.write_u64::<LittleEndian>(ex.seed)?;
     write_points(w, &ex.env_points)?;
+    w.write_u32::<LittleEndian>(ex.board_tops.len() as u32)?;
+    for &z in &ex.board_tops {
+        w.write_f32::<LittleEndian>(z)?;
+    }
     w.write_u32::<LittleEndian>(ex.objects.len() as u32)?;
     for o in &ex.objects {
         let label = o.label.as_bytes();
@@ -336,7 +349,7 @@ pub fn read_examples(path: impl AsRef<Path>) -> Result<Vec<Example>, SimError> {
         return Err(SimError::BadMagic { path: p() });
     }
     let version = r.read_u32::<LittleEndian>().map_err(eof)?;
-    if version != DATASET_VERSION {
+    if !(DATASET_VERSION_MIN..=DATASET_VERSION).contains(&version) {
         return Err(SimError::BadVersion { path: p(), version });
     }
     let count = r.read_u64::<LittleEndian>().map_err(eof)?;
@@ -362,6 +375,16 @@ pub fn read_examples(path: impl AsRef<Path>) -> Result<Vec<Example>, SimError> {
     for _ in 0..count {
         let seed = r.read_u64::<LittleEndian>().map_err(eof)?;
         let env_points = read_points(&mut r)?;
+        let mut board_tops = Vec::new();
+        if version >= 2 {
+            let n = r.read_u32::<LittleEndian>().map_err(eof)?;
+            if n > MAX_STORED_BOARDS {
+                return Err(corrupt(&format!("example {seed} claims {n} boards")));
+            }
+            for _ in 0..n {
+                board_tops.push(r.read_f32::<LittleEndian>().map_err(eof)?);
+            }
+        }
         let n_obj = r.read_u32::<LittleEndian>().map_err(eof)?;
         if n_obj as usize > 4 * MAX_EXAMPLE_OBJECTS {
             return Err(corrupt(&format!("example {seed} claims {n_obj} objects")));
@@ -385,7 +408,7 @@ pub fn read_examples(path: impl AsRef<Path>) -> Result<Vec<Example>, SimError> {
             let points = read_points(&mut r)?;
             objects.push(ExampleObject { label, points, target_rotation, target_center: Point::from(c), moved });
         }
-        out.push(Example { seed, env_points, objects });
+        out.push(Example { seed, env_points, board_tops, objects });
     }
     let mut rest = [0u8; 1];
     if r.read(&mut rest).map_err(io_err(path))? != 0 {
@@ -407,6 +430,8 @@ mod tests {
             assert!((1..=8).contains(&ex.objects.len()));
             assert!(!ex.env_points.is_empty() && ex.env_points.len() <= MAX_ENV_POINTS);
             assert!(ex.objects.iter().any(|o| o.moved));
+            assert!((2..=4).contains(&ex.board_tops.len()), "the shelf's boards are stored: {:?}", ex.board_tops);
+            assert!(ex.board_tops.windows(2).all(|w| w[0] < w[1]), "bottom first");
             for o in &ex.objects {
                 assert!(o.points.len() >= crate::scene::MIN_OBJECT_POINTS && o.points.len() <= MAX_OBJECT_POINTS);
                 let c = centroid(&o.points);
