@@ -2,7 +2,9 @@
 //! by DDPM noise level, on validation scenes. For each `t`, every moved object's true
 //! normalised pose is noised (`x_t = √ᾱ x0 + √(1-ᾱ) ε`), the network predicts `ε̂`, and
 //! `x̂0 = (x_t - √(1-ᾱ) ε̂) / √ᾱ` is compared with `x0`: height error (mm) and the angle
-//! between the true and predicted up axes (degrees).
+//! between the true and predicted up axes (degrees). First it prints the board-gap feature
+//! at the true poses (lowest seen point minus the nearest board top the network is given):
+//! the denoiser can only drive a gap to zero if the true pose has one near zero.
 //!
 //! `cargo run --release --example x0_error -- MODEL.bpk DATA/val.bin [SCENES]`
 use burn::prelude::*;
@@ -13,9 +15,9 @@ use rearrange::diffusion::CosineSchedule;
 use rearrange::model::load_model;
 use rearrange::sim::dataset::read_examples;
 
+/// World up in the object frame, `Rᵀ e_z = (c1_z, c2_z, c3_z)`, from a normalised pose's two
+/// rotation columns by Gram-Schmidt: two poses tilt the object alike when these agree.
 fn up_axis(p: &[f32]) -> [f32; 3] {
-    // Gram-Schmidt of the two columns; the third column's z-row gives R's third row? We
-    // compare R^T e_z = (r1.z, r2.z, r3.z).
     let n = |v: [f32; 3]| {
         let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-9);
         [v[0] / l, v[1] / l, v[2] / l]
@@ -51,9 +53,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let z = sc.scene.normalizer.center[2] + sc.scene.normalizer.half_extent[2] * x0[2] + low;
             let g = sc.scene.support_tops.iter().map(|t| z - t).min_by(|a, b| a.abs().total_cmp(&b.abs())).unwrap();
             gaps.push(g * 1000.0);
-            if g.abs() > 0.05 && gaps.len() % 7 == 0 {
-                println!("seed {} obj {k}: z_low {z:.3} tops {:?}", sc.seed, sc.scene.support_tops);
-            }
         }
     }
     gaps.sort_by(|a, b| a.total_cmp(b));

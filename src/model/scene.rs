@@ -265,6 +265,21 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn known_board_tops_replace_the_detected_ones() {
+        let (env, objs) = synthetic_clouds(2, 3);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let cfg = ModelConfig::tiny();
+        let detected = PreparedScene::new(&env, &refs, &cfg, 3).unwrap();
+        assert_eq!(detected.support_tops.len(), 2, "the synthetic shelf's two boards are found");
+        let known = detected.clone().with_support_tops(&[0.8, f32::NAN, 0.1, 0.45], &cfg);
+        assert_eq!(known.support_tops, vec![0.1, 0.45, 0.8], "finite, ascending");
+        assert_eq!(detected.clone().with_support_tops(&[], &cfg), detected, "no known tops: detected ones kept");
+        let plain = ModelConfig { support_features: false, ..cfg.clone() };
+        let without = PreparedScene::new(&env, &refs, &plain, 3).unwrap();
+        assert!(without.clone().with_support_tops(&[0.2], &plain).support_tops.is_empty(), "unused without the feature");
+    }
+
+    #[test]
     fn prepared_scene_has_fixed_sizes_and_centred_clouds() {
         let cfg = ModelConfig::tiny();
         let (env, objs) = synthetic_clouds(3, 1);

@@ -469,4 +469,30 @@ mod tests {
         assert!(matches!(read_examples(dir.join("bad.bin")), Err(SimError::BadMagic { .. })));
         std::fs::remove_dir_all(&dir).ok();
     }
+
+    #[test]
+    fn version_1_files_read_without_board_tops() {
+        let dir = std::env::temp_dir().join(format!("rearrange-ds-v1-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let ex = generate_example(4).unwrap();
+        // A version-1 file: the same bytes without the board-top block after the env cloud.
+        let mut body = Vec::new();
+        write_example(&mut body, &ex).unwrap();
+        let tops_at = 8 + 4 + 12 * ex.env_points.len();
+        let tops_len = 4 + 4 * ex.board_tops.len();
+        body.drain(tops_at..tops_at + tops_len);
+        let mut file = Vec::new();
+        file.extend_from_slice(&DATASET_MAGIC);
+        file.extend_from_slice(&1u32.to_le_bytes());
+        file.extend_from_slice(&1u64.to_le_bytes());
+        file.extend_from_slice(&body);
+        std::fs::write(dir.join("v1.bin"), &file).unwrap();
+        let read = read_examples(dir.join("v1.bin")).unwrap();
+        assert_eq!(read, vec![Example { board_tops: Vec::new(), ..ex.clone() }]);
+        // A future version is refused.
+        file[4..8].copy_from_slice(&(DATASET_VERSION + 1).to_le_bytes());
+        std::fs::write(dir.join("v9.bin"), &file).unwrap();
+        assert!(matches!(read_examples(dir.join("v9.bin")), Err(SimError::BadVersion { .. })));
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }

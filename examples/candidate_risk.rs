@@ -1,0 +1,64 @@
+//! Diagnostic: for the held-out episodes `BASE .. BASE + N`, every candidate the default
+//! planner found passing (checks and goal, first 8 in rank order) with its proxy settle
+//! motion, physics margin, unseen-side rests and its verdict on the truth, as CSV on stdout:
+//! which proxy-side quantity tells the truly valid candidates from the rest.
+//!
+//! `cargo run --release --example candidate_risk -- [N] [BASE]`
+use rearrange::eval::harness::{default_config, episodes, EvalSettings};
+use rearrange::eval::judge::judge;
+use rearrange::physics::settle;
+use rearrange::plan::{plan, ObjectOutcome};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let n: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
+    let base: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(rearrange::eval::HELD_OUT_SEED_BASE);
+    let settings = EvalSettings { progress: false, ..EvalSettings::default() };
+    let config = default_config(&settings);
+    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,min_stab_mm,min_clear_mm,true_valid,true_settle_mm,true_settle_deg");
+    let (eps, _) = episodes(base, n, false);
+    for ep in &eps {
+        let p = plan(&ep.scene.scene, "diag", &ep.goal.text, &config)?;
+        let model = rearrange::physics::SceneModel::build(&ep.scene.scene, &moved_ids(&p))?;
+        let mut order: Vec<usize> = (0..p.reports.len()).filter(|&i| p.reports[i].passed && p.goal_met[i]).collect();
+        order.sort_by(|&i, &j| p.reports[j].margin_m.total_cmp(&p.reports[i].margin_m).then(i.cmp(&j)));
+        let objs: Vec<&rearrange::scene::Segment> = ep.scene.scene.objects().collect();
+        for (rank, &i) in order.iter().take(8).enumerate() {
+            let r = &p.reports[i];
+            let s = settle(&model, &r.transforms)?;
+            let outcomes: Vec<ObjectOutcome> = objs.iter().zip(&p.moved).zip(&p.candidates[i]).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect();
+            let ts = ep.scene.judge.transforms_from_outcomes(&outcomes);
+            let v = judge(&ep.scene.judge, &ts, &ep.goal.relations);
+            let unseen = model
+                .moved
+                .iter()
+                .filter(|&&k| {
+                    let rot = rearrange::geometry::pose::iso_from_matrix(&p.candidates[i][k]).rotation.to_rotation_matrix();
+                    !model.objects[k].rests_on_seen_side(&rot)
+                })
+                .count();
+            let min_stab = r.objects.iter().map(|o| o.stability_margin_m).fold(f32::INFINITY, f32::min);
+            let min_clear = r.objects.iter().map(|o| o.clearance_m).fold(f32::INFINITY, f32::min);
+            println!(
+                "{},{},{},{:.2},{:.2},{},{:.1},{},{:.1},{:.1},{},{:.2},{:.2}",
+                ep.scene.seed,
+                rank,
+                (i == p.chosen) as u8,
+                1e3 * s.max_displacement_m,
+                s.max_rotation_deg,
+                s.passed as u8,
+                1e3 * r.margin_m,
+                unseen,
+                1e3 * min_stab,
+                1e3 * min_clear,
+                v.physically_valid as u8,
+                1e3 * v.settle.max_shift_m,
+                v.settle.max_turn_deg
+            );
+        }
+    }
+    Ok(())
+}
+
+fn moved_ids(p: &rearrange::plan::Plan) -> Vec<u32> {
+    p.output.objects.iter().filter(|o| o.moved).map(|o| o.segment).collect()
+}
