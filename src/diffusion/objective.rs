@@ -37,7 +37,7 @@ pub struct TrainingScene {
 /// Prepares one example: clouds -> fixed-size inputs, targets -> normalised 9-D poses.
 pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<TrainingScene, ModelError> {
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
-    let scene = PreparedScene::new(&example.env_points, &clouds, config, example.seed)?.with_support_tops(&example.board_tops, config);
+    let scene = PreparedScene::with_board_tops(&example.env_points, &clouds, config, example.seed, &example.board_tops)?;
     let mut target = Vec::with_capacity(example.objects.len());
     for (k, obj) in example.objects.iter().enumerate() {
         let pose = Pose9::from_rt(&obj.target_rotation, &obj.target_center.coords);

@@ -3,7 +3,7 @@
 //! Hot paths (each: `warmup` untimed calls, then `reps` timed ones; median and p95 by nearest
 //! rank, in ms per call; throughput where natural), on one scene (a generated held-out scene
 //! of [`MICRO_SCENE_OBJECTS`] objects with a 2-relation goal, or `--scene`):
-//! - scene preparation (`PreparedScene::new`: subsampling, environment patches; CPU);
+//! - scene preparation (`PreparedScene::with_board_tops`: subsampling, environment patches; CPU);
 //! - shape encoding (`PoseModel::encode` of one `SceneBatch`);
 //! - one denoiser call for `samples` candidates (`SceneDenoiser::predict`, no autodiff);
 //! - one guided prediction for `samples` candidates (`guidance::guided_prediction` with the
@@ -419,8 +419,9 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
     let env = scene.env_points();
     let clouds: Vec<&[crate::geometry::Point]> = scene.objects().map(|s| s.points.as_slice()).collect();
     let n = clouds.len();
-    rows.push(measure("scene_prep", format!("PreparedScene::new: {n} objects to {} points, {} env patches (CPU)", mcfg.points_per_object, mcfg.env_patches), timing, None, || {
-        Ok(PreparedScene::new(&env, &clouds, &mcfg, pc.seed)?)
+    let tops: Vec<f32> = plain.scene_model.env.boards.iter().map(|b| b.top_z).collect();
+    rows.push(measure("scene_prep", format!("PreparedScene::with_board_tops: {n} objects to {} points, {} env patches (CPU)", mcfg.points_per_object, mcfg.env_patches), timing, None, || {
+        Ok(PreparedScene::with_board_tops(&env, &clouds, &mcfg, pc.seed, &tops)?)
     })?);
     tick("shape_encoding");
     let batch = SceneBatch::new(&[&plain.prepared], &[plain.moved.as_slice()], &mcfg, &cpu)?;

@@ -69,6 +69,14 @@ impl PreparedScene {
     /// Prepares an environment cloud and 1..=[`MAX_OBJECTS`] object clouds (world frame).
     /// `seed` drives the environment's random subset, so the result is deterministic.
     pub fn new(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
+        PreparedScene::with_board_tops(env, objects, config, seed, &[])
+    }
+
+    /// [`PreparedScene::new`] conditioned on known board tops (world z) instead of those
+    /// detected in the environment cloud: the simulator's exact tops in training, the
+    /// perceived shelf's (camera-aware, refined) boards at planning time. An empty list falls
+    /// back to detection; a model without support features ignores them.
+    pub fn with_board_tops(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32]) -> Result<PreparedScene, ModelError> {
         if objects.is_empty() || objects.len() > MAX_OBJECTS {
             return Err(ModelError::InvalidInput(format!("a scene needs 1 to {MAX_OBJECTS} objects, got {}", objects.len())));
         }
@@ -113,19 +121,12 @@ impl PreparedScene {
             observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
             centroids.push(centroid);
         }
-        let support_tops = if config.support_features { support_tops(env) } else { Vec::new() };
+        let support_tops = match (config.support_features, tops.is_empty()) {
+            (false, _) => Vec::new(),
+            (true, true) => support_tops(env),
+            (true, false) => sorted_tops(tops.iter().copied()),
+        };
         Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops })
-    }
-
-    /// The same scene conditioned on known board tops (world z) instead of those detected in
-    /// the environment cloud: the simulator's exact tops in training, the perceived shelf's
-    /// (camera-aware, refined) boards at planning time. A model without support features
-    /// ignores them; an empty list keeps the detected tops.
-    pub fn with_support_tops(mut self, tops: &[f32], config: &ModelConfig) -> PreparedScene {
-        if config.support_features && !tops.is_empty() {
-            self.support_tops = sorted_tops(tops.iter().copied());
-        }
-        self
     }
 
     /// Number of objects.
@@ -271,12 +272,12 @@ pub(crate) mod tests {
         let cfg = ModelConfig::tiny();
         let detected = PreparedScene::new(&env, &refs, &cfg, 3).unwrap();
         assert_eq!(detected.support_tops.len(), 2, "the synthetic shelf's two boards are found");
-        let known = detected.clone().with_support_tops(&[0.8, f32::NAN, 0.1, 0.45], &cfg);
+        let known = PreparedScene::with_board_tops(&env, &refs, &cfg, 3, &[0.8, f32::NAN, 0.1, 0.45]).unwrap();
         assert_eq!(known.support_tops, vec![0.1, 0.45, 0.8], "finite, ascending");
-        assert_eq!(detected.clone().with_support_tops(&[], &cfg), detected, "no known tops: detected ones kept");
+        assert_eq!(PreparedScene { support_tops: detected.support_tops.clone(), ..known }, detected, "only the tops differ");
+        assert_eq!(PreparedScene::with_board_tops(&env, &refs, &cfg, 3, &[]).unwrap(), detected, "no known tops: detected");
         let plain = ModelConfig { support_features: false, ..cfg.clone() };
-        let without = PreparedScene::new(&env, &refs, &plain, 3).unwrap();
-        assert!(without.clone().with_support_tops(&[0.2], &plain).support_tops.is_empty(), "unused without the feature");
+        assert!(PreparedScene::with_board_tops(&env, &refs, &plain, 3, &[0.2]).unwrap().support_tops.is_empty(), "unused without the feature");
     }
 
     #[test]
