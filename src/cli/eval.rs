@@ -5,6 +5,7 @@ use crate::eval::agreement::run_agreement;
 use crate::eval::harness::{default_config, run_suite, EvalSettings, Suite, DEFAULT_DDPM_MODEL, DEFAULT_FLOW_MODEL};
 use crate::eval::prior::run_prior;
 use crate::eval::report::{agreement_markdown, prior_markdown, prior_plots, suite_markdown, suite_plots, write_json, write_text};
+use crate::diffusion::sampler::Spacing;
 use crate::eval::HELD_OUT_SEED_BASE;
 use std::path::PathBuf;
 
@@ -50,6 +51,9 @@ pub struct EvalArgs {
     /// Planner seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Spacing of the DDIM / flow steps of every configuration.
+    #[arg(long, value_enum, default_value_t = Spacing::default())]
+    pub spacing: Spacing,
     /// Universal Guidance self-recurrence k of the guided configurations.
     #[arg(long, default_value_t = crate::guidance::DEFAULT_RECURRENCE)]
     pub recurrence: usize,
@@ -81,6 +85,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         default_steps: args.steps,
         recurrence: args.recurrence,
         seed: args.seed,
+        spacing: args.spacing,
         progress: !args.no_progress,
     };
     let out = &args.out;
@@ -88,7 +93,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let fail = |e: crate::eval::EvalError| CliError::input(e.to_string());
     let (name, md) = match args.suite {
         SuiteArg::Prior => {
-            let rows = run_prior(args.seed_base, args.scenes, args.samples, &args.model, &args.flow_model, args.seed, !args.no_progress).map_err(fail)?;
+            let rows = run_prior(&settings).map_err(fail)?;
             write_json(&out.join("prior.json"), &rows).map_err(fail)?;
             let plots = prior_plots(out, &rows).map_err(fail)?;
             let mut md = prior_markdown(&rows);

@@ -1,7 +1,7 @@
 //! `rearrange --scene FILE --goal TEXT`: plan, print a summary, write JSON / PLY.
 
 use super::{CliError, EXIT_INFEASIBLE, EXIT_INPUT};
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
+use crate::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use crate::plan::{plan, GuidanceMode, Plan, PlanConfig, PlanError, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use crate::scene::{ply_bytes, read_ply, write_atomically, PlyEncoding, Scene};
 use std::path::{Path, PathBuf};
@@ -24,6 +24,9 @@ pub struct PlanArgs {
     /// Sampler steps (DDIM and flow).
     #[arg(long)]
     pub steps: Option<usize>,
+    /// Spacing of the DDIM / flow steps (default: the library's, see docs/planning.md).
+    #[arg(long, value_enum)]
+    pub spacing: Option<Spacing>,
     /// Which loss steers sampling.
     #[arg(long, value_enum, default_value = "relational")]
     pub guidance: GuidanceArg,
@@ -108,7 +111,12 @@ impl PlanArgs {
             Some(SamplerArg::Flow) => Some(SamplerKind::FlowEuler),
             Some(SamplerArg::FlowHeun) => Some(SamplerKind::FlowHeun),
         };
-        c.sampler = SamplerConfig { kind: kind.unwrap_or(c.sampler.kind), steps: self.steps.unwrap_or(c.sampler.steps), ..c.sampler };
+        c.sampler = SamplerConfig {
+            kind: kind.unwrap_or(c.sampler.kind),
+            steps: self.steps.unwrap_or(c.sampler.steps),
+            spacing: self.spacing.unwrap_or(c.sampler.spacing),
+            ..c.sampler
+        };
         if kind.is_none() {
             // Pick the sampler that matches the model's objective.
             if let Ok(mc) = crate::model::io::load_config(&self.model) {

@@ -20,6 +20,9 @@ pub struct SampleArgs {
     /// Sampler.
     #[arg(long, value_enum)]
     pub sampler: Option<super::plan::SamplerArg>,
+    /// Spacing of the DDIM / flow steps.
+    #[arg(long, value_enum)]
+    pub spacing: Option<crate::diffusion::sampler::Spacing>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -37,6 +40,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
         samples: args.samples,
         steps: args.steps,
         sampler: args.sampler,
+        spacing: args.spacing,
         seed: args.seed,
         model: args.model.clone(),
         ..Default::default()

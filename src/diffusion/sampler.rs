@@ -6,11 +6,12 @@
 //! `μ = √ᾱ_{t-1} β_t/(1-ᾱ_t) x̂0 + √(1-β_t)(1-ᾱ_{t-1})/(1-ᾱ_t) z_t`,
 //! `σ² = β_t (1-ᾱ_{t-1})/(1-ᾱ_t)`, `z_{t-1} = μ + σ ξ`.
 //!
-//! DDIM step `t -> s` over `S` evenly spaced steps (`τ_i = round(i T / S)`):
+//! DDIM step `t -> s` over `S` steps at `τ_i = round(u_i T)`, `u_i = i / S` ([`Spacing::Uniform`])
+//! or `(i / S)²` ([`Spacing::Quadratic`]):
 //! `σ = η √((1-ᾱ_s)/(1-ᾱ_t)) √(1 - ᾱ_t/ᾱ_s)`,
 //! `z_s = √ᾱ_s x̂0 + √(1-ᾱ_s-σ²) ε̂ + σ ξ` (η = 1 with `S = T` is DDPM; η = 0 deterministic).
 //!
-//! Flow, `t` from 1 to 0 in `S` equal steps, `x_s = x_t - (t - s) v`; Heun averages
+//! Flow, `t` from 1 to 0 over the same unit levels `u_i`, `x_s = x_t - (t - s) v`; Heun averages
 //! `v(x_t, t)` and `v(x_t - (t-s) v, s)`, except on the last step to `s = 0` (Euler there,
 //! where the velocity at pure data is not evaluated).
 //!
@@ -58,6 +59,36 @@ impl SamplerKind {
     }
 }
 
+/// How a few-step sampler spaces its noise levels between pure noise (1) and data (0).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "snake_case")]
+pub enum Spacing {
+    /// Equal steps: unit levels `u_i = i / S`.
+    #[default]
+    Uniform,
+    /// Steps shrinking towards the data: `u_i = (i / S)²`. The sample is the network's clean
+    /// estimate at the last level above zero, and that estimate's error grows with the level
+    /// (`examples/x0_error.rs`), so the last step should start close to the data.
+    Quadratic,
+}
+
+impl Spacing {
+    /// Unit levels `u_S = 1 > … > u_0 = 0` of an `steps`-step sampler.
+    pub fn unit_levels(self, steps: usize) -> Vec<f64> {
+        let s = steps.max(1);
+        (0..=s)
+            .rev()
+            .map(|i| {
+                let f = i as f64 / s as f64;
+                match self {
+                    Spacing::Uniform => f,
+                    Spacing::Quadratic => f * f,
+                }
+            })
+            .collect()
+    }
+}
+
 /// Sampler settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
@@ -70,11 +101,13 @@ pub struct SamplerConfig {
     pub eta: f64,
     /// Seed of all sampling noise.
     pub seed: u64,
+    /// Spacing of the DDIM and flow steps (full-T DDPM visits every level).
+    pub spacing: Spacing,
 }
 
 impl Default for SamplerConfig {
     fn default() -> SamplerConfig {
-        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0 }
+        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default() }
     }
 }
 
@@ -200,10 +233,12 @@ impl NoiseSource {
     }
 }
 
-/// Descending DDIM timesteps from T to 0 over `steps` steps: `round(i T / S)`, deduplicated.
-pub fn ddim_timesteps(train_steps: usize, steps: usize) -> Vec<usize> {
+/// Descending DDIM timesteps from T to 0 over `steps` steps: `round(u_i T)` for the unit
+/// levels of `spacing`, at least 1 above the final 0, deduplicated.
+pub fn ddim_timesteps(train_steps: usize, steps: usize, spacing: Spacing) -> Vec<usize> {
     let s = steps.clamp(1, train_steps.max(1));
-    let mut ts: Vec<usize> = (0..=s).rev().map(|i| ((i as f64) * train_steps as f64 / s as f64).round() as usize).collect();
+    let levels = spacing.unit_levels(s);
+    let mut ts: Vec<usize> = levels.iter().map(|&u| if u > 0.0 { ((u * train_steps as f64).round() as usize).max(1) } else { 0 }).collect();
     ts.dedup();
     ts
 }
@@ -304,7 +339,7 @@ pub fn sample(
                 return Err(SamplerError::ZeroSteps);
             }
             let sched = CosineSchedule::new(t_max);
-            let ts: Vec<usize> = if kind == SamplerKind::Ddpm { (0..=t_max).rev().collect() } else { ddim_timesteps(t_max, config.steps) };
+            let ts: Vec<usize> = if kind == SamplerKind::Ddpm { (0..=t_max).rev().collect() } else { ddim_timesteps(t_max, config.steps, config.spacing) };
             for (i, w) in ts.windows(2).enumerate() {
                 let (t, s) = (w[0], w[1]);
                 let (ab_t, ab_s) = (sched.alpha_bar(t), sched.alpha_bar(s));
@@ -338,10 +373,9 @@ pub fn sample(
                 return Err(SamplerError::ZeroSteps);
             }
             let n = config.steps;
+            let levels = config.spacing.unit_levels(n);
             for i in 0..n {
-                let t = 1.0 - i as f64 / n as f64;
-                let s = 1.0 - (i + 1) as f64 / n as f64;
-                let s = if i + 1 == n { 0.0 } else { s };
+                let (t, s) = (levels[i], levels[i + 1]);
                 let dt = t - s;
                 for r in 0..recurrence {
                     let gp = guided_prediction(denoiser, z.clone(), level_tensor(t, batch, device), Param::Velocity { t }, options.guidance, options.hold);
@@ -397,21 +431,24 @@ mod tests {
     #[test]
     fn every_sampler_recovers_the_prior() {
         let device = Device::flex();
-        for (kind, steps, eta) in [
+        for (kind, steps, eta, spacing) in [
             (SamplerKind::Ddpm, 0, 0.0),
             (SamplerKind::Ddim, 50, 0.0),
             (SamplerKind::Ddim, 50, 1.0),
             (SamplerKind::FlowEuler, 50, 0.0),
             (SamplerKind::FlowHeun, 10, 0.0),
-        ] {
+        ]
+        .into_iter()
+        .flat_map(|(k, s, e)| [(k, s, e, Spacing::Uniform), (k, s, e, Spacing::Quadratic)])
+        {
             let p = prior(kind.objective());
-            let cfg = SamplerConfig { kind, steps, eta, seed: 3 };
+            let cfg = SamplerConfig { kind, steps, eta, seed: 3, spacing };
             let out = sample(&p, &cfg, [256, 2, 9], &device, SampleOptions::default()).unwrap();
             let (my, sx) = moments(&out.x0);
-            assert!((my - 0.5).abs() < 0.05, "{kind:?}: mean |y| {my}");
+            assert!((my - 0.5).abs() < 0.05, "{kind:?} {spacing:?}: mean |y| {my}");
             // Few-step discretisation shrinks the narrow modes a little (analytically 0.079..0.087
             // for these DDPM/DDIM settings), so the bound is loose.
-            assert!((sx - 0.1).abs() < 0.03, "{kind:?}: std {sx}");
+            assert!((sx - 0.1).abs() < 0.03, "{kind:?} {spacing:?}: std {sx}");
         }
     }
 
@@ -421,7 +458,7 @@ mod tests {
         let p = prior(Objective::Ddpm);
         let fixed = [[0.3f32, 0.2, 0.1, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0], [0.0; 9]];
         let hold = Hold::new(&[false, true], &fixed, 8, &device).unwrap();
-        let cfg = SamplerConfig { kind: SamplerKind::Ddim, steps: 10, eta: 0.5, seed: 11 };
+        let cfg = SamplerConfig { kind: SamplerKind::Ddim, steps: 10, eta: 0.5, seed: 11, ..SamplerConfig::default() };
         let opts = SampleOptions { hold: Some(&hold), guidance: None, trace: true };
         let a = sample(&p, &cfg, [8, 2, 9], &device, opts).unwrap();
         let b = sample(&p, &cfg, [8, 2, 9], &device, opts).unwrap();
@@ -458,7 +495,11 @@ mod tests {
         assert!(matches!(sample(&p, &cfg, [1, 2, 9], &device, SampleOptions::default()), Err(SamplerError::ZeroSteps)));
         let cfg = SamplerConfig { kind: SamplerKind::FlowEuler, ..SamplerConfig::default() };
         assert!(matches!(sample(&p, &cfg, [1, 2, 8], &device, SampleOptions::default()), Err(SamplerError::Shape(_))));
-        assert_eq!(ddim_timesteps(100, 4), vec![100, 75, 50, 25, 0]);
-        assert_eq!(ddim_timesteps(10, 50).len(), 11);
+        assert_eq!(ddim_timesteps(100, 4, Spacing::Uniform), vec![100, 75, 50, 25, 0]);
+        assert_eq!(ddim_timesteps(10, 50, Spacing::Uniform).len(), 11);
+        assert_eq!(ddim_timesteps(100, 4, Spacing::Quadratic), vec![100, 56, 25, 6, 0]);
+        // The last step starts at the first level, not at T / S.
+        assert_eq!(ddim_timesteps(100, 16, Spacing::Quadratic).iter().rev().take(3).copied().collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert_eq!(Spacing::Quadratic.unit_levels(2), vec![1.0, 0.25, 0.0]);
     }
 }

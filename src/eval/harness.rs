@@ -98,6 +98,8 @@ pub struct EvalSettings {
     pub recurrence: usize,
     /// Planner seed.
     pub seed: u64,
+    /// Spacing of the DDIM / flow steps of every configuration.
+    pub spacing: crate::diffusion::sampler::Spacing,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -113,6 +115,7 @@ impl Default for EvalSettings {
             default_steps: crate::plan::DEFAULT_PLAN_STEPS,
             recurrence: crate::guidance::DEFAULT_RECURRENCE,
             seed: 0,
+            spacing: crate::diffusion::sampler::Spacing::default(),
             progress: true,
         }
     }
@@ -187,7 +190,7 @@ fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKi
     PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
-        sampler: SamplerConfig { kind, steps, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing: settings.spacing, ..SamplerConfig::default() },
         guidance_config: crate::guidance::GuidanceConfig { recurrence: settings.recurrence.max(1), ..crate::guidance::GuidanceConfig::default() },
         seed: settings.seed,
         ..PlanConfig::default()

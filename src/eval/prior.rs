@@ -12,7 +12,7 @@
 //! objects already placed, no settle filtering) on the truth shelf; a draw that cannot place
 //! every object counts as invalid.
 
-use super::harness::{bar, planner_config, STEP_COUNTS};
+use super::harness::{bar, planner_config, EvalSettings, STEP_COUNTS};
 use super::judge::{judge_physics, GeneratedScene, SupportKind, Verdict};
 use super::{scene_objects, EvalError};
 use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
@@ -147,12 +147,13 @@ fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -
 
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
 /// [`STEP_COUNTS`], plus DDPM's full-T ancestral sampler.
-pub fn prior_settings(ddpm: &Path, flow: &Path, samples: usize, seed: u64) -> Vec<(String, String, PlanConfig)> {
+pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
+    let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
     let cfg = |model: &Path, kind: SamplerKind, steps: usize| PlanConfig {
         model: model.to_path_buf(),
-        samples,
-        seed,
-        sampler: SamplerConfig { kind, steps, ..SamplerConfig::default() },
+        samples: settings.samples,
+        seed: settings.seed,
+        sampler: SamplerConfig { kind, steps, spacing: settings.spacing, ..SamplerConfig::default() },
         // sample_prior never guides; this keeps the NFE estimate at steps (no recurrence).
         guidance: crate::plan::GuidanceMode::None,
         ..PlanConfig::default()
@@ -168,13 +169,14 @@ pub fn prior_settings(ddpm: &Path, flow: &Path, samples: usize, seed: u64) -> Ve
     out
 }
 
-/// Runs the prior comparison on `scenes` held-out scenes from `seed_base` with `samples`
-/// samples per scene; settings whose model file is missing are skipped.
-pub fn run_prior(seed_base: u64, scenes: usize, samples: usize, ddpm: &Path, flow: &Path, seed: u64, progress: bool) -> Result<Vec<PriorSummary>, EvalError> {
+/// Runs the prior comparison on the settings' held-out scenes with `samples` samples per
+/// scene; settings whose model file is missing are skipped.
+pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
+    let (seed_base, scenes, samples, progress) = (eval.seed_base, eval.scenes, eval.samples, eval.progress);
     if scenes == 0 || samples == 0 {
         return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
     }
-    let settings: Vec<(String, String, PlanConfig)> = prior_settings(ddpm, flow, samples, seed).into_iter().filter(|(_, _, c)| c.model.exists()).collect();
+    let settings: Vec<(String, String, PlanConfig)> = prior_settings(eval).into_iter().filter(|(_, _, c)| c.model.exists()).collect();
     let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();
     let pb = bar(((settings.len() + 1) * gens.len()) as u64, "prior", progress);
     let mut out = Vec::new();

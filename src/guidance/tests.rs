@@ -147,7 +147,7 @@ fn success_rate(kind: SamplerKind, steps: usize, guidance: Option<&GuidanceConfi
     let device = Device::flex();
     let prior = two_mode_prior(kind.objective());
     let loss = left_of_loss();
-    let cfg = SamplerConfig { kind, steps, eta: 0.0, seed: 5 };
+    let cfg = SamplerConfig { kind, steps, eta: 0.0, seed: 5, ..SamplerConfig::default() };
     let opts = SampleOptions { hold: None, guidance: guidance.map(|c| Guidance { config: c, loss: &loss }), trace: false };
     let out = sample(&prior, &cfg, [batch, 2, 9], &device, opts).unwrap();
     let ok = loss.predicates(&out.x0).iter().filter(|r| r[0]).count();
