@@ -44,6 +44,10 @@ pub struct TrainArgs {
     /// Start afresh even when the output folder holds a checkpoint.
     #[arg(long)]
     pub no_resume: bool,
+    /// Give each object token its box gaps to the other objects
+    /// (`ModelConfig::pair_features`; default: the config's default).
+    #[arg(long)]
+    pub pair_features: Option<bool>,
 }
 
 /// `--objective` values.
@@ -72,6 +76,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
         ObjectiveArg::Ddpm => Objective::Ddpm,
         ObjectiveArg::Flow => Objective::Flow,
     };
+    if let Some(p) = args.pair_features {
+        config.model.pair_features = p;
+    }
     config.epochs = args.epochs;
     config.time_budget_minutes = args.minutes;
     config.max_steps = args.max_steps;
