@@ -51,9 +51,10 @@ pub struct EvalArgs {
     /// Planner seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Spacing of the DDIM / flow steps of every configuration.
-    #[arg(long, value_enum, default_value_t = Spacing::default())]
-    pub spacing: Spacing,
+    /// Spacing of the DDIM / flow steps of every configuration (default: the planner's for
+    /// planning suites, `rearrange sample`'s for the prior suite).
+    #[arg(long, value_enum)]
+    pub spacing: Option<Spacing>,
     /// Universal Guidance self-recurrence k of the guided configurations.
     #[arg(long, default_value_t = crate::guidance::DEFAULT_RECURRENCE)]
     pub recurrence: usize,

@@ -24,7 +24,7 @@ pub struct PlanArgs {
     /// Sampler steps (DDIM and flow).
     #[arg(long)]
     pub steps: Option<usize>,
-    /// Spacing of the DDIM / flow steps (default: the library's, see docs/planning.md).
+    /// Spacing of the DDIM / flow steps (default uniform: `plan::PLAN_SPACING`).
     #[arg(long, value_enum)]
     pub spacing: Option<Spacing>,
     /// Which loss steers sampling.

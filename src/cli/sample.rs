@@ -20,9 +20,9 @@ pub struct SampleArgs {
     /// Sampler.
     #[arg(long, value_enum)]
     pub sampler: Option<super::plan::SamplerArg>,
-    /// Spacing of the DDIM / flow steps.
-    #[arg(long, value_enum)]
-    pub spacing: Option<crate::diffusion::sampler::Spacing>,
+    /// Spacing of the DDIM / flow steps (default quadratic: `plan::PRIOR_SPACING`).
+    #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_SPACING)]
+    pub spacing: crate::diffusion::sampler::Spacing,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -40,7 +40,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
         samples: args.samples,
         steps: args.steps,
         sampler: args.sampler,
-        spacing: args.spacing,
+        spacing: Some(args.spacing),
         seed: args.seed,
         model: args.model.clone(),
         ..Default::default()

@@ -98,8 +98,10 @@ pub struct EvalSettings {
     pub recurrence: usize,
     /// Planner seed.
     pub seed: u64,
-    /// Spacing of the DDIM / flow steps of every configuration.
-    pub spacing: crate::diffusion::sampler::Spacing,
+    /// Spacing of the DDIM / flow steps of every configuration; `None`: the planner's
+    /// ([`crate::plan::PLAN_SPACING`]) in planning suites, `rearrange sample`'s
+    /// ([`crate::plan::PRIOR_SPACING`]) in the prior suite.
+    pub spacing: Option<crate::diffusion::sampler::Spacing>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -115,7 +117,7 @@ impl Default for EvalSettings {
             default_steps: crate::plan::DEFAULT_PLAN_STEPS,
             recurrence: crate::guidance::DEFAULT_RECURRENCE,
             seed: 0,
-            spacing: crate::diffusion::sampler::Spacing::default(),
+            spacing: None,
             progress: true,
         }
     }
@@ -190,7 +192,7 @@ fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKi
     PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
-        sampler: SamplerConfig { kind, steps, spacing: settings.spacing, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PLAN_SPACING), ..SamplerConfig::default() },
         guidance_config: crate::guidance::GuidanceConfig { recurrence: settings.recurrence.max(1), ..crate::guidance::GuidanceConfig::default() },
         seed: settings.seed,
         ..PlanConfig::default()

@@ -153,7 +153,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
-        sampler: SamplerConfig { kind, steps, spacing: settings.spacing, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING), ..SamplerConfig::default() },
         // sample_prior never guides; this keeps the NFE estimate at steps (no recurrence).
         guidance: crate::plan::GuidanceMode::None,
         ..PlanConfig::default()

@@ -66,7 +66,7 @@ impl Default for ModelConfig {
             patch_widths: vec![64, 128],
             time_frequencies: 32,
             support_features: true,
-            pair_features: true,
+            pair_features: false,
         }
     }
 }

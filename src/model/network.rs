@@ -549,7 +549,12 @@ mod tests {
 
     #[test]
     fn padding_does_not_change_real_outputs() {
-        let cfg = ModelConfig::tiny();
+        for pair_features in [false, true] {
+            padding_leaves_real_outputs(ModelConfig { pair_features, ..ModelConfig::tiny() });
+        }
+    }
+
+    fn padding_leaves_real_outputs(cfg: ModelConfig) {
         let device = Device::flex();
         device.seed(1);
         let model = PoseModel::new(&cfg, &device);
@@ -566,14 +571,19 @@ mod tests {
         let out_both: Vec<f32> = model.denoise(&model.encode(&both), x_both, tau.clone()).into_data().iter::<f32>().collect();
         let out_alone: Vec<f32> = model.denoise(&model.encode(&alone), x_alone, tau.slice([0..1])).into_data().iter::<f32>().collect();
         for i in 0..18 {
-            assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "slot {i}: {} vs {}", out_both[i], out_alone[i]);
+            assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "pairs {}: slot {i}: {} vs {}", cfg.pair_features, out_both[i], out_alone[i]);
         }
     }
 
     #[test]
     fn object_order_is_equivariant() {
-        // No positional encoding: permuting objects permutes the outputs.
-        let cfg = ModelConfig::tiny();
+        for pair_features in [false, true] {
+            permuting_objects_permutes_outputs(ModelConfig { pair_features, ..ModelConfig::tiny() });
+        }
+    }
+
+    /// No positional encoding: permuting objects permutes the outputs.
+    fn permuting_objects_permutes_outputs(cfg: ModelConfig) {
         let device = Device::flex();
         device.seed(2);
         let model = PoseModel::new(&cfg, &device);

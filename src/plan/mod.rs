@@ -10,7 +10,7 @@ pub mod output;
 
 pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
 
-use crate::diffusion::sampler::{sample, Hold, SampleOptions, SamplerConfig, SamplerKind, Trace};
+use crate::diffusion::sampler::{sample, Hold, SampleOptions, SamplerConfig, SamplerKind, Spacing, Trace};
 use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
 use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
@@ -34,6 +34,15 @@ use thiserror::Error;
 /// held-out goals jointly right at p50 0.6 s, against 80% at 3.6 s for full-T DDPM
 /// (`rearrange eval --suite samplers --scenes 20`, docs/results.md).
 pub const DEFAULT_PLAN_STEPS: usize = 16;
+/// Step spacing of guided plans: uniform. Quadratic spacing, with its fewer steps at high
+/// noise where guidance shapes the layout, lowered joint success on 200 held-out scenes from
+/// 82.0% to 76.0% (session-5 model, docs/results.md, session 7).
+pub const PLAN_SPACING: Spacing = Spacing::Uniform;
+/// Step spacing of unguided samples (`rearrange sample`): quadratic. A raw sample is the
+/// network's clean estimate at the last level, and that level is t = 1 instead of T/S: the
+/// median support gap of DDIM-16 samples fell from 31.3 to 14.5 mm (session-5 model,
+/// 60 held-out scenes, docs/results.md, session 7).
+pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
@@ -102,7 +111,7 @@ impl Default for PlanConfig {
         PlanConfig {
             model: PathBuf::from(DEFAULT_MODEL),
             samples: DEFAULT_SAMPLES,
-            sampler: SamplerConfig { steps: DEFAULT_PLAN_STEPS, ..SamplerConfig::default() },
+            sampler: SamplerConfig { steps: DEFAULT_PLAN_STEPS, spacing: PLAN_SPACING, ..SamplerConfig::default() },
             guidance: GuidanceMode::Relational,
             guidance_config: GuidanceConfig::default(),
             move_labels: None,
