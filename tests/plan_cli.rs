@@ -132,3 +132,38 @@ fn guidance_flags_reach_the_config_and_bad_values_are_one_line() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("recurrence must be at least 1") && err.lines().count() == 1, "{err}");
 }
+
+#[test]
+fn prior_samples_move_every_object_and_rest_many_on_boards() {
+    let out = rearrange(&["sample", "--scene", "scenes/shelf.ply", "--samples", "32", "--steps", "16", "--seed", "2"]);
+    assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+    let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(doc["config"]["sampler"]["spacing"], "quadratic", "unguided samples default to quadratic spacing");
+    assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
+    let samples = doc["samples"].as_array().unwrap();
+    assert_eq!(samples.len(), 32);
+    let truth = Truth::read_json(root().join("scenes/shelf.truth.json")).unwrap();
+    let mut gaps = Vec::new();
+    for s in samples {
+        let objects = s["objects"].as_array().unwrap();
+        assert_eq!(objects.len(), truth.objects.len(), "every object of the scene appears");
+        for o in objects {
+            assert_eq!(o["moved"], true);
+            let rows: Vec<Vec<f32>> = serde_json::from_value(o["transform"].clone()).unwrap();
+            let rows: [[f32; 4]; 4] = std::array::from_fn(|r| std::array::from_fn(|c| rows[r][c]));
+            let t = matrix_from_rows(&rows);
+            let rot = t.fixed_view::<3, 3>(0, 0);
+            assert!((rot.transpose() * rot - nalgebra::Matrix3::identity()).norm() < 1e-4, "rigid");
+            // The true mesh's lowest point after the transform, against the nearest board top.
+            let obj = truth.object(o["label"].as_str().unwrap()).unwrap();
+            let m = t * matrix_from_rows(&obj.pose);
+            let low = obj.mesh.vertices.iter().map(|v| m.transform_point(&nalgebra::Point3::new(v[0], v[1], v[2])).z).fold(f32::INFINITY, f32::min);
+            gaps.push(truth.shelf.boards.iter().map(|b| (low - b.top_z).abs()).fold(f32::INFINITY, f32::min));
+        }
+    }
+    // Heights drawn uniformly over this 1.75 m shelf would put about 5% of the objects within
+    // 1 cm of one of its four board tops; the shipped prior puts 38% there (lying objects
+    // and unseen backs make the rest hard).
+    let near = gaps.iter().filter(|&&g| g < 0.01).count() as f32 / gaps.len() as f32;
+    assert!(near > 0.25, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
+}

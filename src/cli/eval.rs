@@ -58,9 +58,10 @@ pub struct EvalArgs {
     /// Universal Guidance self-recurrence k of the guided configurations.
     #[arg(long, default_value_t = crate::guidance::DEFAULT_RECURRENCE)]
     pub recurrence: usize,
-    /// DDPM model weights.
-    #[arg(long, default_value = DEFAULT_DDPM_MODEL)]
-    pub model: PathBuf,
+    /// DDPM model weights (default: the planner's, models/pose-ddpm; for the prior suite the
+    /// prior's, models/pose-ddpm-prior).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Flow-matching model weights.
     #[arg(long, default_value = DEFAULT_FLOW_MODEL)]
     pub flow_model: PathBuf,
@@ -80,7 +81,9 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let settings = EvalSettings {
         scenes: args.scenes,
         seed_base: args.seed_base,
-        ddpm_model: args.model.clone(),
+        ddpm_model: args.model.clone().unwrap_or_else(|| {
+            PathBuf::from(if matches!(args.suite, SuiteArg::Prior) { crate::plan::DEFAULT_PRIOR_MODEL } else { DEFAULT_DDPM_MODEL })
+        }),
         flow_model: args.flow_model.clone(),
         samples: args.samples,
         default_steps: args.steps,

@@ -1,7 +1,7 @@
 //! `rearrange sample --scene S --samples 32 --out FILE.json`: unguided samples of the prior.
 
 use super::CliError;
-use crate::plan::{sample_prior, PlanConfig, DEFAULT_MODEL};
+use crate::plan::{sample_prior, PlanConfig, DEFAULT_PRIOR_MODEL};
 use crate::scene::{read_ply, write_atomically};
 use std::path::PathBuf;
 
@@ -26,8 +26,8 @@ pub struct SampleArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model weights.
-    #[arg(long, default_value = DEFAULT_MODEL)]
+    /// Model weights (default: the prior's DDPM model, `plan::DEFAULT_PRIOR_MODEL`).
+    #[arg(long, default_value = DEFAULT_PRIOR_MODEL)]
     pub model: PathBuf,
     /// Output JSON (`{"samples": [{"objects": [...]}]}`); stdout when absent.
     #[arg(long)]

@@ -49,6 +49,11 @@ pub const DEFAULT_SAMPLES: usize = 32;
 pub const SETTLE_TRIES: usize = 8;
 /// Default shipped model weights.
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm/model.bpk";
+/// Default weights of unguided sampling (`rearrange sample`, the prior suite): the DDPM model
+/// trained on the simulator's board tops. Its raw samples rest on their support twice as often
+/// as the planner's model's, but over three planner seeds its plans were less often valid when
+/// claimed feasible (87.4% against 90.5%), so plans keep [`DEFAULT_MODEL`] (models/README.md).
+pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 
 /// Which loss steers sampling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
