@@ -26,10 +26,16 @@ use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder};
 pub const SETTLE_DURATION_S: f32 = 1.0;
 /// Time step (s).
 pub const SETTLE_DT_S: f32 = 1.0 / 120.0;
-/// Displacement (m) beyond which an object fails the settle test.
-pub const SETTLE_MAX_DISPLACEMENT_M: f32 = 0.01;
-/// Rotation (deg) beyond which an object fails the settle test.
-pub const SETTLE_MAX_ROTATION_DEG: f32 = 5.0;
+/// Displacement (m) beyond which an object fails the settle test: 6 mm, inside the truth
+/// judge's 1 cm, because the proxies' settle under-reports the true motion. Over planner seeds
+/// 0-2 on 200 held-out scenes, 6 mm and 4° raised the share of feasible claims that are truly
+/// valid from 90.5% (412 of 455) to 92.5% (405 of 438), and joint success from 75.8% to 76.7%
+/// (docs/results.md, session 7). Of the plans wrongly claimed feasible before, 24 of 43 failed
+/// only the truth's settle.
+pub const SETTLE_MAX_DISPLACEMENT_M: f32 = 0.006;
+/// Rotation (deg) beyond which an object fails the settle test (4°, inside the judge's 5°;
+/// see [`SETTLE_MAX_DISPLACEMENT_M`]).
+pub const SETTLE_MAX_ROTATION_DEG: f32 = 4.0;
 /// Friction coefficient of every collider.
 pub const SETTLE_FRICTION: f32 = 0.6;
 /// Density (kg/m³) of the dynamic proxies (household objects, roughly).
