@@ -36,11 +36,11 @@ use thiserror::Error;
 pub const DEFAULT_PLAN_STEPS: usize = 16;
 /// Step spacing of guided plans: uniform. Quadratic spacing, with its fewer steps at high
 /// noise where guidance shapes the layout, lowered joint success on 200 held-out scenes from
-/// 82.0% to 76.0% (session-5 model, docs/results.md, session 7).
+/// 82.0% to 76.0% (`models/pose-ddpm`, planner seed 0, docs/results.md, session 7).
 pub const PLAN_SPACING: Spacing = Spacing::Uniform;
 /// Step spacing of unguided samples (`rearrange sample`): quadratic. A raw sample is the
 /// network's clean estimate at the last level, and that level is t = 1 instead of T/S: the
-/// median support gap of DDIM-16 samples fell from 31.3 to 14.5 mm (session-5 model,
+/// median support gap of DDIM-16 samples fell from 31.3 to 14.5 mm (`models/pose-ddpm`,
 /// 60 held-out scenes, docs/results.md, session 7).
 pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
 /// Default number of candidates sampled per plan.
