@@ -419,7 +419,7 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
     let env = scene.env_points();
     let clouds: Vec<&[crate::geometry::Point]> = scene.objects().map(|s| s.points.as_slice()).collect();
     let n = clouds.len();
-    let tops: Vec<f32> = plain.scene_model.env.boards.iter().map(|b| b.top_z).collect();
+    let tops = plain.scene_model.env.board_tops();
     rows.push(measure("scene_prep", format!("PreparedScene::with_board_tops: {n} objects to {} points, {} env patches (CPU)", mcfg.points_per_object, mcfg.env_patches), timing, None, || {
         Ok(PreparedScene::with_board_tops(&env, &clouds, &mcfg, pc.seed, &tops)?)
     })?);

@@ -29,8 +29,8 @@ use std::time::Instant;
 
 /// Sampler step counts of the few-step comparison.
 pub const STEP_COUNTS: [usize; 6] = [1, 2, 4, 8, 16, 32];
-/// Default DDPM model weights.
-pub const DEFAULT_DDPM_MODEL: &str = "models/pose-ddpm/model.bpk";
+/// Default DDPM model weights: the planner's ([`crate::plan::DEFAULT_MODEL`]).
+pub const DEFAULT_DDPM_MODEL: &str = crate::plan::DEFAULT_MODEL;
 /// Default flow-matching model weights.
 pub const DEFAULT_FLOW_MODEL: &str = "models/pose-flow/model.bpk";
 

@@ -251,8 +251,6 @@ pub struct SupportInputs {
     pub tops: Tensor<2>,
     /// 1 for real boards, 0 for padding, `[S, B]`.
     pub valid: Tensor<2>,
-    /// Normaliser half-extent `h_z` (metres), `[S]`.
-    pub z_half_extent: Tensor<1>,
     /// Normaliser half-extents `h` per axis (metres), `[S, 3]`.
     pub half_extent: Tensor<2>,
     /// 1 for a real object slot, 0 for padding, `[S, N]`.
@@ -265,7 +263,6 @@ impl SupportInputs {
             slot_points: self.slot_points.detach(),
             tops: self.tops.detach(),
             valid: self.valid.detach(),
-            z_half_extent: self.z_half_extent.detach(),
             half_extent: self.half_extent.detach(),
             slot_valid: self.slot_valid.detach(),
         }
@@ -361,7 +358,7 @@ pub fn support_features(support: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
     let rows = row.reshape([s, g, n, 3]).permute([0, 2, 3, 1]);
     let heights = support.slot_points.clone().matmul(rows).min_dim(2).reshape([s, n, g]);
     let low = heights.swap_dims(1, 2).reshape([sg, n]) / super::scene::LOCAL_SCALE;
-    let z_half = repeat_scenes(support.z_half_extent.clone().reshape([s, 1]), g); // [SG, 1]
+    let z_half = repeat_scenes(support.half_extent.clone().narrow(1, 2, 1), g); // [SG, 1]
     let z = x_t.narrow(2, 2, 1).reshape([sg, n]) * z_half;
     let z_low = (z + low).reshape([sg, n, 1]).expand([sg, n, b]);
     let tops = repeat_scenes(support.tops.clone(), g).reshape([sg, 1, b]).expand([sg, n, b]);
@@ -476,7 +473,6 @@ impl PoseModel {
             slot_points,
             tops: batch.support_tops.clone(),
             valid: batch.support_valid.clone(),
-            z_half_extent: batch.z_half_extent.clone(),
             half_extent: batch.half_extent.clone(),
             slot_valid: batch.slot_valid.clone(),
         };

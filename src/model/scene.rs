@@ -35,7 +35,7 @@ pub const MAX_SUPPORTS: usize = 8;
 /// network conditions on; empty when no board can be found in `env`.
 pub fn support_tops(env: &[Point]) -> Vec<f32> {
     let Ok(model) = EnvModel::from_points(env) else { return Vec::new() };
-    sorted_tops(model.boards.iter().map(|b| b.top_z))
+    sorted_tops(model.board_tops().into_iter())
 }
 
 /// Finite tops, ascending, the lowest [`MAX_SUPPORTS`] kept.
@@ -155,9 +155,8 @@ pub struct SceneBatch {
     pub support_tops: Tensor<2>,
     /// 1 for a real board slot, 0 for padding, `[S, MAX_SUPPORTS]`.
     pub support_valid: Tensor<2>,
-    /// Half-extent `h_z` of each scene's normaliser (metres), `[S]`: world `z - c_z = h_z · z_n`.
-    pub z_half_extent: Tensor<1>,
-    /// Half-extents `h` of each scene's normaliser per axis (metres), `[S, 3]`.
+    /// Half-extents `h` of each scene's normaliser per axis (metres), `[S, 3]`: world
+    /// `p - c = h ⊙ p_n`.
     pub half_extent: Tensor<2>,
     /// 1 for a real object slot, 0 for padding, `[S, N]`.
     pub slot_valid: Tensor<2>,
@@ -184,7 +183,6 @@ impl SceneBatch {
         let mut centres = Vec::with_capacity(s_count * m * 3);
         let mut tops = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut valid = vec![0.0f32; s_count * MAX_SUPPORTS];
-        let mut z_half = Vec::with_capacity(s_count);
         let mut half = Vec::with_capacity(s_count * 3);
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
@@ -199,12 +197,11 @@ impl SceneBatch {
             points.extend_from_slice(&scene.object_points);
             offsets.extend_from_slice(&scene.env_offsets);
             centres.extend_from_slice(&scene.env_centres);
-            let si = z_half.len();
+            let si = half.len() / 3;
             for (b, &top) in scene.support_tops.iter().take(MAX_SUPPORTS).enumerate() {
                 tops[si * MAX_SUPPORTS + b] = top - scene.normalizer.center[2];
                 valid[si * MAX_SUPPORTS + b] = 1.0;
             }
-            z_half.push(scene.normalizer.half_extent[2]);
             half.extend_from_slice(&scene.normalizer.half_extent);
             for i in 0..n_max {
                 if i < n {
@@ -230,7 +227,6 @@ impl SceneBatch {
             env_centres: Tensor::from_data(TensorData::new(centres, [s_count, m, 3]), device),
             support_tops: Tensor::from_data(TensorData::new(tops, [s_count, MAX_SUPPORTS]), device),
             support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
-            z_half_extent: Tensor::from_data(TensorData::new(z_half, [s_count]), device),
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
             scenes: s_count,

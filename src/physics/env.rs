@@ -194,6 +194,12 @@ fn cell(v: f32, size: f32) -> i64 {
 }
 
 impl EnvModel {
+    /// The boards' top heights (world z), in board order: what the pose network is given as
+    /// its board tops ([`crate::model::PreparedScene::with_board_tops`]).
+    pub fn board_tops(&self) -> Vec<f32> {
+        self.boards.iter().map(|b| b.top_z).collect()
+    }
+
     /// Estimates boards, walls and colliders from the environment points (module docs),
     /// without knowing the viewpoint: a board seen as a single surface is taken as a top.
     pub fn from_points(points: &[Point]) -> Result<EnvModel, PhysicsError> {

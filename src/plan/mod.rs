@@ -304,8 +304,7 @@ impl PreparedPlan {
         }
         let env = scene.env_points();
         let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
-        let tops: Vec<f32> = scene_model.env.boards.iter().map(|b| b.top_z).collect();
-        let prepared = PreparedScene::with_board_tops(&env, &clouds, &model_config, config.seed, &tops)?;
+        let prepared = PreparedScene::with_board_tops(&env, &clouds, &model_config, config.seed, &scene_model.env.board_tops())?;
         let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
         Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
     }
