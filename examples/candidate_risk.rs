@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(rearrange::eval::HELD_OUT_SEED_BASE);
     let settings = EvalSettings { progress: false, ..EvalSettings::default() };
     let config = default_config(&settings);
-    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,min_stab_mm,min_clear_mm,true_valid,true_settle_mm,true_settle_deg");
+    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,true_valid,true_settle_mm,true_settle_deg");
     let (eps, _) = episodes(base, n, false);
     for ep in &eps {
         let p = plan(&ep.scene.scene, "diag", &ep.goal.text, &config)?;
@@ -36,10 +36,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     !model.objects[k].rests_on_seen_side(&rot)
                 })
                 .count();
+            let turned = model
+                .moved
+                .iter()
+                .filter(|&&k| {
+                    let rot = rearrange::geometry::pose::iso_from_matrix(&r.transforms[model.moved.iter().position(|&m| m == k).unwrap()]).rotation.to_rotation_matrix();
+                    !rearrange::physics::ObjectProxy::stood_on(&(rot.inverse() * -nalgebra::Vector3::z()))
+                })
+                .count();
             let min_stab = r.objects.iter().map(|o| o.stability_margin_m).fold(f32::INFINITY, f32::min);
             let min_clear = r.objects.iter().map(|o| o.clearance_m).fold(f32::INFINITY, f32::min);
             println!(
-                "{},{},{},{:.2},{:.2},{},{:.1},{},{:.1},{:.1},{},{:.2},{:.2}",
+                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{:.2},{:.2}",
                 ep.scene.seed,
                 rank,
                 (i == p.chosen) as u8,
@@ -48,6 +56,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 s.passed as u8,
                 1e3 * r.margin_m,
                 unseen,
+                turned,
                 1e3 * min_stab,
                 1e3 * min_clear,
                 v.physically_valid as u8,

@@ -48,6 +48,10 @@ pub struct TrainArgs {
     /// (`ModelConfig::pair_features`; default: the config's default).
     #[arg(long)]
     pub pair_features: Option<bool>,
+    /// Read the board-gap features' object extents from the completed proxy shapes stored in
+    /// version-3 datasets (`ModelConfig::completed_extents`; default: the config's default).
+    #[arg(long)]
+    pub completed_extents: Option<bool>,
 }
 
 /// `--objective` values.
@@ -78,6 +82,15 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     };
     if let Some(p) = args.pair_features {
         config.model.pair_features = p;
+    }
+    if let Some(c) = args.completed_extents {
+        config.model.completed_extents = c;
+    }
+    if config.model.completed_extents && train_set.iter().all(|e| e.objects.iter().all(|o| o.completed.is_empty())) {
+        return Err(CliError::input(format!(
+            "--completed-extents needs a dataset with completed shapes (version 3); {} has none: regenerate it with `rearrange gen-data`",
+            args.data.display()
+        )));
     }
     config.epochs = args.epochs;
     config.time_budget_minutes = args.minutes;

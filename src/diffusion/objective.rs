@@ -37,7 +37,8 @@ pub struct TrainingScene {
 /// Prepares one example: clouds -> fixed-size inputs, targets -> normalised 9-D poses.
 pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<TrainingScene, ModelError> {
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
-    let scene = PreparedScene::with_board_tops(&example.env_points, &clouds, config, example.seed, &example.board_tops)?;
+    let completed: Vec<&[Point]> = example.objects.iter().map(|o| o.completed.as_slice()).collect();
+    let scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?;
     let mut target = Vec::with_capacity(example.objects.len());
     for (k, obj) in example.objects.iter().enumerate() {
         let pose = Pose9::from_rt(&obj.target_rotation, &obj.target_center.coords);
@@ -178,6 +179,7 @@ pub(crate) mod tests {
                     target_rotation: if moved { Rotation3::from_euler_angles(0.0, 0.0, 0.5 * k as f32) } else { Rotation3::identity() },
                     target_center: if moved { Point::new(0.1 + 0.05 * k as f32, 0.3 - 0.1 * k as f32, 0.45) } else { centroid },
                     moved,
+                    completed: Vec::new(),
                 }
             })
             .collect();

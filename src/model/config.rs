@@ -47,6 +47,13 @@ pub struct ModelConfig {
     /// `false`.
     #[serde(default)]
     pub pair_features: bool,
+    /// Read the board-gap (and pair-gap) features' object extents from each object's
+    /// completed shape ([`super::PreparedScene::support_points`]: its collision proxy,
+    /// which reaches the unseen back) instead of its seen points, so that an object turned
+    /// onto a side the camera never saw still knows how far it reaches. Files written before
+    /// this field existed load with `false`.
+    #[serde(default)]
+    pub completed_extents: bool,
 }
 
 impl Default for ModelConfig {
@@ -67,6 +74,7 @@ impl Default for ModelConfig {
             time_frequencies: 32,
             support_features: true,
             pair_features: false,
+            completed_extents: false,
         }
     }
 }

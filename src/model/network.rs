@@ -245,7 +245,8 @@ pub struct SceneEncoding {
 /// Per-scene geometric inputs of the board-gap and pair-gap features.
 #[derive(Clone, Debug)]
 pub struct SupportInputs {
-    /// Centred object clouds per slot (decimetres, zeros for padding), `[S, N, P, 3]`.
+    /// Centred object clouds per slot (decimetres, zeros for padding), `[S, N, P, 3]`: the
+    /// completed shapes with [`ModelConfig::completed_extents`], else the seen clouds.
     pub slot_points: Tensor<4>,
     /// Board tops relative to the environment centre (metres), `[S, B]`.
     pub tops: Tensor<2>,
@@ -464,9 +465,11 @@ impl PoseModel {
         let feats = feats.reshape([r, f]);
         let zero = Tensor::<2>::zeros([1, f], &feats.device());
         let slots = Tensor::cat(vec![feats, zero], 0).select(0, batch.slot_index.clone()).reshape([s, n, f]);
-        let [_, p, _] = batch.object_points.dims();
-        let zero_cloud = Tensor::<3>::zeros([1, p, 3], &batch.object_points.device());
-        let slot_points = Tensor::cat(vec![batch.object_points.clone(), zero_cloud], 0)
+        // The features' extents: the completed shapes when the model reads them, else the seen clouds.
+        let extent_points = batch.support_points.as_ref().unwrap_or(&batch.object_points);
+        let [_, p, _] = extent_points.dims();
+        let zero_cloud = Tensor::<3>::zeros([1, p, 3], &extent_points.device());
+        let slot_points = Tensor::cat(vec![extent_points.clone(), zero_cloud], 0)
             .select(0, batch.slot_index.clone())
             .reshape([s, n, p, 3]);
         let support = SupportInputs {
@@ -605,11 +608,43 @@ mod tests {
 
     #[test]
     fn support_features_match_the_lowest_point_over_each_board() {
+        support_features_match_the_lowest_point(ModelConfig::tiny());
+    }
+
+    #[test]
+    fn support_features_read_the_completed_shape_when_configured() {
+        support_features_match_the_lowest_point(ModelConfig { completed_extents: true, ..ModelConfig::tiny() });
+    }
+
+    /// The board-gap features are the gaps of the lowest point of the cloud they read: the seen
+    /// one, or with `completed_extents` a completed shape that reaches 4 cm below and 6 cm
+    /// behind it.
+    fn support_features_match_the_lowest_point(cfg: ModelConfig) {
         use crate::geometry::Pose9;
         use nalgebra::{Rotation3, Vector3};
-        let cfg = ModelConfig::tiny();
         let device = Device::flex();
-        let sc = scene(2, 3, &cfg);
+        let (env, objs) = synthetic_clouds(2, 3);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let whole: Vec<Vec<Point>> = objs
+            .iter()
+            .map(|o| {
+                let c = Point::from(o.iter().fold(Vector3::zeros(), |a, p| a + p.coords) / o.len() as f32);
+                let mut w: Vec<Point> = o.iter().map(|p| Point::from(p - c)).collect();
+                w.push(Point::new(0.06, 0.0, -0.12));
+                w
+            })
+            .collect();
+        let whole_refs: Vec<&[Point]> = whole.iter().map(|o| o.as_slice()).collect();
+        let sc = PreparedScene::with_perception(&env, &refs, &cfg, 3, &[], &whole_refs).unwrap();
+        let (points, p) = if cfg.completed_extents {
+            assert_eq!(sc.support_points.len(), 2 * crate::model::scene::COMPLETED_POINTS * 3);
+            let low = |k: usize| sc.support_points[k * crate::model::scene::COMPLETED_POINTS * 3..(k + 1) * crate::model::scene::COMPLETED_POINTS * 3].chunks(3).map(|q| q[2]).fold(f32::INFINITY, f32::min);
+            assert!((0..2).all(|k| (low(k) + 1.2).abs() < 1e-5), "the completed shape's extra point is kept (decimetres)");
+            (&sc.support_points, crate::model::scene::COMPLETED_POINTS)
+        } else {
+            assert!(sc.support_points.is_empty());
+            (&sc.object_points, cfg.points_per_object)
+        };
         assert!(!sc.support_tops.is_empty(), "the synthetic shelf has boards");
         let batch = SceneBatch::new(&[&sc], &[&[true, true]], &cfg, &device).unwrap();
         let enc = PoseModel::seeded(&cfg, &device, 1).encode(&batch);
@@ -622,11 +657,10 @@ mod tests {
         let x_t = Tensor::<3>::from_data(TensorData::new(x, [2, 2, 9]), &device);
         let f: Vec<f32> = support_features(&enc.support, x_t).into_data().iter::<f32>().collect();
         let width = 3 * crate::model::scene::MAX_SUPPORTS;
-        let p = cfg.points_per_object;
         for (g, cand) in poses.iter().enumerate() {
             for (n, pose) in cand.iter().enumerate() {
                 let rot = pose.rotation();
-                let pts = &sc.object_points[n * p * 3..(n + 1) * p * 3];
+                let pts = &points[n * p * 3..(n + 1) * p * 3];
                 let low = pts.chunks(3).map(|q| (rot * Vector3::new(q[0], q[1], q[2])).z).fold(f32::INFINITY, f32::min) / crate::model::scene::LOCAL_SCALE;
                 let row = &f[(g * 2 + n) * width..(g * 2 + n + 1) * width];
                 for (b, top) in sc.support_tops.iter().enumerate() {

@@ -30,6 +30,9 @@ pub const MAX_OBJECTS: usize = 8;
 pub const PAD_BIAS: f32 = -1.0e4;
 /// Board tops given to the network per scene (the simulator's shelves have 2 to 4 boards).
 pub const MAX_SUPPORTS: usize = 8;
+/// Points per object of the completed shape ([`PreparedScene::support_points`]): the
+/// proxies' vertex budget ([`crate::physics::proxy::PROXY_POINTS_MAX`]).
+pub const COMPLETED_POINTS: usize = crate::physics::proxy::PROXY_POINTS_MAX;
 
 /// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) that the
 /// network conditions on; empty when no board can be found in `env`.
@@ -63,6 +66,11 @@ pub struct PreparedScene {
     pub observed_poses: Vec<[f32; 9]>,
     /// Board tops (world z, ascending; empty unless the config asks for support features).
     pub support_tops: Vec<f32>,
+    /// With [`ModelConfig::completed_extents`]: each object's completed shape, centred on its
+    /// centroid and scaled like `object_points`, exactly [`COMPLETED_POINTS`] per object
+    /// (farthest-point subsampled, or cycled when fewer), `[N * COMPLETED_POINTS * 3]`; the
+    /// seen cloud stands in for an object whose completed shape is not known. Empty otherwise.
+    pub support_points: Vec<f32>,
 }
 
 impl PreparedScene {
@@ -77,6 +85,14 @@ impl PreparedScene {
     /// perceived shelf's (camera-aware, refined) boards at planning time. An empty list falls
     /// back to detection; a model without support features ignores them.
     pub fn with_board_tops(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32]) -> Result<PreparedScene, ModelError> {
+        PreparedScene::with_perception(env, objects, config, seed, tops, &[])
+    }
+
+    /// [`PreparedScene::with_board_tops`] that also gives each object's completed shape
+    /// (points relative to the object cloud's centroid, metres: the simulator-side proxy in
+    /// training, the plan's proxy at planning time), used with
+    /// [`ModelConfig::completed_extents`]. Missing or empty entries fall back to the seen cloud.
+    pub fn with_perception(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32], completed: &[&[Point]]) -> Result<PreparedScene, ModelError> {
         if objects.is_empty() || objects.len() > MAX_OBJECTS {
             return Err(ModelError::InvalidInput(format!("a scene needs 1 to {MAX_OBJECTS} objects, got {}", objects.len())));
         }
@@ -99,6 +115,7 @@ impl PreparedScene {
         let mut object_points = Vec::with_capacity(objects.len() * config.points_per_object * 3);
         let mut centroids = Vec::with_capacity(objects.len());
         let mut observed_poses = Vec::with_capacity(objects.len());
+        let mut support_points = Vec::new();
         for (k, cloud) in objects.iter().enumerate() {
             if cloud.is_empty() {
                 return Err(ModelError::InvalidInput(format!("object {k} has an empty cloud")));
@@ -118,6 +135,16 @@ impl PreparedScene {
             for i in farthest_point_indices(&centred, config.points_per_object) {
                 object_points.extend_from_slice(&centred[i]);
             }
+            if config.completed_extents {
+                let whole: Vec<[f32; 3]> = match completed.get(k).filter(|c| !c.is_empty() && c.iter().all(|p| p.coords.iter().all(|v| v.is_finite()))) {
+                    Some(c) => c.iter().map(|p| [p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE]).collect(),
+                    None => centred.clone(),
+                };
+                let picked = farthest_point_indices(&whole, COMPLETED_POINTS);
+                for j in 0..COMPLETED_POINTS {
+                    support_points.extend_from_slice(&whole[picked[j % picked.len()]]);
+                }
+            }
             observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
             centroids.push(centroid);
         }
@@ -126,7 +153,7 @@ impl PreparedScene {
             (true, true) => support_tops(env),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops })
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, support_points })
     }
 
     /// Number of objects.
@@ -160,6 +187,9 @@ pub struct SceneBatch {
     pub half_extent: Tensor<2>,
     /// 1 for a real object slot, 0 for padding, `[S, N]`.
     pub slot_valid: Tensor<2>,
+    /// Completed object shapes stacked like `object_points`, `[R, COMPLETED_POINTS, 3]`, with
+    /// [`ModelConfig::completed_extents`].
+    pub support_points: Option<Tensor<3>>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -176,6 +206,7 @@ impl SceneBatch {
         let n_max = scenes.iter().map(|s| s.num_objects()).max().unwrap_or(1);
         let (p, m, k) = (config.points_per_object, config.env_patches, config.patch_size);
         let mut points = Vec::new();
+        let mut whole = Vec::new();
         let mut slot = Vec::with_capacity(s_count * n_max);
         let mut moved_f = Vec::with_capacity(s_count * n_max);
         let mut pad = Vec::with_capacity(s_count * n_max);
@@ -195,6 +226,12 @@ impl SceneBatch {
                 return Err(ModelError::InvalidInput("prepared scene does not match the model's input sizes".into()));
             }
             points.extend_from_slice(&scene.object_points);
+            if config.completed_extents {
+                if scene.support_points.len() != n * COMPLETED_POINTS * 3 {
+                    return Err(ModelError::InvalidInput("prepared scene lacks the completed shapes the model reads".into()));
+                }
+                whole.extend_from_slice(&scene.support_points);
+            }
             offsets.extend_from_slice(&scene.env_offsets);
             centres.extend_from_slice(&scene.env_centres);
             let si = half.len() / 3;
@@ -229,6 +266,7 @@ impl SceneBatch {
             support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
+            support_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
             scenes: s_count,
             objects: n_max,
         })
@@ -274,6 +312,36 @@ pub(crate) mod tests {
         assert_eq!(PreparedScene::with_board_tops(&env, &refs, &cfg, 3, &[]).unwrap(), detected, "no known tops: detected");
         let plain = ModelConfig { support_features: false, ..cfg.clone() };
         assert!(PreparedScene::with_board_tops(&env, &refs, &plain, 3, &[0.2]).unwrap().support_tops.is_empty(), "unused without the feature");
+    }
+
+    #[test]
+    fn completed_shapes_are_resampled_to_a_fixed_count_or_fall_back_to_the_seen_cloud() {
+        let (env, objs) = synthetic_clouds(2, 4);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let cfg = ModelConfig { completed_extents: true, ..ModelConfig::tiny() };
+        // Object 0: a 5-point shape (cycled up to COMPLETED_POINTS); object 1: none given.
+        let small: Vec<Point> = (0..5).map(|i| Point::new(0.01 * i as f32, 0.0, -0.02)).collect();
+        let s = PreparedScene::with_perception(&env, &refs, &cfg, 4, &[], &[small.as_slice(), &[]]).unwrap();
+        let per = COMPLETED_POINTS * 3;
+        assert_eq!(s.support_points.len(), 2 * per);
+        let first: Vec<[f32; 3]> = s.support_points[..per].chunks(3).map(|q| [q[0], q[1], q[2]]).collect();
+        for p in &small {
+            assert!(first.contains(&[p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE]), "every given point is used");
+        }
+        assert!(first.iter().all(|q| small.iter().any(|p| [p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE] == *q)), "and only those");
+        // The fallback draws from the seen cloud, centred and scaled like object_points.
+        let seen: Vec<&[f32]> = s.object_points[cfg.points_per_object * 3..].chunks(3).collect();
+        let c = objs[1].iter().fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords) / objs[1].len() as f32;
+        for q in s.support_points[per..].chunks(3) {
+            assert!(objs[1].iter().any(|p| ((p.coords - c) * LOCAL_SCALE - nalgebra::Vector3::new(q[0], q[1], q[2])).norm() < 1e-4), "{q:?} is a seen point");
+        }
+        assert!(!seen.is_empty());
+        // Without the option nothing is stored, and a batch refuses a scene that lacks shapes.
+        let plain = PreparedScene::with_perception(&env, &refs, &ModelConfig::tiny(), 4, &[], &[small.as_slice(), &[]]).unwrap();
+        assert!(plain.support_points.is_empty());
+        let device = Device::flex();
+        assert!(SceneBatch::new(&[&plain], &[&[true, true]], &cfg, &device).is_err());
+        assert!(SceneBatch::new(&[&s], &[&[true, true]], &cfg, &device).unwrap().support_points.is_some());
     }
 
     #[test]

@@ -304,7 +304,19 @@ impl PreparedPlan {
         }
         let env = scene.env_points();
         let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
-        let prepared = PreparedScene::with_board_tops(&env, &clouds, &model_config, config.seed, &scene_model.env.board_tops())?;
+        // The network is given what the checks will judge by: the perceived boards and, for a
+        // model that reads them, the proxies' completed shapes (relative to each cloud's centroid).
+        let completed: Vec<Vec<Point>> = scene_model
+            .objects
+            .iter()
+            .zip(&objects)
+            .map(|(proxy, seg)| {
+                let c = seg.centroid();
+                proxy.proxy_points().iter().map(|p| Point::from(proxy.centroid.coords + p.coords - c.coords)).collect()
+            })
+            .collect();
+        let completed: Vec<&[Point]> = completed.iter().map(|c| c.as_slice()).collect();
+        let prepared = PreparedScene::with_perception(&env, &clouds, &model_config, config.seed, &scene_model.env.board_tops(), &completed)?;
         let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
         Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
     }

@@ -21,6 +21,11 @@ pub struct ExampleObject {
     pub target_center: Point,
     /// Moved objects are generated; fixed objects keep their pose (rotation = I, centre = centroid).
     pub moved: bool,
+    /// The perceived whole object: the vertices of its collision proxy
+    /// ([`crate::physics::ObjectProxy::proxy_points`], completed from the single view the way
+    /// plans complete it), relative to the centroid of `points` (metres). Empty in version-1
+    /// and -2 files, and when the scene's proxies could not be built.
+    pub completed: Vec<Point>,
 }
 
 /// One training scene.
@@ -68,8 +73,9 @@ pub const EXAMPLE_SHELF_ATTEMPTS: usize = 4;
 pub const VALIDATION_MODULUS: u64 = 10;
 /// File magic.
 pub const DATASET_MAGIC: [u8; 4] = *b"RRDS";
-/// File format version written (version 2 added the board tops).
-pub const DATASET_VERSION: u32 = 2;
+/// File format version written (version 2 added the board tops, version 3 the completed
+/// object shapes).
+pub const DATASET_VERSION: u32 = 3;
 /// Oldest version read (no board tops).
 pub const DATASET_VERSION_MIN: u32 = 1;
 /// Most board tops an example may claim (a corrupt-file guard; shelves have 2-4).
@@ -149,6 +155,7 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
                 }
             }
         };
+        let completed = completed_proxies(seed, &obs);
         let env_points = subsample(&mut rng, &obs.observation.env, MAX_ENV_POINTS);
         let labels = super::unique_labels(&objects);
         let mut out = Vec::with_capacity(n);
@@ -159,12 +166,25 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
             // point to where it is in the target arrangement; R = rot(D), centre = D · c.
             let d = targets[k].pose * obs.placed[k].pose.inverse();
             let (target_rotation, target_center) = if fixed[k] { (Rotation3::identity(), c) } else { (d.rotation.to_rotation_matrix(), d * c) };
-            out.push(ExampleObject { label: labels[k].clone(), points, target_rotation, target_center, moved: !fixed[k] });
+            let completed = completed.get(k).map(|(proxy_centroid, hull)| hull.iter().map(|p| proxy_centroid + p.coords - c.coords).collect()).unwrap_or_default();
+            out.push(ExampleObject { label: labels[k].clone(), points, target_rotation, target_center, moved: !fixed[k], completed });
         }
         let board_tops = shelf.boards.iter().map(|b| b.top_z).collect();
         return Ok(Example { seed, env_points, board_tops, objects: out });
     }
     Err(last.unwrap_or(SimError::PlacementFailed { objects: n, attempts: EXAMPLE_SHELF_ATTEMPTS, seed }))
+}
+
+/// Each object's perceived whole shape in the observed scene, as plans perceive it
+/// ([`crate::physics::SceneModel::build`] on the full-resolution segmented cloud with its
+/// camera): per object its proxy's centroid (world) and vertices (centred frame). Empty when
+/// the proxies cannot be built (the network then falls back to the seen points).
+fn completed_proxies(seed: u64, obs: &super::Observed) -> Vec<(Point, Vec<Point>)> {
+    let (scene, _) = super::scene_and_truth(seed, obs);
+    match crate::physics::SceneModel::build(&scene, &[]) {
+        Ok(model) => model.objects.iter().map(|o| (o.centroid, o.proxy_points())).collect(),
+        Err(_) => Vec::new(),
+    }
 }
 
 /// The target arrangement: fixed objects stay, the others are re-placed around them.
@@ -204,6 +224,12 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> SimError + '_ {
 
 /// Appends one example in the binary format.
 pub fn write_example<W: Write>(w: &mut W, ex: &Example) -> std::io::Result<()> {
+    write_example_as(w, ex, DATASET_VERSION)
+}
+
+/// Appends one example in the binary format of `version` (older versions leave out the fields
+/// they did not have; for tests of the reader).
+pub fn write_example_as<W: Write>(w: &mut W, ex: &Example, version: u32) -> std::io::Result<()> {
     let write_points = |w: &mut W, pts: &[Point]| -> std::io::Result<()> {
         w.write_u32::<LittleEndian>(pts.len() as u32)?;
         for p in pts {
@@ -215,9 +241,11 @@ pub fn write_example<W: Write>(w: &mut W, ex: &Example) -> std::io::Result<()> {
     };
     w.write_u64::<LittleEndian>(ex.seed)?;
     write_points(w, &ex.env_points)?;
-    w.write_u32::<LittleEndian>(ex.board_tops.len() as u32)?;
-    for &z in &ex.board_tops {
-        w.write_f32::<LittleEndian>(z)?;
+    if version >= 2 {
+        w.write_u32::<LittleEndian>(ex.board_tops.len() as u32)?;
+        for &z in &ex.board_tops {
+            w.write_f32::<LittleEndian>(z)?;
+        }
     }
     w.write_u32::<LittleEndian>(ex.objects.len() as u32)?;
     for o in &ex.objects {
@@ -235,6 +263,9 @@ pub fn write_example<W: Write>(w: &mut W, ex: &Example) -> std::io::Result<()> {
             w.write_f32::<LittleEndian>(o.target_center[k])?;
         }
         write_points(w, &o.points)?;
+        if version >= 3 {
+            write_points(w, &o.completed)?;
+        }
     }
     Ok(())
 }
@@ -406,7 +437,8 @@ pub fn read_examples(path: impl AsRef<Path>) -> Result<Vec<Example>, SimError> {
                 *v = r.read_f32::<LittleEndian>().map_err(eof)?;
             }
             let points = read_points(&mut r)?;
-            objects.push(ExampleObject { label, points, target_rotation, target_center: Point::from(c), moved });
+            let completed = if version >= 3 { read_points(&mut r)? } else { Vec::new() };
+            objects.push(ExampleObject { label, points, target_rotation, target_center: Point::from(c), moved, completed });
         }
         out.push(Example { seed, env_points, board_tops, objects });
     }
@@ -471,24 +503,42 @@ mod tests {
     }
 
     #[test]
-    fn version_1_files_read_without_board_tops() {
+    fn examples_store_the_completed_proxy_of_each_object() {
+        let ex = generate_example(5).unwrap();
+        for o in &ex.objects {
+            assert!(o.completed.len() >= 4 && o.completed.len() <= crate::physics::proxy::PROXY_POINTS_MAX, "{} has {} completed points", o.label, o.completed.len());
+            // Seen from one side, the completed shape covers the seen one across the floor plan
+            // (relative to the same centroid, up to the proxy's voxel thinning; heights may
+            // differ, as the proxy's bottom is laid on the board it stands on).
+            let c = centroid(&o.points);
+            let (lo, hi) = o.completed.iter().fold((Point::new(9.0, 9.0, 9.0), Point::new(-9.0, -9.0, -9.0)), |(lo, hi), p| (lo.inf(p), hi.sup(p)));
+            for p in &o.points {
+                let d = p - c;
+                assert!((0..2).all(|a| d[a] >= lo[a] - 0.01 && d[a] <= hi[a] + 0.01), "{}: seen point {d:?} outside the completed box {lo:?}..{hi:?}", o.label);
+            }
+        }
+    }
+
+    #[test]
+    fn older_versions_read_without_the_fields_they_lacked() {
         let dir = std::env::temp_dir().join(format!("rearrange-ds-v1-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let ex = generate_example(4).unwrap();
-        // A version-1 file: the same bytes without the board-top block after the env cloud.
-        let mut body = Vec::new();
-        write_example(&mut body, &ex).unwrap();
-        let tops_at = 8 + 4 + 12 * ex.env_points.len();
-        let tops_len = 4 + 4 * ex.board_tops.len();
-        body.drain(tops_at..tops_at + tops_len);
-        let mut file = Vec::new();
-        file.extend_from_slice(&DATASET_MAGIC);
-        file.extend_from_slice(&1u32.to_le_bytes());
-        file.extend_from_slice(&1u64.to_le_bytes());
-        file.extend_from_slice(&body);
+        let file_of = |version: u32| {
+            let mut file = Vec::new();
+            file.extend_from_slice(&DATASET_MAGIC);
+            file.extend_from_slice(&version.to_le_bytes());
+            file.extend_from_slice(&1u64.to_le_bytes());
+            write_example_as(&mut file, &ex, version).unwrap();
+            file
+        };
+        let no_completed = Example { objects: ex.objects.iter().map(|o| ExampleObject { completed: Vec::new(), ..o.clone() }).collect(), ..ex.clone() };
+        std::fs::write(dir.join("v2.bin"), file_of(2)).unwrap();
+        assert_eq!(read_examples(dir.join("v2.bin")).unwrap(), vec![no_completed.clone()]);
+        let mut file = file_of(1);
         std::fs::write(dir.join("v1.bin"), &file).unwrap();
         let read = read_examples(dir.join("v1.bin")).unwrap();
-        assert_eq!(read, vec![Example { board_tops: Vec::new(), ..ex.clone() }]);
+        assert_eq!(read, vec![Example { board_tops: Vec::new(), ..no_completed }]);
         // A future version is refused.
         file[4..8].copy_from_slice(&(DATASET_VERSION + 1).to_le_bytes());
         std::fs::write(dir.join("v9.bin"), &file).unwrap();
