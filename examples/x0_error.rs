@@ -3,7 +3,8 @@
 //! normalised pose is noised (`x_t = √ᾱ x0 + √(1-ᾱ) ε`), the network predicts `ε̂`, and
 //! `x̂0 = (x_t - √(1-ᾱ) ε̂) / √ᾱ` is compared with `x0`: height error (mm) and the angle
 //! between the true and predicted up axes (degrees). First it prints the board-gap feature
-//! at the true poses (lowest seen point minus the nearest board top the network is given):
+//! at the true poses (lowest point the feature reads, seen or completed, minus the nearest
+//! board top the network is given):
 //! the denoiser can only drive a gap to zero if the true pose has one near zero.
 //!
 //! `cargo run --release --example x0_error -- MODEL.bpk DATA/val.bin [SCENES]`
@@ -39,8 +40,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let schedule = CosineSchedule::new(config.train_steps);
     let device = model.device();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-    // The gap feature at the true pose: lowest seen point under the target pose minus the
-    // nearest board top.
+    // The gap feature at the true pose: lowest point (seen, or of the completed shape when the
+    // model reads it) under the target pose minus the nearest board top.
     let mut gaps = Vec::new();
     for sc in &scenes {
         for (k, x0) in sc.target.iter().enumerate() {
@@ -48,7 +49,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             }
             let u = up_axis(x0);
-            let pts = &sc.scene.object_points[k * config.points_per_object * 3..(k + 1) * config.points_per_object * 3];
+            // The points the feature reads: the completed shape when the model uses it.
+            let (all, per) = if config.completed_extents { (&sc.scene.support_points, rearrange::model::scene::COMPLETED_POINTS) } else { (&sc.scene.object_points, config.points_per_object) };
+            let pts = &all[k * per * 3..(k + 1) * per * 3];
             let low = pts.chunks(3).map(|p| (u[0] * p[0] + u[1] * p[1] + u[2] * p[2]) / 10.0).fold(f32::INFINITY, f32::min);
             let z = sc.scene.normalizer.center[2] + sc.scene.normalizer.half_extent[2] * x0[2] + low;
             let g = sc.scene.support_tops.iter().map(|t| z - t).min_by(|a, b| a.abs().total_cmp(&b.abs())).unwrap();

@@ -597,3 +597,36 @@ pub fn default_sampler_for(objective: crate::diffusion::Objective) -> SamplerKin
         crate::diffusion::Objective::Flow => SamplerKind::FlowEuler,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{save_model, ModelConfig, PoseModel};
+
+    #[test]
+    fn a_model_reading_completed_extents_is_given_the_plans_own_proxies() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("m.bpk");
+        let cfg = ModelConfig { train_steps: 6, completed_extents: true, ..ModelConfig::tiny() };
+        save_model(&PoseModel::seeded(&cfg, &Device::flex(), 3), &cfg, &path).unwrap();
+        let (scene, _) = crate::sim::generate_scene(11, 3).unwrap();
+        let labels = scene.object_labels();
+        let config = PlanConfig { model: path, samples: 4, sampler: SamplerConfig { steps: 3, ..PlanConfig::default().sampler }, ..PlanConfig::default() };
+        let p = PreparedPlan::new(&scene, &labels[..1], &config, false).unwrap();
+        let per = crate::model::scene::COMPLETED_POINTS * 3;
+        assert_eq!(p.prepared.support_points.len(), labels.len() * per);
+        for (k, seg) in scene.objects().enumerate() {
+            // Every point the network reads is a proxy vertex, relative to the cloud's centroid.
+            let proxy = &p.scene_model.objects[k];
+            let c = seg.centroid();
+            let vertices: Vec<Point> = proxy.proxy_points().iter().map(|q| Point::from(proxy.centroid.coords + q.coords - c.coords)).collect();
+            for q in p.prepared.support_points[k * per..(k + 1) * per].chunks(3) {
+                let q = Point::new(q[0], q[1], q[2]) / crate::model::scene::LOCAL_SCALE;
+                assert!(vertices.iter().any(|v| (v - q).norm() < 1e-5), "object {k}: {q:?} is not a proxy vertex");
+            }
+        }
+        // And the whole plan runs through it.
+        let out = plan(&scene, "test", &format!("put the {} on the top shelf", labels[0].replace('_', " ")), &config).unwrap();
+        assert_eq!(out.output.candidates.sampled, 4);
+    }
+}
