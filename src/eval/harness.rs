@@ -438,6 +438,11 @@ pub struct ConfigSummary {
     pub feasible_precision_valid: Option<f64>,
     /// Of those, the share truly valid and goal met.
     pub feasible_precision_joint: Option<f64>,
+    /// Share of scenes whose plan is claimed feasible, truly valid and meets the goal: the
+    /// plans a robot would execute and that work (`joint_success` also counts plans the
+    /// planner declined, exit status 3).
+    #[serde(default)]
+    pub delivered_success: f64,
     /// Estimated network evaluations per candidate batch.
     pub nfe_per_batch: Option<usize>,
     /// Estimated network evaluations per plan.
@@ -488,6 +493,7 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
         feasible_claimed: feasible,
         feasible_precision_valid: (feasible > 0).then(|| share(count(&|r| r.feasible && r.physically_valid), feasible)),
         feasible_precision_joint: (feasible > 0).then(|| share(count(&|r| r.feasible && r.physically_valid && r.goal_met), feasible)),
+        delivered_success: share(count(&|r| r.feasible && r.physically_valid && r.goal_met), n),
         nfe_per_batch: cfg.nfe_per_batch,
         nfe_per_plan: cfg.nfe_per_plan,
         on_non_board: count(&|r| !r.on_non_board.is_empty()),
@@ -638,5 +644,40 @@ mod tests {
         assert_eq!(diversity(&[vec![p([0.0; 3])]]), None);
         let d = diversity(&[vec![p([0.0; 3])], vec![p([0.3, 0.4, 0.0])]]).unwrap();
         assert!((d - 0.5).abs() < 1e-6);
+    }
+
+    #[test]
+    fn delivered_success_counts_only_claimed_plans_that_work() {
+        let result = |feasible: bool, valid: bool, goal: bool| EpisodeResult {
+            seed: 0,
+            objects: 3,
+            goal: "g".into(),
+            relations: 1,
+            parses_as_intended: true,
+            error: None,
+            feasible,
+            goal_met: goal,
+            physically_valid: valid,
+            collision_free: valid,
+            supported: valid,
+            settle_stable: valid,
+            max_penetration_m: 0.0,
+            failures: Vec::new(),
+            on_non_board: Vec::new(),
+            settle_shift_m: 0.0,
+            settle_turn_deg: 0.0,
+            latency_ms: 1.0,
+            passed_candidates: 1,
+            diversity_m: None,
+            unseen_rests: Vec::new(),
+        };
+        // Claimed and working; claimed but invalid; declined although it would have worked; declined and invalid.
+        let rs = [result(true, true, true), result(true, false, true), result(false, true, true), result(false, false, false)];
+        let cfg = planner_config("c", "g", PlanConfig::default());
+        let s = summarise(&cfg, &rs);
+        assert_eq!(s.feasible_claimed, 2);
+        assert_eq!(s.feasible_precision_valid, Some(0.5));
+        assert_eq!(s.joint_success, 0.5, "joint counts the declined plan that would have worked");
+        assert_eq!(s.delivered_success, 0.25, "delivered does not");
     }
 }

@@ -47,8 +47,8 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
         r.seeds.len(),
         r.seconds
     ));
-    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | errors |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | delivered | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | errors |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &r.summaries {
         s.push_str(&summary_row(c));
     }
@@ -71,7 +71,7 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
 fn summary_row(c: &ConfigSummary) -> String {
     let by: Vec<String> = c.goal_success_by_relations.iter().map(|(_, v, n)| if *n == 0 { "–".into() } else { format!("{:.0}% (n={n})", v * 100.0) }).collect();
     format!(
-        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         c.name,
         pct(c.goal_success),
         by.join(" / "),
@@ -80,6 +80,7 @@ fn summary_row(c: &ConfigSummary) -> String {
         c.feasible_claimed,
         opt(c.feasible_precision_valid, pct),
         opt(c.feasible_precision_joint, pct),
+        pct(c.delivered_success),
         opt(c.nfe_per_batch, |v| v.to_string()),
         opt(c.nfe_per_plan, |v| v.to_string()),
         opt(c.diversity_m, |v| format!("{v:.3}")),
