@@ -36,11 +36,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     !model.objects[k].rests_on_seen_side(&rot)
                 })
                 .count();
-            let turned = model
-                .moved
+            // Moved objects not resting on the face they were seen standing on.
+            let turned = r
+                .transforms
                 .iter()
-                .filter(|&&k| {
-                    let rot = rearrange::geometry::pose::iso_from_matrix(&r.transforms[model.moved.iter().position(|&m| m == k).unwrap()]).rotation.to_rotation_matrix();
+                .filter(|t| {
+                    let rot = rearrange::geometry::pose::iso_from_matrix(t).rotation.to_rotation_matrix();
                     !rearrange::physics::ObjectProxy::stood_on(&(rot.inverse() * -nalgebra::Vector3::z()))
                 })
                 .count();

@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let u = up_axis(x0);
             // The points the feature reads: the completed shape when the model uses it.
-            let (all, per) = if config.completed_extents { (&sc.scene.support_points, rearrange::model::scene::COMPLETED_POINTS) } else { (&sc.scene.object_points, config.points_per_object) };
+            let (all, per) = if config.completed_extents { (&sc.scene.completed_points, rearrange::model::scene::COMPLETED_POINTS) } else { (&sc.scene.object_points, config.points_per_object) };
             let pts = &all[k * per * 3..(k + 1) * per * 3];
             let low = pts.chunks(3).map(|p| (u[0] * p[0] + u[1] * p[1] + u[2] * p[2]) / 10.0).fold(f32::INFINITY, f32::min);
             let z = sc.scene.normalizer.center[2] + sc.scene.normalizer.half_extent[2] * x0[2] + low;
@@ -82,7 +82,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let xt = Tensor::<3>::from_data(TensorData::new(x.clone(), [refs.len(), n_max, 9]), &device);
             let tau = Tensor::<1>::from_data(TensorData::new(vec![t as f32 / config.train_steps as f32; refs.len()], [refs.len()]), &device);
-            let eps: Vec<f32> = model.denoise(&enc, xt, tau).into_data().to_vec()?;
+            let eps: Vec<f32> = model.denoise(&enc, xt, tau).into_data().try_to_vec()?;
             for (s, sc) in refs.iter().enumerate() {
                 for (k, x0) in sc.target.iter().enumerate() {
                     if !sc.moved[k] {

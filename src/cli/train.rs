@@ -48,7 +48,7 @@ pub struct TrainArgs {
     /// (`ModelConfig::pair_features`; default: the config's default).
     #[arg(long)]
     pub pair_features: Option<bool>,
-    /// Read the board-gap features' object extents from the completed proxy shapes stored in
+    /// Read the board-gap (and pair-gap) features' object extents from the completed proxy shapes stored in
     /// version-3 datasets (`ModelConfig::completed_extents`; default: the config's default).
     #[arg(long)]
     pub completed_extents: Option<bool>,
@@ -86,11 +86,20 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     if let Some(c) = args.completed_extents {
         config.model.completed_extents = c;
     }
-    if config.model.completed_extents && train_set.iter().all(|e| e.objects.iter().all(|o| o.completed.is_empty())) {
-        return Err(CliError::input(format!(
-            "--completed-extents needs a dataset with completed shapes (version 3); {} has none: regenerate it with `rearrange gen-data`",
-            args.data.display()
-        )));
+    if config.model.completed_extents {
+        // Objects whose scene's proxies could not be built read their seen points instead.
+        let objects = || train_set.iter().chain(&val_set).flat_map(|e| &e.objects);
+        let missing = objects().filter(|o| o.completed.is_empty()).count();
+        let total = objects().count();
+        if missing == total {
+            return Err(CliError::input(format!(
+                "--completed-extents needs a dataset with completed shapes (version 3); {} has none: regenerate it with `rearrange gen-data`",
+                args.data.display()
+            )));
+        }
+        if missing > 0 {
+            eprintln!("note: {missing} of {total} objects have no completed shape (their scene's proxies could not be built); they read their seen points");
+        }
     }
     config.epochs = args.epochs;
     config.time_budget_minutes = args.minutes;

@@ -441,8 +441,9 @@ pub struct ConfigSummary {
     /// Share of scenes whose plan is claimed feasible, truly valid and meets the goal: the
     /// plans a robot would execute and that work (`joint_success` also counts plans the
     /// planner declined, exit status 3).
+    /// `None` in reports written before it existed.
     #[serde(default)]
-    pub delivered_success: f64,
+    pub delivered_success: Option<f64>,
     /// Estimated network evaluations per candidate batch.
     pub nfe_per_batch: Option<usize>,
     /// Estimated network evaluations per plan.
@@ -472,6 +473,7 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
     let n = results.len();
     let count = |f: &dyn Fn(&EpisodeResult) -> bool| results.iter().filter(|r| f(r)).count();
     let feasible = count(&|r| r.feasible);
+    let delivered = count(&|r| r.feasible && r.physically_valid && r.goal_met);
     let by_rel = (1..=super::goals::MAX_GOAL_RELATIONS)
         .map(|k| {
             let sub: Vec<&EpisodeResult> = results.iter().filter(|r| r.relations == k).collect();
@@ -492,8 +494,8 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
         joint_success: share(count(&|r| r.goal_met && r.physically_valid), n),
         feasible_claimed: feasible,
         feasible_precision_valid: (feasible > 0).then(|| share(count(&|r| r.feasible && r.physically_valid), feasible)),
-        feasible_precision_joint: (feasible > 0).then(|| share(count(&|r| r.feasible && r.physically_valid && r.goal_met), feasible)),
-        delivered_success: share(count(&|r| r.feasible && r.physically_valid && r.goal_met), n),
+        feasible_precision_joint: (feasible > 0).then(|| share(delivered, feasible)),
+        delivered_success: Some(share(delivered, n)),
         nfe_per_batch: cfg.nfe_per_batch,
         nfe_per_plan: cfg.nfe_per_plan,
         on_non_board: count(&|r| !r.on_non_board.is_empty()),
@@ -678,6 +680,6 @@ mod tests {
         assert_eq!(s.feasible_claimed, 2);
         assert_eq!(s.feasible_precision_valid, Some(0.5));
         assert_eq!(s.joint_success, 0.5, "joint counts the declined plan that would have worked");
-        assert_eq!(s.delivered_success, 0.25, "delivered does not");
+        assert_eq!(s.delivered_success, Some(0.25), "delivered does not");
     }
 }

@@ -80,7 +80,7 @@ fn summary_row(c: &ConfigSummary) -> String {
         c.feasible_claimed,
         opt(c.feasible_precision_valid, pct),
         opt(c.feasible_precision_joint, pct),
-        pct(c.delivered_success),
+        opt(c.delivered_success, pct),
         opt(c.nfe_per_batch, |v| v.to_string()),
         opt(c.nfe_per_plan, |v| v.to_string()),
         opt(c.diversity_m, |v| format!("{v:.3}")),

@@ -48,7 +48,7 @@ pub struct ModelConfig {
     #[serde(default)]
     pub pair_features: bool,
     /// Read the board-gap (and pair-gap) features' object extents from each object's
-    /// completed shape ([`super::PreparedScene::support_points`]: its collision proxy,
+    /// completed shape ([`super::PreparedScene::completed_points`]: its collision proxy,
     /// which reaches the unseen back) instead of its seen points, so that an object turned
     /// onto a side the camera never saw still knows how far it reaches. Files written before
     /// this field existed load with `false`.

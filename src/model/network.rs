@@ -299,7 +299,9 @@ fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
 /// pair `(i, j)`, per axis `a`, the gap `q_a = |o_j,a − o_i,a| − e_i,a − e_j,a` is negative on
 /// every axis exactly when the boxes overlap; it is encoded as
 /// `[tanh(q_a / s) for s in PAIR_GAP_SCALES_M] ++ [tanh((o_j,a − o_i,a) / PAIR_OFFSET_SCALE_M)]`
-/// (the offset says which way to move). Clouds are single-view, so a box is the seen part's.
+/// (the offset says which way to move). The boxes are of the clouds [`SupportInputs`] holds:
+/// the seen part of each object, or its completed shape with
+/// [`ModelConfig::completed_extents`].
 pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
     let [sg, n, _] = x_t.dims();
     let [s, _, p, _] = inputs.slot_points.dims();
@@ -466,7 +468,7 @@ impl PoseModel {
         let zero = Tensor::<2>::zeros([1, f], &feats.device());
         let slots = Tensor::cat(vec![feats, zero], 0).select(0, batch.slot_index.clone()).reshape([s, n, f]);
         // The features' extents: the completed shapes when the model reads them, else the seen clouds.
-        let extent_points = batch.support_points.as_ref().unwrap_or(&batch.object_points);
+        let extent_points = batch.completed_points.as_ref().unwrap_or(&batch.object_points);
         let [_, p, _] = extent_points.dims();
         let zero_cloud = Tensor::<3>::zeros([1, p, 3], &extent_points.device());
         let slot_points = Tensor::cat(vec![extent_points.clone(), zero_cloud], 0)
@@ -637,12 +639,12 @@ mod tests {
         let whole_refs: Vec<&[Point]> = whole.iter().map(|o| o.as_slice()).collect();
         let sc = PreparedScene::with_perception(&env, &refs, &cfg, 3, &[], &whole_refs).unwrap();
         let (points, p) = if cfg.completed_extents {
-            assert_eq!(sc.support_points.len(), 2 * crate::model::scene::COMPLETED_POINTS * 3);
-            let low = |k: usize| sc.support_points[k * crate::model::scene::COMPLETED_POINTS * 3..(k + 1) * crate::model::scene::COMPLETED_POINTS * 3].chunks(3).map(|q| q[2]).fold(f32::INFINITY, f32::min);
+            assert_eq!(sc.completed_points.len(), 2 * crate::model::scene::COMPLETED_POINTS * 3);
+            let low = |k: usize| sc.completed_points[k * crate::model::scene::COMPLETED_POINTS * 3..(k + 1) * crate::model::scene::COMPLETED_POINTS * 3].chunks(3).map(|q| q[2]).fold(f32::INFINITY, f32::min);
             assert!((0..2).all(|k| (low(k) + 1.2).abs() < 1e-5), "the completed shape's extra point is kept (decimetres)");
-            (&sc.support_points, crate::model::scene::COMPLETED_POINTS)
+            (&sc.completed_points, crate::model::scene::COMPLETED_POINTS)
         } else {
-            assert!(sc.support_points.is_empty());
+            assert!(sc.completed_points.is_empty());
             (&sc.object_points, cfg.points_per_object)
         };
         assert!(!sc.support_tops.is_empty(), "the synthetic shelf has boards");

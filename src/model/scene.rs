@@ -30,7 +30,7 @@ pub const MAX_OBJECTS: usize = 8;
 pub const PAD_BIAS: f32 = -1.0e4;
 /// Board tops given to the network per scene (the simulator's shelves have 2 to 4 boards).
 pub const MAX_SUPPORTS: usize = 8;
-/// Points per object of the completed shape ([`PreparedScene::support_points`]): the
+/// Points per object of the completed shape ([`PreparedScene::completed_points`]): the
 /// proxies' vertex budget ([`crate::physics::proxy::PROXY_POINTS_MAX`]).
 pub const COMPLETED_POINTS: usize = crate::physics::proxy::PROXY_POINTS_MAX;
 
@@ -70,12 +70,15 @@ pub struct PreparedScene {
     /// centroid and scaled like `object_points`, exactly [`COMPLETED_POINTS`] per object
     /// (farthest-point subsampled, or cycled when fewer), `[N * COMPLETED_POINTS * 3]`; the
     /// seen cloud stands in for an object whose completed shape is not known. Empty otherwise.
-    pub support_points: Vec<f32>,
+    pub completed_points: Vec<f32>,
 }
 
 impl PreparedScene {
     /// Prepares an environment cloud and 1..=[`MAX_OBJECTS`] object clouds (world frame).
-    /// `seed` drives the environment's random subset, so the result is deterministic.
+    /// `seed` drives the environment's random subset, so the result is deterministic. No
+    /// board tops or completed shapes are given: boards are detected in `env`, and a model
+    /// with [`ModelConfig::completed_extents`] reads the seen clouds instead (plans use
+    /// [`PreparedScene::with_perception`]).
     pub fn new(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
         PreparedScene::with_board_tops(env, objects, config, seed, &[])
     }
@@ -115,7 +118,7 @@ impl PreparedScene {
         let mut object_points = Vec::with_capacity(objects.len() * config.points_per_object * 3);
         let mut centroids = Vec::with_capacity(objects.len());
         let mut observed_poses = Vec::with_capacity(objects.len());
-        let mut support_points = Vec::new();
+        let mut completed_points = Vec::new();
         for (k, cloud) in objects.iter().enumerate() {
             if cloud.is_empty() {
                 return Err(ModelError::InvalidInput(format!("object {k} has an empty cloud")));
@@ -140,9 +143,9 @@ impl PreparedScene {
                     Some(c) => c.iter().map(|p| [p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE]).collect(),
                     None => centred.clone(),
                 };
-                let picked = farthest_point_indices(&whole, COMPLETED_POINTS);
-                for j in 0..COMPLETED_POINTS {
-                    support_points.extend_from_slice(&whole[picked[j % picked.len()]]);
+                // Exactly COMPLETED_POINTS indices (cycled when the shape has fewer points).
+                for i in farthest_point_indices(&whole, COMPLETED_POINTS) {
+                    completed_points.extend_from_slice(&whole[i]);
                 }
             }
             observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
@@ -153,7 +156,7 @@ impl PreparedScene {
             (true, true) => support_tops(env),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, support_points })
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points })
     }
 
     /// Number of objects.
@@ -189,7 +192,7 @@ pub struct SceneBatch {
     pub slot_valid: Tensor<2>,
     /// Completed object shapes stacked like `object_points`, `[R, COMPLETED_POINTS, 3]`, with
     /// [`ModelConfig::completed_extents`].
-    pub support_points: Option<Tensor<3>>,
+    pub completed_points: Option<Tensor<3>>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -227,10 +230,10 @@ impl SceneBatch {
             }
             points.extend_from_slice(&scene.object_points);
             if config.completed_extents {
-                if scene.support_points.len() != n * COMPLETED_POINTS * 3 {
+                if scene.completed_points.len() != n * COMPLETED_POINTS * 3 {
                     return Err(ModelError::InvalidInput("prepared scene lacks the completed shapes the model reads".into()));
                 }
-                whole.extend_from_slice(&scene.support_points);
+                whole.extend_from_slice(&scene.completed_points);
             }
             offsets.extend_from_slice(&scene.env_offsets);
             centres.extend_from_slice(&scene.env_centres);
@@ -266,7 +269,7 @@ impl SceneBatch {
             support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
-            support_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
+            completed_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
             scenes: s_count,
             objects: n_max,
         })
@@ -323,25 +326,23 @@ pub(crate) mod tests {
         let small: Vec<Point> = (0..5).map(|i| Point::new(0.01 * i as f32, 0.0, -0.02)).collect();
         let s = PreparedScene::with_perception(&env, &refs, &cfg, 4, &[], &[small.as_slice(), &[]]).unwrap();
         let per = COMPLETED_POINTS * 3;
-        assert_eq!(s.support_points.len(), 2 * per);
-        let first: Vec<[f32; 3]> = s.support_points[..per].chunks(3).map(|q| [q[0], q[1], q[2]]).collect();
+        assert_eq!(s.completed_points.len(), 2 * per);
+        let first: Vec<[f32; 3]> = s.completed_points[..per].chunks(3).map(|q| [q[0], q[1], q[2]]).collect();
         for p in &small {
             assert!(first.contains(&[p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE]), "every given point is used");
         }
         assert!(first.iter().all(|q| small.iter().any(|p| [p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE] == *q)), "and only those");
         // The fallback draws from the seen cloud, centred and scaled like object_points.
-        let seen: Vec<&[f32]> = s.object_points[cfg.points_per_object * 3..].chunks(3).collect();
         let c = objs[1].iter().fold(nalgebra::Vector3::zeros(), |a, p| a + p.coords) / objs[1].len() as f32;
-        for q in s.support_points[per..].chunks(3) {
+        for q in s.completed_points[per..].chunks(3) {
             assert!(objs[1].iter().any(|p| ((p.coords - c) * LOCAL_SCALE - nalgebra::Vector3::new(q[0], q[1], q[2])).norm() < 1e-4), "{q:?} is a seen point");
         }
-        assert!(!seen.is_empty());
         // Without the option nothing is stored, and a batch refuses a scene that lacks shapes.
         let plain = PreparedScene::with_perception(&env, &refs, &ModelConfig::tiny(), 4, &[], &[small.as_slice(), &[]]).unwrap();
-        assert!(plain.support_points.is_empty());
+        assert!(plain.completed_points.is_empty());
         let device = Device::flex();
         assert!(SceneBatch::new(&[&plain], &[&[true, true]], &cfg, &device).is_err());
-        assert!(SceneBatch::new(&[&s], &[&[true, true]], &cfg, &device).unwrap().support_points.is_some());
+        assert!(SceneBatch::new(&[&s], &[&[true, true]], &cfg, &device).unwrap().completed_points.is_some());
     }
 
     #[test]

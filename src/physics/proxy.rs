@@ -381,6 +381,14 @@ impl ObjectProxy {
         farthest_point_sample(&self.hull_points, PROXY_POINTS_MAX)
     }
 
+    /// [`Self::proxy_points`] relative to the point `origin` (world) instead of the proxy's
+    /// centroid: the completed shape the pose network reads, relative to the centroid of the
+    /// cloud it was given ([`crate::model::PreparedScene::with_perception`]).
+    pub fn proxy_points_relative_to(&self, origin: &Point) -> Vec<Point> {
+        let shift = self.centroid - origin;
+        self.proxy_points().iter().map(|p| p + shift).collect()
+    }
+
     /// Whether the side with outward normal `normal` (centred frame) was observed: the side the
     /// object stood on (within [`OBSERVED_FACE_DEG`] of down, laid on its board) or one facing
     /// the camera. The other sides come from completion by symmetry, and resting on them is

@@ -306,15 +306,11 @@ impl PreparedPlan {
         let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
         // The network is given what the checks will judge by: the perceived boards and, for a
         // model that reads them, the proxies' completed shapes (relative to each cloud's centroid).
-        let completed: Vec<Vec<Point>> = scene_model
-            .objects
-            .iter()
-            .zip(&objects)
-            .map(|(proxy, seg)| {
-                let c = seg.centroid();
-                proxy.proxy_points().iter().map(|p| Point::from(proxy.centroid.coords + p.coords - c.coords)).collect()
-            })
-            .collect();
+        let completed: Vec<Vec<Point>> = if model_config.completed_extents {
+            scene_model.objects.iter().zip(&objects).map(|(proxy, seg)| proxy.proxy_points_relative_to(&seg.centroid())).collect()
+        } else {
+            Vec::new()
+        };
         let completed: Vec<&[Point]> = completed.iter().map(|c| c.as_slice()).collect();
         let prepared = PreparedScene::with_perception(&env, &clouds, &model_config, config.seed, &scene_model.env.board_tops(), &completed)?;
         let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
@@ -614,15 +610,15 @@ mod tests {
         let config = PlanConfig { model: path, samples: 4, sampler: SamplerConfig { steps: 3, ..PlanConfig::default().sampler }, ..PlanConfig::default() };
         let p = PreparedPlan::new(&scene, &labels[..1], &config, false).unwrap();
         let per = crate::model::scene::COMPLETED_POINTS * 3;
-        assert_eq!(p.prepared.support_points.len(), labels.len() * per);
-        for (k, seg) in scene.objects().enumerate() {
-            // Every point the network reads is a proxy vertex, relative to the cloud's centroid.
+        assert_eq!(p.prepared.completed_points.len(), labels.len() * per);
+        for k in 0..labels.len() {
+            // Every point the network reads, put back at the object's observed centroid, is a
+            // proxy vertex in the world.
             let proxy = &p.scene_model.objects[k];
-            let c = seg.centroid();
-            let vertices: Vec<Point> = proxy.proxy_points().iter().map(|q| Point::from(proxy.centroid.coords + q.coords - c.coords)).collect();
-            for q in p.prepared.support_points[k * per..(k + 1) * per].chunks(3) {
-                let q = Point::new(q[0], q[1], q[2]) / crate::model::scene::LOCAL_SCALE;
-                assert!(vertices.iter().any(|v| (v - q).norm() < 1e-5), "object {k}: {q:?} is not a proxy vertex");
+            let vertices: Vec<Point> = proxy.proxy_points().iter().map(|q| proxy.centroid + q.coords).collect();
+            for q in p.prepared.completed_points[k * per..(k + 1) * per].chunks(3) {
+                let world = p.prepared.centroids[k] + nalgebra::Vector3::new(q[0], q[1], q[2]) / crate::model::scene::LOCAL_SCALE;
+                assert!(vertices.iter().any(|v| (v - world).norm() < 1e-5), "object {k}: {world:?} is not a proxy vertex");
             }
         }
         // And the whole plan runs through it.

@@ -23,8 +23,9 @@ pub struct ExampleObject {
     pub moved: bool,
     /// The perceived whole object: the vertices of its collision proxy
     /// ([`crate::physics::ObjectProxy::proxy_points`], completed from the single view the way
-    /// plans complete it), relative to the centroid of `points` (metres). Empty in version-1
-    /// and -2 files, and when the scene's proxies could not be built.
+    /// plans complete theirs, from the dataset camera's cloud), relative to the centroid of
+    /// `points` (metres). Empty in version-1 and -2 files, and when the scene's proxies could
+    /// not be built.
     pub completed: Vec<Point>,
 }
 
@@ -166,7 +167,7 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
             // point to where it is in the target arrangement; R = rot(D), centre = D · c.
             let d = targets[k].pose * obs.placed[k].pose.inverse();
             let (target_rotation, target_center) = if fixed[k] { (Rotation3::identity(), c) } else { (d.rotation.to_rotation_matrix(), d * c) };
-            let completed = completed.get(k).map(|(proxy_centroid, hull)| hull.iter().map(|p| proxy_centroid + p.coords - c.coords).collect()).unwrap_or_default();
+            let completed = completed.get(k).map(|proxy| proxy.proxy_points_relative_to(&c)).unwrap_or_default();
             out.push(ExampleObject { label: labels[k].clone(), points, target_rotation, target_center, moved: !fixed[k], completed });
         }
         let board_tops = shelf.boards.iter().map(|b| b.top_z).collect();
@@ -175,16 +176,13 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
     Err(last.unwrap_or(SimError::PlacementFailed { objects: n, attempts: EXAMPLE_SHELF_ATTEMPTS, seed }))
 }
 
-/// Each object's perceived whole shape in the observed scene, as plans perceive it
-/// ([`crate::physics::SceneModel::build`] on the full-resolution segmented cloud with its
-/// camera): per object its proxy's centroid (world) and vertices (centred frame). Empty when
-/// the proxies cannot be built (the network then falls back to the seen points).
-fn completed_proxies(seed: u64, obs: &super::Observed) -> Vec<(Point, Vec<Point>)> {
+/// Each object's collision proxy in the observed scene, built the way plans build theirs
+/// ([`crate::physics::SceneModel::build`] on the whole segmented cloud of the dataset camera,
+/// with that camera). Empty when the proxies cannot be built (the network then falls back to
+/// the seen points).
+fn completed_proxies(seed: u64, obs: &super::Observed) -> Vec<crate::physics::ObjectProxy> {
     let (scene, _) = super::scene_and_truth(seed, obs);
-    match crate::physics::SceneModel::build(&scene, &[]) {
-        Ok(model) => model.objects.iter().map(|o| (o.centroid, o.proxy_points())).collect(),
-        Err(_) => Vec::new(),
-    }
+    crate::physics::SceneModel::build(&scene, &[]).map(|model| model.objects).unwrap_or_default()
 }
 
 /// The target arrangement: fixed objects stay, the others are re-placed around them.
@@ -229,7 +227,7 @@ pub fn write_example<W: Write>(w: &mut W, ex: &Example) -> std::io::Result<()> {
 
 /// Appends one example in the binary format of `version` (older versions leave out the fields
 /// they did not have; for tests of the reader).
-pub fn write_example_as<W: Write>(w: &mut W, ex: &Example, version: u32) -> std::io::Result<()> {
+pub(crate) fn write_example_as<W: Write>(w: &mut W, ex: &Example, version: u32) -> std::io::Result<()> {
     let write_points = |w: &mut W, pts: &[Point]| -> std::io::Result<()> {
         w.write_u32::<LittleEndian>(pts.len() as u32)?;
         for p in pts {
