@@ -3,7 +3,7 @@
 //! Hot paths (each: `warmup` untimed calls, then `reps` timed ones; median and p95 by nearest
 //! rank, in ms per call; throughput where natural), on one scene (a generated held-out scene
 //! of [`MICRO_SCENE_OBJECTS`] objects with a 2-relation goal, or `--scene`):
-//! - scene preparation (`PreparedScene::with_board_tops`: subsampling, environment patches; CPU);
+//! - scene preparation (`plan::network_scene`: subsampling, environment patches; CPU);
 //! - shape encoding (`PoseModel::encode` of one `SceneBatch`);
 //! - one denoiser call for `samples` candidates (`SceneDenoiser::predict`, no autodiff);
 //! - one guided prediction for `samples` candidates (`guidance::guided_prediction` with the
@@ -37,9 +37,9 @@ use crate::diffusion::{CosineSchedule, Denoiser, Objective};
 use crate::guidance::{guided_prediction, Guidance, Param};
 use crate::language::{Relation, RelationKind};
 use crate::model::sentence::{SentenceEncoder, SentenceError, DEFAULT_MINILM_DIR};
-use crate::model::{load_model_on, PreparedScene, SceneBatch};
+use crate::model::{load_model_on, SceneBatch};
 use crate::physics::{check_candidates, rest_on_support, settle};
-use crate::plan::{moved_labels, parse_goal, plan, PlanConfig, PlanError, PreparedPlan, DEFAULT_MODEL, DEFAULT_SAMPLES};
+use crate::plan::{moved_labels, network_scene, parse_goal, plan, PlanConfig, PlanError, PreparedPlan, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use crate::relations::RelationalLoss;
 use crate::scene::Scene;
 use crate::sim::truth::Truth;
@@ -416,12 +416,9 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
     let plain = PreparedPlan::new(scene, &moved, pc, false)?;
     let cpu = Device::flex();
     let (model, mcfg) = load_model_on(&pc.model, &cpu)?;
-    let env = scene.env_points();
-    let clouds: Vec<&[crate::geometry::Point]> = scene.objects().map(|s| s.points.as_slice()).collect();
-    let n = clouds.len();
-    let tops = plain.scene_model.env.board_tops();
-    rows.push(measure("scene_prep", format!("PreparedScene::with_board_tops: {n} objects to {} points, {} env patches (CPU)", mcfg.points_per_object, mcfg.env_patches), timing, None, || {
-        Ok(PreparedScene::with_board_tops(&env, &clouds, &mcfg, pc.seed, &tops)?)
+    let n = plain.labels.len();
+    rows.push(measure("scene_prep", format!("plan::network_scene: {n} objects to {} points, {} env patches (CPU)", mcfg.points_per_object, mcfg.env_patches), timing, None, || {
+        Ok(network_scene(scene, &plain.scene_model, &mcfg, pc.seed)?)
     })?);
     tick("shape_encoding");
     let batch = SceneBatch::new(&[&plain.prepared], &[plain.moved.as_slice()], &mcfg, &cpu)?;

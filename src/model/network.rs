@@ -303,11 +303,16 @@ fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
 /// the seen part of each object, or its completed shape with
 /// [`ModelConfig::completed_extents`].
 pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
+    let columns = rotation_columns(&x_t);
+    pair_features_of(inputs, x_t, columns)
+}
+
+/// [`pair_features`] with the rotation columns of `x_t` already computed.
+fn pair_features_of(inputs: &SupportInputs, x_t: Tensor<3>, [c1, c2, c3]: [Tensor<3>; 3]) -> (Tensor<4>, Tensor<4>) {
     let [sg, n, _] = x_t.dims();
     let [s, _, p, _] = inputs.slot_points.dims();
     let g = sg / s.max(1);
     let p = p.min(PAIR_BOX_POINTS);
-    let [c1, c2, c3] = rotation_columns(&x_t);
     // Rows of Rᵀ are the columns of R: (p · Rᵀ)_a = Σ_k p_k c_k,a = (R p)_a.
     let rt = Tensor::cat(vec![c1.reshape([sg, n, 1, 3]), c2.reshape([sg, n, 1, 3]), c3.reshape([sg, n, 1, 3])], 2);
     let points = inputs.slot_points.clone().narrow(2, 0, p);
@@ -350,11 +355,16 @@ fn repeat_scenes(t: Tensor<2>, g: usize) -> Tensor<2> {
 /// board `b` is `g_b = z_low − top_b` (positive above the board), encoded as
 /// `[tanh(g_b / s) · v_b for s in SUPPORT_GAP_SCALES_M] ++ [v_b]`, `v_b` the board's validity.
 pub fn support_features(support: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
+    let columns = rotation_columns(&x_t);
+    support_features_of(support, x_t, &columns)
+}
+
+/// [`support_features`] with the rotation columns of `x_t` already computed.
+fn support_features_of(support: &SupportInputs, x_t: Tensor<3>, [c1, c2, c3]: &[Tensor<3>; 3]) -> Tensor<3> {
     let [sg, n, _] = x_t.dims();
     let s = support.slot_points.dims()[0];
     let b = support.tops.dims()[1];
     let g = sg / s.max(1);
-    let [c1, c2, c3] = rotation_columns(&x_t);
     let comp = |t: &Tensor<3>, i: usize| t.clone().narrow(2, i, 1);
     let row = Tensor::cat(vec![comp(&c1, 2), comp(&c2, 2), comp(&c3, 2)], 2); // [SG, N, 3]
     // min_p (R p)_z: points [S, N, P, 3] · rows [S, N, 3, G] -> [S, N, P, G] -> min over P.
@@ -520,11 +530,13 @@ impl PoseModel {
         let tokens = per_scene(enc.object_tokens.clone());
         let time = self.time_mlp.forward(self.time_embedding(tau)).reshape([sg, 1, d]).expand([sg, n, d]);
         let mut h = tokens + self.pose_mlp.forward(x_t.clone()) + time;
-        if let Some(mlp) = &self.support_mlp {
-            h = h + mlp.forward(support_features(&enc.support, x_t.clone()));
+        // Both geometric features turn the clouds by the same noisy rotations: one Gram-Schmidt.
+        let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some()).then(|| rotation_columns(&x_t));
+        if let (Some(mlp), Some(cols)) = (&self.support_mlp, &columns) {
+            h = h + mlp.forward(support_features_of(&enc.support, x_t.clone(), cols));
         }
-        if let Some(mlp) = &self.pair_mlp {
-            let (pairs, mask) = pair_features(&enc.support, x_t);
+        if let (Some(mlp), Some(cols)) = (&self.pair_mlp, columns) {
+            let (pairs, mask) = pair_features_of(&enc.support, x_t, cols);
             h = h + (mlp.forward(pairs) * mask).sum_dim(2).reshape([sg, n, d]);
         }
         let bias = enc.pad_bias.clone().map(|b| repeat_scenes(b, g));

@@ -80,21 +80,17 @@ impl PreparedScene {
     /// with [`ModelConfig::completed_extents`] reads the seen clouds instead (plans use
     /// [`PreparedScene::with_perception`]).
     pub fn new(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
-        PreparedScene::with_board_tops(env, objects, config, seed, &[])
+        PreparedScene::with_perception(env, objects, config, seed, &[], &[])
     }
 
-    /// [`PreparedScene::new`] conditioned on known board tops (world z) instead of those
-    /// detected in the environment cloud: the simulator's exact tops in training, the
-    /// perceived shelf's (camera-aware, refined) boards at planning time. An empty list falls
-    /// back to detection; a model without support features ignores them.
-    pub fn with_board_tops(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32]) -> Result<PreparedScene, ModelError> {
-        PreparedScene::with_perception(env, objects, config, seed, tops, &[])
-    }
-
-    /// [`PreparedScene::with_board_tops`] that also gives each object's completed shape
-    /// (points relative to the object cloud's centroid, metres: the simulator-side proxy in
-    /// training, the plan's proxy at planning time), used with
-    /// [`ModelConfig::completed_extents`]. Missing or empty entries fall back to the seen cloud.
+    /// [`PreparedScene::new`] given what perception knows beyond the clouds. `tops`: known
+    /// board tops (world z) instead of those detected in the environment cloud (the
+    /// simulator's exact tops in training, the perceived shelf's camera-aware, refined boards
+    /// at planning time); an empty list falls back to detection, and a model without support
+    /// features ignores them. `completed`: each object's completed shape (points relative to
+    /// the object cloud's centroid, metres: the simulator-side proxy in training, the plan's
+    /// proxy at planning time), used with [`ModelConfig::completed_extents`]; missing or empty
+    /// entries fall back to the seen cloud.
     pub fn with_perception(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32], completed: &[&[Point]]) -> Result<PreparedScene, ModelError> {
         if objects.is_empty() || objects.len() > MAX_OBJECTS {
             return Err(ModelError::InvalidInput(format!("a scene needs 1 to {MAX_OBJECTS} objects, got {}", objects.len())));
@@ -309,12 +305,12 @@ pub(crate) mod tests {
         let cfg = ModelConfig::tiny();
         let detected = PreparedScene::new(&env, &refs, &cfg, 3).unwrap();
         assert_eq!(detected.support_tops.len(), 2, "the synthetic shelf's two boards are found");
-        let known = PreparedScene::with_board_tops(&env, &refs, &cfg, 3, &[0.8, f32::NAN, 0.1, 0.45]).unwrap();
+        let known = PreparedScene::with_perception(&env, &refs, &cfg, 3, &[0.8, f32::NAN, 0.1, 0.45], &[]).unwrap();
         assert_eq!(known.support_tops, vec![0.1, 0.45, 0.8], "finite, ascending");
         assert_eq!(PreparedScene { support_tops: detected.support_tops.clone(), ..known }, detected, "only the tops differ");
-        assert_eq!(PreparedScene::with_board_tops(&env, &refs, &cfg, 3, &[]).unwrap(), detected, "no known tops: detected");
+        assert_eq!(PreparedScene::with_perception(&env, &refs, &cfg, 3, &[], &[]).unwrap(), detected, "no known tops: detected");
         let plain = ModelConfig { support_features: false, ..cfg.clone() };
-        assert!(PreparedScene::with_board_tops(&env, &refs, &plain, 3, &[0.2]).unwrap().support_tops.is_empty(), "unused without the feature");
+        assert!(PreparedScene::with_perception(&env, &refs, &plain, 3, &[0.2], &[]).unwrap().support_tops.is_empty(), "unused without the feature");
     }
 
     #[test]

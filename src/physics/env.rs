@@ -195,7 +195,7 @@ fn cell(v: f32, size: f32) -> i64 {
 
 impl EnvModel {
     /// The boards' top heights (world z), in board order: what the pose network is given as
-    /// its board tops ([`crate::model::PreparedScene::with_board_tops`]).
+    /// its board tops ([`crate::model::PreparedScene::with_perception`]).
     pub fn board_tops(&self) -> Vec<f32> {
         self.boards.iter().map(|b| b.top_z).collect()
     }

@@ -17,7 +17,7 @@ use crate::guidance::{Guidance, GuidanceConfig, GuidanceLoss};
 use crate::language::{self, Goal, LanguageError};
 use crate::language::grounding::GroundedGoal;
 use crate::model::sentence::{SentenceEncoder, SentenceError};
-use crate::model::{load_model_on, ModelError, PreparedScene, SceneDenoiser};
+use crate::model::{load_model_on, ModelConfig, ModelError, PreparedScene, SceneDenoiser};
 use crate::textmap::{load_text_map, TextGoalLoss};
 use crate::physics::{check_candidates, rest_on_support, settle, CheckReport, PhysicsError, Projection, SceneModel};
 use crate::relations::{self, ObjectGeometry, RelationError, RelationalLoss};
@@ -302,17 +302,7 @@ impl PreparedPlan {
                 model_config.objective
             )));
         }
-        let env = scene.env_points();
-        let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
-        // The network is given what the checks will judge by: the perceived boards and, for a
-        // model that reads them, the proxies' completed shapes (relative to each cloud's centroid).
-        let completed: Vec<Vec<Point>> = if model_config.completed_extents {
-            scene_model.objects.iter().zip(&objects).map(|(proxy, seg)| proxy.proxy_points_relative_to(&seg.centroid())).collect()
-        } else {
-            Vec::new()
-        };
-        let completed: Vec<&[Point]> = completed.iter().map(|c| c.as_slice()).collect();
-        let prepared = PreparedScene::with_perception(&env, &clouds, &model_config, config.seed, &scene_model.env.board_tops(), &completed)?;
+        let prepared = network_scene(scene, &scene_model, &model_config, config.seed)?;
         let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
         Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
     }
@@ -350,6 +340,21 @@ impl PreparedPlan {
             })
             .collect()
     }
+}
+
+/// The pose network's inputs for `scene`, given what the checks will judge by: the perceived
+/// shelf's boards and, for a model that reads them ([`ModelConfig::completed_extents`]), the
+/// proxies' completed shapes, relative to each cloud's centroid.
+pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
+    let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
+    let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
+    let completed: Vec<Vec<Point>> = if config.completed_extents {
+        scene_model.objects.iter().zip(&objects).map(|(proxy, seg)| proxy.proxy_points_relative_to(&seg.centroid())).collect()
+    } else {
+        Vec::new()
+    };
+    let completed: Vec<&[Point]> = completed.iter().map(|c| c.as_slice()).collect();
+    PreparedScene::with_perception(&scene.env_points(), &clouds, config, seed, &scene_model.env.board_tops(), &completed)
 }
 
 /// Draws unguided samples of the prior with every object moved and no checks
@@ -597,7 +602,7 @@ pub fn default_sampler_for(objective: crate::diffusion::Objective) -> SamplerKin
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{save_model, ModelConfig, PoseModel};
+    use crate::model::{save_model, PoseModel};
 
     #[test]
     fn a_model_reading_completed_extents_is_given_the_plans_own_proxies() {

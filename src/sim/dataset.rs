@@ -156,7 +156,7 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
                 }
             }
         };
-        let completed = completed_proxies(seed, &obs);
+        let completed = completed_proxies(&obs);
         let env_points = subsample(&mut rng, &obs.observation.env, MAX_ENV_POINTS);
         let labels = super::unique_labels(&objects);
         let mut out = Vec::with_capacity(n);
@@ -180,9 +180,8 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
 /// ([`crate::physics::SceneModel::build`] on the whole segmented cloud of the dataset camera,
 /// with that camera). Empty when the proxies cannot be built (the network then falls back to
 /// the seen points).
-fn completed_proxies(seed: u64, obs: &super::Observed) -> Vec<crate::physics::ObjectProxy> {
-    let (scene, _) = super::scene_and_truth(seed, obs);
-    crate::physics::SceneModel::build(&scene, &[]).map(|model| model.objects).unwrap_or_default()
+fn completed_proxies(obs: &super::Observed) -> Vec<crate::physics::ObjectProxy> {
+    crate::physics::SceneModel::build(&super::observed_scene(obs), &[]).map(|model| model.objects).unwrap_or_default()
 }
 
 /// The target arrangement: fixed objects stay, the others are re-placed around them.

@@ -145,8 +145,9 @@ fn observe_objects(seed: u64, mut rng: ChaCha8Rng, objects: &[usize], cfg: &Came
     Err(last.unwrap_or(SimError::PlacementFailed { objects: n_objects, attempts: SCENE_ATTEMPTS, seed }))
 }
 
-/// Builds the segmented `Scene` (shelf = segment 0, objects 1..) and the truth sidecar.
-pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
+/// The segmented `Scene` of an observation (shelf = segment 0, objects 1.. in placement order),
+/// camera included: what a user's scan of it would hold.
+pub fn observed_scene(obs: &Observed) -> Scene {
     let objects: Vec<usize> = obs.placed.iter().map(|p| p.object).collect();
     let labels = unique_labels(&objects);
     let mut segments = vec![Segment {
@@ -156,15 +157,23 @@ pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
         points: obs.observation.env.clone(),
         colors: Some(vec![SHELF_COLOR; obs.observation.env.len()]),
     }];
+    for (k, p) in obs.placed.iter().enumerate() {
+        let pts = obs.observation.objects[k].clone();
+        segments.push(Segment { id: k as u32 + 1, label: labels[k].clone(), is_env: false, colors: Some(vec![p.catalog().color; pts.len()]), points: pts });
+    }
+    Scene { segments, camera: Some(obs.camera.origin()), warnings: Vec::new() }
+}
+
+/// Builds the segmented `Scene` ([`observed_scene`]) and the truth sidecar.
+pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
+    let scene = observed_scene(obs);
     let mut truth_objects = Vec::new();
     for (k, p) in obs.placed.iter().enumerate() {
         let o = p.catalog();
         let id = k as u32 + 1;
-        let pts = obs.observation.objects[k].clone();
-        segments.push(Segment { id, label: labels[k].clone(), is_env: false, colors: Some(vec![o.color; pts.len()]), points: pts });
         truth_objects.push(truth::TruthObject {
             segment: id,
-            label: labels[k].clone(),
+            label: scene.segments[k + 1].label.clone(),
             catalog_name: o.name.to_string(),
             mass: o.mass,
             board: p.board,
@@ -172,7 +181,6 @@ pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
             mesh: truth::TruthMesh { vertices: o.mesh.vertices.iter().map(|v| [v.x, v.y, v.z]).collect(), triangles: o.mesh.triangles.clone() },
         });
     }
-    let scene = Scene { segments, camera: Some(obs.camera.origin()), warnings: Vec::new() };
     let truth = Truth {
         version: truth::TRUTH_VERSION,
         seed,
