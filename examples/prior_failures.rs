@@ -3,7 +3,11 @@
 //! shelf or hit another object by more than 5 mm, how many rest within 1 cm of a support,
 //! and the spread of their support gaps; then, per sample, which failure kinds occur.
 //!
-//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full]`
+//! Shelf penetrations are also tallied by the shelf part (or object) hit deepest, and samples
+//! that are collision-free and supported but fail the settle are counted.
+//!
+//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE]`
+//! (`DUMP=1` prints every shelf-penetrating object to stderr.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
@@ -15,21 +19,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scenes: u64 = args.get(2).map(|s| s.parse()).transpose()?.unwrap_or(30);
     let steps: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(16);
     let mode = args.get(4).map(String::as_str).unwrap_or("uniform");
+    let recurrence: usize = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(1);
     let (kind, spacing) = match mode {
         "full" => (SamplerKind::Ddpm, Spacing::Uniform),
+        "flow" => (SamplerKind::FlowEuler, Spacing::Quadratic),
         "quadratic" => (SamplerKind::Ddim, Spacing::Quadratic),
         _ => (SamplerKind::Ddim, Spacing::Uniform),
     };
     let config = PlanConfig {
         model,
         samples: 32,
-        sampler: SamplerConfig { kind, steps, spacing, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing, recurrence, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
         ..PlanConfig::default()
     };
     let (mut objects, mut shelf_hit, mut object_hit, mut supported) = (0usize, 0usize, 0usize, 0usize);
     let (mut samples, mut any_shelf, mut any_object, mut any_unsupported, mut valid) = (0usize, 0usize, 0usize, 0usize, 0usize);
     let mut gaps: Vec<f32> = Vec::new();
+    let mut partners: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+    let mut unsettled = 0usize;
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
         for outcome in sample_prior(&g.scene, &config)? {
@@ -37,12 +45,21 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let v = judge_physics(&g.judge, &ts);
             samples += 1;
             valid += v.physically_valid as usize;
+            let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
+            unsettled += (clean && !v.physically_valid) as usize;
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;
             any_object += v.objects.iter().any(|o| o.object_penetration_m > 0.005) as usize;
             any_unsupported += v.objects.iter().any(|o| !o.supported) as usize;
             for o in &v.objects {
                 objects += 1;
                 shelf_hit += (o.shelf_penetration_m > 0.005) as usize;
+                if o.shelf_penetration_m > 0.005 {
+                    let name: String = o.deepest_partner.clone().unwrap_or_default().chars().filter(|c| !c.is_ascii_digit()).collect();
+                    *partners.entry(name).or_default() += 1;
+                    if std::env::var("DUMP").is_ok() {
+                        eprintln!("PEN {} {:?} pen {:.1} gap {:?} sup {}", o.label, o.deepest_partner, 1e3 * o.shelf_penetration_m, o.support_gap_m.map(|g| 1e3 * g), o.supported);
+                    }
+                }
                 object_hit += (o.object_penetration_m > 0.005) as usize;
                 supported += o.supported as usize;
                 if let Some(gap) = o.support_gap_m {
@@ -54,7 +71,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     gaps.sort_by(|a, b| a.total_cmp(b));
     let q = |f: f64| gaps.get(((gaps.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
-    println!("{mode} {steps} steps, {scenes} scenes, {samples} samples, {objects} objects");
+    println!("{mode} {steps} steps, k = {recurrence}, {scenes} scenes, {samples} samples, {objects} objects");
     println!("objects: shelf pen > 5 mm {:.1}%, object pen > 5 mm {:.1}%, supported {:.1}%", pct(shelf_hit, objects), pct(object_hit, objects), pct(supported, objects));
     println!("support gap mm: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", q(0.1), q(0.25), q(0.5), q(0.75), q(0.9));
     println!(
@@ -64,5 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pct(any_unsupported, samples),
         pct(valid, samples)
     );
+    println!("shelf-penetrating objects by deepest part: {partners:?}");
+    println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
     Ok(())
 }

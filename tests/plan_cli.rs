@@ -139,6 +139,7 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["config"]["sampler"]["spacing"], "quadratic", "unguided samples default to quadratic spacing");
+    assert_eq!(doc["config"]["sampler"]["recurrence"], rearrange::plan::PRIOR_RECURRENCE, "unguided samples default to self-recurrence");
     assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
     let samples = doc["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 32);
@@ -162,8 +163,9 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
         }
     }
     // Heights drawn uniformly over this 1.75 m shelf would put about 5% of the objects within
-    // 1 cm of one of its four board tops; the shipped prior puts 38% there (lying objects
-    // and unseen backs make the rest hard).
+    // 1 cm of one of its four board tops; the shipped prior puts 73% there with its default
+    // self-recurrence (45% with `--recurrence 1`; lying objects and unseen backs make the
+    // rest hard).
     let near = gaps.iter().filter(|&&g| g < 0.01).count() as f32 / gaps.len() as f32;
-    assert!(near > 0.25, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
+    assert!(near > 0.6, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
 }

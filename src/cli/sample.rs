@@ -23,6 +23,10 @@ pub struct SampleArgs {
     /// Spacing of the DDIM / flow steps (default quadratic: `plan::PRIOR_SPACING`).
     #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_SPACING)]
     pub spacing: crate::diffusion::sampler::Spacing,
+    /// Self-recurrence k per step: re-noise and repeat each step k times (default 8:
+    /// `plan::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
+    #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE)]
+    pub recurrence: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -45,7 +49,8 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
         model: args.model.clone(),
         ..Default::default()
     };
-    let config: PlanConfig = plan_args.config()?;
+    let mut config: PlanConfig = plan_args.config()?;
+    config.sampler.recurrence = args.recurrence;
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

@@ -15,6 +15,19 @@
 //! `v(x_t, t)` and `v(x_t - (t-s) v, s)`, except on the last step to `s = 0` (Euler there,
 //! where the velocity at pure data is not evaluated).
 //!
+//! Self-recurrence `k` (RePaint's resampling, Lugmayr et al. 2022; Universal Guidance's
+//! per-step recurrence, Bansal et al. 2023): after each step `z_t -> z_s`, re-noise back to
+//! level `t` with the forward process (`z_t = √(ᾱ_t/ᾱ_s) z_s + √(1 - ᾱ_t/ᾱ_s) ξ`,
+//! [`renoise_ddpm`]; flow: [`renoise_flow`]) and step again, `k` times in all, keeping the
+//! last. Each repeat is a corrector move at level `t`, so an imperfect network's
+//! samples get `k` chances per level to agree with its own estimate: on the shipped prior it
+//! is what makes raw samples rest on their boards (docs/results.md, session 9). With few
+//! steps the repeats also compound the discretisation's narrowing of narrow modes, so the
+//! samples come out a little sharper than the prior (a 1-D mixture with σ = 0.1 gives
+//! σ 0.052 with DDIM-10 and 0.044 with DDIM-10 at k = 4; at T steps the two agree). Guided
+//! sampling takes `k` from the guidance settings, unguided sampling from
+//! [`SamplerConfig::recurrence`] ([`recurrence_of`]).
+//!
 //! Randomness: all noise comes from a ChaCha8 generator seeded with `seed`, drawn in a fixed
 //! order, so the same inputs and seed give the same samples.
 
@@ -103,11 +116,20 @@ pub struct SamplerConfig {
     pub seed: u64,
     /// Spacing of the DDIM and flow steps (full-T DDPM visits every level).
     pub spacing: Spacing,
+    /// Self-recurrence `k` per step of unguided sampling (module docs); 1 = none. Guided
+    /// sampling uses [`crate::guidance::GuidanceConfig::recurrence`] instead.
+    pub recurrence: usize,
+}
+
+/// Self-recurrence `k` that [`sample`] applies: the guidance's when guided, the sampler's
+/// otherwise; the one definition the samplers and the evaluation-count estimates share.
+pub fn recurrence_of(sampler: &SamplerConfig, guidance: Option<&crate::guidance::GuidanceConfig>) -> usize {
+    guidance.map(|g| g.recurrence).unwrap_or(sampler.recurrence)
 }
 
 impl Default for SamplerConfig {
     fn default() -> SamplerConfig {
-        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default() }
+        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default(), recurrence: 1 }
     }
 }
 
@@ -133,6 +155,9 @@ pub enum SamplerError {
     /// Unusable guidance settings.
     #[error("{0}")]
     BadGuidance(String),
+    /// Self-recurrence of zero repeats per step.
+    #[error("the self-recurrence count must be at least 1")]
+    ZeroRecurrence,
     /// Shapes that do not fit `[B, N, 9]`.
     #[error("shape error: {0}")]
     Shape(String),
@@ -318,7 +343,10 @@ pub fn sample(
     if let Some(g) = options.guidance {
         g.config.validate().map_err(SamplerError::BadGuidance)?;
     }
-    let recurrence = options.guidance.map(|g| g.config.recurrence).unwrap_or(1).max(1);
+    let recurrence = recurrence_of(config, options.guidance.map(|g| g.config));
+    if recurrence == 0 {
+        return Err(SamplerError::ZeroRecurrence);
+    }
     let mut noise = NoiseSource { rng: ChaCha8Rng::seed_from_u64(config.seed), shape, device: device.clone() };
     let held = |x: Tensor<3>| match options.hold {
         Some(h) => h.apply(x),
@@ -442,7 +470,7 @@ mod tests {
         .flat_map(|(k, s, e)| [(k, s, e, Spacing::Uniform), (k, s, e, Spacing::Quadratic)])
         {
             let p = prior(kind.objective());
-            let cfg = SamplerConfig { kind, steps, eta, seed: 3, spacing };
+            let cfg = SamplerConfig { kind, steps, eta, seed: 3, spacing, ..SamplerConfig::default() };
             let out = sample(&p, &cfg, [256, 2, 9], &device, SampleOptions::default()).unwrap();
             let (my, sx) = moments(&out.x0);
             assert!((my - 0.5).abs() < 0.05, "{kind:?} {spacing:?}: mean |y| {my}");
@@ -450,6 +478,30 @@ mod tests {
             // for these DDPM/DDIM settings), so the bound is loose.
             assert!((sx - 0.1).abs() < 0.03, "{kind:?} {spacing:?}: std {sx}");
         }
+    }
+
+    /// Unguided self-recurrence is a corrector at each level: with an exact denoiser and
+    /// every level visited (100 = T) it keeps the prior's modes and nearly its spread, and it
+    /// runs `k` calls per step. (With fewer steps the repeats compound the discretisation's
+    /// narrowing of the modes: std 0.052 → 0.044 at 10 DDIM steps, 0.091 → 0.076 at 50.)
+    #[test]
+    fn self_recurrence_keeps_the_prior() {
+        let device = Device::flex();
+        for kind in [SamplerKind::Ddim, SamplerKind::FlowEuler] {
+            let p = prior(kind.objective());
+            let run = |k: usize| {
+                let cfg = SamplerConfig { kind, steps: 100, seed: 5, recurrence: k, ..SamplerConfig::default() };
+                sample(&p, &cfg, [256, 2, 9], &device, SampleOptions { trace: true, ..SampleOptions::default() }).unwrap()
+            };
+            let (plain, repeated) = (run(1), run(4));
+            let ((_, s1), (my, s4)) = (moments(&plain.x0), moments(&repeated.x0));
+            assert!((my - 0.5).abs() < 0.05, "{kind:?}: mean |y| {my}");
+            assert!(s4 > 0.85 * s1 && s4 < 1.15 * s1, "{kind:?}: std {s4} with k = 4 against {s1} without");
+            assert_eq!(repeated.trace.unwrap().steps.len(), 100 * 4, "{kind:?}: one trace entry per call");
+        }
+        let zero = SamplerConfig { recurrence: 0, ..SamplerConfig::default() };
+        let p = prior(Objective::Ddpm);
+        assert_eq!(sample(&p, &zero, [4, 2, 9], &device, SampleOptions::default()).err(), Some(SamplerError::ZeroRecurrence));
     }
 
     #[test]

@@ -9,7 +9,8 @@
 //!   that is truly physically valid (and, separately, truly jointly successful);
 //! - network evaluations: *estimated* from the settings (no counter is exposed by the
 //!   sampler): per candidate batch, DDPM `T`, DDIM `min(steps, T)`, flow Euler `steps`, Heun
-//!   `2 steps - 1`, times the self-recurrence `k` when guided; per candidate, times the
+//!   `2 steps - 1`, times the self-recurrence `k` (`diffusion::sampler::recurrence_of`: the
+//!   guidance's when guided, the sampler's otherwise); per candidate, times the
 //!   number of samples. Guided forward evaluations also back-propagate through the network;
 //! - diversity: mean pairwise distance (m) between the moved objects' centres over the
 //!   candidates that passed the proxy checks (scenes with at least two such candidates);
@@ -170,7 +171,8 @@ pub fn nfe_estimate(config: &PlanConfig, t_max: Option<usize>) -> Option<usize> 
         SamplerKind::FlowEuler => s,
         SamplerKind::FlowHeun => 2 * s - 1,
     };
-    let k = if config.guidance == GuidanceMode::None { 1 } else { config.guidance_config.recurrence.max(1) };
+    let guidance = (config.guidance != GuidanceMode::None).then_some(&config.guidance_config);
+    let k = crate::diffusion::sampler::recurrence_of(&config.sampler, guidance).max(1);
     Some(base * k)
 }
 

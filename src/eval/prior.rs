@@ -34,6 +34,9 @@ pub struct PriorSummary {
     pub group: String,
     /// Sampler steps (0 for the baseline).
     pub steps: usize,
+    /// Self-recurrence `k` per step (1 = none; `diffusion::sampler` module docs).
+    #[serde(default = "one")]
+    pub recurrence: usize,
     /// Samples judged.
     pub samples: usize,
     /// Scenes where sampling failed.
@@ -56,8 +59,12 @@ pub struct PriorSummary {
     pub median_support_gap_mm: Option<f64>,
     /// Mean sampling time per scene (ms; model loading and encoding included).
     pub ms_per_scene: f64,
-    /// Mean sampling time per step (ms).
+    /// Mean sampling time per network evaluation (ms; `steps × recurrence` of them, or T).
     pub ms_per_step: Option<f64>,
+}
+
+fn one() -> usize {
+    1
 }
 
 #[derive(Default)]
@@ -110,7 +117,7 @@ impl Acc {
         self.ms.push(ms);
     }
 
-    fn finish(&self, name: &str, group: &str, steps: usize, nfe: Option<usize>) -> PriorSummary {
+    fn finish(&self, name: &str, group: &str, steps: usize, recurrence: usize, nfe: Option<usize>) -> PriorSummary {
         let mean = |v: &[f64]| if v.is_empty() { 0.0 } else { v.iter().sum::<f64>() / v.len() as f64 };
         let sh = |k: usize| if self.n == 0 { 0.0 } else { k as f64 / self.n as f64 };
         let ms = mean(&self.ms);
@@ -118,6 +125,7 @@ impl Acc {
             name: name.into(),
             group: group.into(),
             steps,
+            recurrence,
             samples: self.n,
             errors: self.errors,
             valid: sh(self.valid),
@@ -145,26 +153,38 @@ fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -
     ys
 }
 
+/// Step counts of the prior comparison's self-recurrence rows (at [`crate::plan::PRIOR_RECURRENCE`]).
+pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
+
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
-/// [`STEP_COUNTS`], plus DDPM's full-T ancestral sampler.
+/// [`STEP_COUNTS`] without self-recurrence, DDPM's full-T ancestral sampler, and both again
+/// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence
+/// ([`crate::plan::PRIOR_RECURRENCE`]; groups `ddpm-recurrence`, `flow-recurrence`).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
-    let cfg = |model: &Path, kind: SamplerKind, steps: usize| PlanConfig {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize, recurrence: usize| PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
-        sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING), ..SamplerConfig::default() },
-        // sample_prior never guides; this keeps the NFE estimate at steps (no recurrence).
+        sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING), recurrence, ..SamplerConfig::default() },
+        // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
         guidance: crate::plan::GuidanceMode::None,
         ..PlanConfig::default()
     };
+    let k = crate::plan::PRIOR_RECURRENCE;
     let mut out = Vec::new();
     for &s in &STEP_COUNTS {
-        out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s)));
+        out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, 1)));
     }
-    out.push(("ddpm-full".to_string(), "ddpm-full".to_string(), cfg(ddpm, SamplerKind::Ddpm, 0)));
+    out.push(("ddpm-full".to_string(), "ddpm-full".to_string(), cfg(ddpm, SamplerKind::Ddpm, 0, 1)));
     for &s in &STEP_COUNTS {
-        out.push((format!("flow-{s}"), "flow".to_string(), cfg(flow, SamplerKind::FlowEuler, s)));
+        out.push((format!("flow-{s}"), "flow".to_string(), cfg(flow, SamplerKind::FlowEuler, s, 1)));
+    }
+    for &s in &RECURRENCE_STEP_COUNTS {
+        out.push((format!("ddpm-ddim-{s}-k{k}"), "ddpm-recurrence".to_string(), cfg(ddpm, SamplerKind::Ddim, s, k)));
+    }
+    for &s in &RECURRENCE_STEP_COUNTS {
+        out.push((format!("flow-{s}-k{k}"), "flow-recurrence".to_string(), cfg(flow, SamplerKind::FlowEuler, s, k)));
     }
     out
 }
@@ -202,7 +222,7 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
         acc.scene(&verdicts, &centre_ys(g, &arrangements), g.judge.boards.len(), t0.elapsed().as_secs_f64() * 1e3);
         pb.inc(1);
     }
-    out.push(acc.finish("random-placement", "baseline", 0, None));
+    out.push(acc.finish("random-placement", "baseline", 0, 1, None));
     for (name, group, cfg) in &settings {
         pb.set_message(name.clone());
         let nc = planner_config(name, group, cfg.clone());
@@ -221,7 +241,7 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
             }
             pb.inc(1);
         }
-        out.push(acc.finish(name, group, nc.steps, nfe));
+        out.push(acc.finish(name, group, nc.steps, cfg.sampler.recurrence, nfe));
     }
     pb.finish_and_clear();
     Ok(out)

@@ -94,12 +94,13 @@ fn summary_row(c: &ConfigSummary) -> String {
 
 /// The Markdown table of the prior comparison.
 pub fn prior_markdown(rows: &[PriorSummary]) -> String {
-    let mut s = String::from("| setting | steps | samples | phys. valid | collision-free | supported | settle-stable | boards used / scene (of) | y spread (m) | median support gap (mm) | ms / scene | ms / step | errors |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    let mut s = String::from("| setting | steps | recurrence k | samples | phys. valid | collision-free | supported | settle-stable | boards used / scene (of) | y spread (m) | median support gap (mm) | ms / scene | ms / network call | errors |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {:.2} ({:.2}) | {:.3} | {} | {:.0} | {} | {} |\n",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.2} ({:.2}) | {:.3} | {} | {:.0} | {} | {} |\n",
             r.name,
             if r.steps == 0 { "–".to_string() } else { r.steps.to_string() },
+            if r.steps == 0 { "–".to_string() } else { r.recurrence.to_string() },
             r.samples,
             pct(r.valid),
             pct(r.collision_free),
@@ -235,10 +236,11 @@ pub fn suite_plots(dir: &Path, r: &SuiteReport) -> Result<Vec<String>, EvalError
 pub fn prior_plots(dir: &Path, rows: &[PriorSummary]) -> Result<Vec<String>, EvalError> {
     let mut out = Vec::new();
     let mut series = Vec::new();
-    for g in ["ddpm", "flow"] {
+    for g in ["ddpm", "flow", "ddpm-recurrence", "flow-recurrence"] {
         let pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.group == g).map(|r| (r.steps as f64, r.valid)).collect();
-        if !pts.is_empty() {
-            series.push((format!("{g} valid"), pts));
+        if let Some(r) = rows.iter().find(|r| r.group == g) {
+            let name = if r.recurrence > 1 { format!("{} k={} valid", g.trim_end_matches("-recurrence"), r.recurrence) } else { format!("{g} valid") };
+            series.push((name, pts));
         }
     }
     if let Some(full) = rows.iter().find(|r| r.group == "ddpm-full") {
@@ -263,7 +265,7 @@ pub fn prior_plots(dir: &Path, rows: &[PriorSummary]) -> Result<Vec<String>, Eva
     if !series.is_empty() {
         let ymax = rows.iter().filter_map(|r| r.ms_per_step).fold(1.0, f64::max) * 1.1;
         let p = dir.join("prior_ms_per_step.png");
-        line_plot(&p, "sampling time per step (incl. encoding, amortised)", "sampler steps", "ms per step", &series, (0.0, ymax))?;
+        line_plot(&p, "sampling time per network call (incl. encoding, amortised)", "sampler steps", "ms per call", &series, (0.0, ymax))?;
         out.push(p.display().to_string());
     }
     Ok(out)

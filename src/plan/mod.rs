@@ -43,6 +43,15 @@ pub const PLAN_SPACING: Spacing = Spacing::Uniform;
 /// median support gap of DDIM-16 samples fell from 31.3 to 14.5 mm (`models/pose-ddpm`,
 /// 60 held-out scenes, docs/results.md, session 7).
 pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
+/// Self-recurrence `k` of unguided samples (`rearrange sample`, the prior suite's `-kK` rows;
+/// `diffusion::sampler` module docs): 12. Every step is re-noised and repeated `k` times, a
+/// corrector at each level. On 40 held-out scenes (`examples/prior_failures.rs`,
+/// `models/pose-ddpm-prior`, DDIM-16, quadratic spacing) raw samples were valid 1.3% / 7.5% /
+/// 10.2% / 10.2% of the time at k = 1 / 8 / 12 / 16, and support gaps shrank from p10 −60 /
+/// p90 +66 mm at k = 1 to −8 / +9 mm at k = 12 (docs/results.md, session 9). It costs `k` network calls per step, so
+/// it is for sampling the prior, not for plans: guided planning with k = 4 lowered goal
+/// success from 98.5% to 95.5% and precision from 96.1% to 92.4% (200 scenes, seed 0).
+pub const PRIOR_RECURRENCE: usize = 12;
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
