@@ -640,6 +640,13 @@ mod tests {
         assert_eq!(nfe_estimate(&c, Some(100)), Some(16));
         c.guidance = GuidanceMode::None;
         assert_eq!(nfe_estimate(&c, Some(100)), Some(8));
+        // Unguided sampling repeats by the sampler's own recurrence, not the guidance's.
+        c.sampler.recurrence = 3;
+        assert_eq!(nfe_estimate(&c, Some(100)), Some(24));
+        c.guidance = GuidanceMode::Relational;
+        assert_eq!(nfe_estimate(&c, Some(100)), Some(16));
+        c.guidance = GuidanceMode::None;
+        c.sampler.recurrence = 1;
         c.sampler.kind = SamplerKind::Ddpm;
         assert_eq!(nfe_estimate(&c, Some(100)), Some(100));
         c.sampler.kind = SamplerKind::FlowHeun;

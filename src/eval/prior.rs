@@ -246,3 +246,27 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
     pb.finish_and_clear();
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The suite's plain rows sample without recurrence; its `-kK` rows use `rearrange
+    /// sample`'s, and their NFE estimate counts every repeat.
+    #[test]
+    fn recurrence_rows_use_the_sample_commands_recurrence() {
+        let settings = EvalSettings::default();
+        let rows = prior_settings(&settings);
+        let k = crate::plan::PRIOR_RECURRENCE;
+        for (name, group, cfg) in &rows {
+            let repeated = group.ends_with("-recurrence");
+            assert_eq!(cfg.sampler.recurrence, if repeated { k } else { 1 }, "{name}");
+            assert_eq!(name.ends_with(&format!("-k{k}")), repeated, "{name}");
+            if repeated {
+                let nfe = super::super::harness::nfe_estimate(cfg, Some(100));
+                assert_eq!(nfe, Some(cfg.sampler.steps * k), "{name}");
+            }
+        }
+        assert_eq!(rows.iter().filter(|(_, g, _)| g.ends_with("-recurrence")).count(), 2 * RECURRENCE_STEP_COUNTS.len());
+    }
+}
