@@ -6,7 +6,7 @@
 //! Shelf penetrations are also tallied by the shelf part (or object) hit deepest, and samples
 //! that are collision-free and supported but fail the settle are counted.
 //!
-//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE]`
+//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
@@ -20,6 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(16);
     let mode = args.get(4).map(String::as_str).unwrap_or("uniform");
     let recurrence: usize = args.get(5).map(|s| s.parse()).transpose()?.unwrap_or(1);
+    let eta: f64 = args.get(6).map(|s| s.parse()).transpose()?.unwrap_or(0.0);
     let (kind, spacing) = match mode {
         "full" => (SamplerKind::Ddpm, Spacing::Uniform),
         "flow" => (SamplerKind::FlowEuler, Spacing::Quadratic),
@@ -29,7 +30,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = PlanConfig {
         model,
         samples: 32,
-        sampler: SamplerConfig { kind, steps, spacing, recurrence, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
         ..PlanConfig::default()
     };
@@ -61,6 +62,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     }
                 }
                 object_hit += (o.object_penetration_m > 0.005) as usize;
+                if o.object_penetration_m > 0.005 && std::env::var("DUMP").is_ok() {
+                    eprintln!("OBJ {} {:?} pen {:.1} support {:?}", o.label, o.deepest_partner, 1e3 * o.object_penetration_m, o.support);
+                }
                 supported += o.supported as usize;
                 if let Some(gap) = o.support_gap_m {
                     gaps.push(1e3 * gap);
@@ -71,7 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     gaps.sort_by(|a, b| a.total_cmp(b));
     let q = |f: f64| gaps.get(((gaps.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
-    println!("{mode} {steps} steps, k = {recurrence}, {scenes} scenes, {samples} samples, {objects} objects");
+    println!("{mode} {steps} steps, k = {recurrence}, eta = {eta}, {scenes} scenes, {samples} samples, {objects} objects");
     println!("objects: shelf pen > 5 mm {:.1}%, object pen > 5 mm {:.1}%, supported {:.1}%", pct(shelf_hit, objects), pct(object_hit, objects), pct(supported, objects));
     println!("support gap mm: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", q(0.1), q(0.25), q(0.5), q(0.75), q(0.9));
     println!(
