@@ -23,7 +23,7 @@ pub struct SampleArgs {
     /// Spacing of the DDIM / flow steps (default quadratic: `plan::PRIOR_SPACING`).
     #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_SPACING)]
     pub spacing: crate::diffusion::sampler::Spacing,
-    /// Self-recurrence k per step: re-noise and repeat each step k times (default 8:
+    /// Self-recurrence k per step: re-noise and repeat each step k times (default
     /// `plan::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
     #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE)]
     pub recurrence: usize,

@@ -24,7 +24,8 @@
 //! is what makes raw samples rest on their boards (docs/results.md, session 9). With few
 //! steps the repeats also compound the discretisation's narrowing of narrow modes, so the
 //! samples come out a little sharper than the prior (a 1-D mixture with σ = 0.1 gives
-//! σ 0.052 with DDIM-10 and 0.044 with DDIM-10 at k = 4; at T steps the two agree). Guided
+//! σ 0.052 with DDIM-10 and 0.044 with DDIM-10 at k = 4; visiting all T = 100 levels,
+//! 0.098 and 0.091). Guided
 //! sampling takes `k` from the guidance settings, unguided sampling from
 //! [`SamplerConfig::recurrence`] ([`recurrence_of`]).
 //!
