@@ -39,6 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut gaps: Vec<f32> = Vec::new();
     let mut partners: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let mut unsettled = 0usize;
+    let dump = std::env::var_os("DUMP").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
         for outcome in sample_prior(&g.scene, &config)? {
@@ -57,12 +58,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 if o.shelf_penetration_m > 0.005 {
                     let name: String = o.deepest_partner.clone().unwrap_or_default().chars().filter(|c| !c.is_ascii_digit()).collect();
                     *partners.entry(name).or_default() += 1;
-                    if std::env::var("DUMP").is_ok() {
+                    if dump {
                         eprintln!("PEN {} {:?} pen {:.1} gap {:?} sup {}", o.label, o.deepest_partner, 1e3 * o.shelf_penetration_m, o.support_gap_m.map(|g| 1e3 * g), o.supported);
                     }
                 }
                 object_hit += (o.object_penetration_m > 0.005) as usize;
-                if o.object_penetration_m > 0.005 && std::env::var("DUMP").is_ok() {
+                if o.object_penetration_m > 0.005 && dump {
                     eprintln!("OBJ {} {:?} pen {:.1} support {:?}", o.label, o.deepest_partner, 1e3 * o.object_penetration_m, o.support);
                 }
                 supported += o.supported as usize;

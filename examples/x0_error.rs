@@ -50,7 +50,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let u = up_axis(x0);
             // The points the feature reads: the completed shape when the model uses it.
-            let (all, per) = if config.completed_extents { (&sc.scene.completed_points, rearrange::model::scene::COMPLETED_POINTS) } else { (&sc.scene.object_points, config.points_per_object) };
+            let (all, per) = sc.scene.feature_points();
             let pts = &all[k * per * 3..(k + 1) * per * 3];
             let low = pts.chunks(3).map(|p| (u[0] * p[0] + u[1] * p[1] + u[2] * p[2]) / 10.0).fold(f32::INFINITY, f32::min);
             let z = sc.scene.normalizer.center[2] + sc.scene.normalizer.half_extent[2] * x0[2] + low;

@@ -782,15 +782,12 @@ pub fn bench_markdown(r: &BenchReport) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{save_model, ModelConfig, PoseModel};
+    use crate::model::ModelConfig;
 
     #[test]
     fn tiny_bench_reports_every_row_with_finite_timings() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("m.bpk");
         let cfg = ModelConfig { train_steps: 6, ..ModelConfig::tiny() };
-        let model = PoseModel::seeded(&cfg, &Device::flex(), 3);
-        save_model(&model, &cfg, &path).unwrap();
+        let (dir, path) = crate::model::io::tiny_model_file(&cfg, 3);
         let settings = BenchSettings {
             model: path,
             minilm: dir.path().join("no-minilm"),

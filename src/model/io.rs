@@ -99,6 +99,16 @@ pub fn load_model_on(path: &Path, device: &Device) -> Result<(PoseModel, ModelCo
     Ok((model, config))
 }
 
+/// Test fixture: a seeded, untrained model of `cfg` saved as `m.bpk` (with its `model.json`)
+/// in a fresh temporary folder; the folder lives as long as the returned guard.
+#[cfg(test)]
+pub(crate) fn tiny_model_file(cfg: &ModelConfig, seed: u64) -> (tempfile::TempDir, PathBuf) {
+    let dir = tempfile::tempdir().expect("temporary folder");
+    let path = dir.path().join("m.bpk");
+    save_model(&PoseModel::seeded(cfg, &Device::flex(), seed), cfg, &path).expect("saving a tiny model");
+    (dir, path)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

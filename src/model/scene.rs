@@ -159,6 +159,18 @@ impl PreparedScene {
     pub fn num_objects(&self) -> usize {
         self.centroids.len()
     }
+
+    /// The per-object points the board-gap and pair-gap features read, with their count per
+    /// object: the completed shapes when they were prepared
+    /// ([`ModelConfig::completed_extents`]), else the seen clouds (`[N * count * 3]`).
+    pub fn feature_points(&self) -> (&[f32], usize) {
+        let n = self.num_objects().max(1);
+        if self.completed_points.is_empty() {
+            (&self.object_points, self.object_points.len() / (3 * n))
+        } else {
+            (&self.completed_points, COMPLETED_POINTS)
+        }
+    }
 }
 
 /// Several prepared scenes as padded tensors: `S` scenes, `N` = most objects in any of them.

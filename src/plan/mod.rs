@@ -611,14 +611,11 @@ pub fn default_sampler_for(objective: crate::diffusion::Objective) -> SamplerKin
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{save_model, PoseModel};
 
     #[test]
     fn a_model_reading_completed_extents_is_given_the_plans_own_proxies() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("m.bpk");
         let cfg = ModelConfig { train_steps: 6, completed_extents: true, ..ModelConfig::tiny() };
-        save_model(&PoseModel::seeded(&cfg, &Device::flex(), 3), &cfg, &path).unwrap();
+        let (_dir, path) = crate::model::io::tiny_model_file(&cfg, 3);
         let (scene, _) = crate::sim::generate_scene(11, 3).unwrap();
         let labels = scene.object_labels();
         let config = PlanConfig { model: path, samples: 4, sampler: SamplerConfig { steps: 3, ..PlanConfig::default().sampler }, ..PlanConfig::default() };
