@@ -14,7 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(rearrange::eval::HELD_OUT_SEED_BASE);
     let settings = EvalSettings { progress: false, ..EvalSettings::default() };
     let config = default_config(&settings);
-    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,true_valid,true_settle_mm,true_settle_deg");
+    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,true_valid,true_settle_mm,true_settle_deg,true_failure");
     let (eps, _) = episodes(base, n, false);
     for ep in &eps {
         let p = plan(&ep.scene.scene, "diag", &ep.goal.text, &config)?;
@@ -47,8 +47,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .count();
             let min_stab = r.objects.iter().map(|o| o.stability_margin_m).fold(f32::INFINITY, f32::min);
             let min_clear = r.objects.iter().map(|o| o.clearance_m).fold(f32::INFINITY, f32::min);
+            // Moved objects resting on another object rather than on a board.
+            let stacked = r.objects.iter().filter(|o| matches!(o.support, Some(rearrange::physics::Support::Object(_)))).count();
+            let failure = rearrange::eval::harness::failures(&v).join("; ").replace(',', " ");
             println!(
-                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{:.2},{:.2}",
+                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{},{:.2},{:.2},{}",
                 ep.scene.seed,
                 rank,
                 (i == p.chosen) as u8,
@@ -60,9 +63,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 turned,
                 1e3 * min_stab,
                 1e3 * min_clear,
+                stacked,
                 v.physically_valid as u8,
                 1e3 * v.settle.max_shift_m,
-                v.settle.max_turn_deg
+                v.settle.max_turn_deg,
+                failure
             );
         }
     }

@@ -7,6 +7,7 @@
 use rearrange::eval::harness::{default_config, episodes, EvalSettings};
 use rearrange::eval::judge::judge;
 use rearrange::plan::plan;
+use nalgebra::{Matrix4, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settings = EvalSettings { progress: false, ..EvalSettings::default() };
@@ -40,6 +41,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     1e3 * c.stability_margin_m,
                     c.support
                 ))
+            );
+        }
+        if !v.settle.stable {
+            // Counterfactual: the same plan with every moved object lowered (or raised) onto
+            // its true support, so the settle starts without a drop or a sink.
+            let rested: Vec<Matrix4<f32>> = ts
+                .iter()
+                .zip(&v.objects)
+                .map(|(t, o)| match o.support_gap_m {
+                    Some(g) if o.moved && o.supported => Matrix4::new_translation(&Vector3::new(0.0, 0.0, -g)) * t,
+                    _ => *t,
+                })
+                .collect();
+            let r = judge(&ep.scene.judge, &rested, &ep.goal.relations);
+            let who = |seg: Option<u32>| seg.and_then(|s| v.objects.iter().find(|o| o.segment == s)).map_or("-", |o| o.label.as_str());
+            println!(
+                "  settle: {} moved most; resting exactly on the true supports: {:.1} mm / {:.1} deg ({} moved most), stable {}",
+                who(v.settle.worst_segment),
+                1e3 * r.settle.max_shift_m,
+                r.settle.max_turn_deg,
+                who(r.settle.worst_segment),
+                r.settle.stable
             );
         }
     }

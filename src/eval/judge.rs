@@ -11,8 +11,9 @@
 //!   of mass over the board), of the top face of another shelf box (e.g. the roof of the top
 //!   panel; reported as [`SupportKind::ShelfBox`]) or of the top of another object it
 //!   overlaps in xy;
-//! - settle: the simulator's own rapier3d settle ([`crate::sim::place::settle`], 1 s, true
-//!   colliders and masses), failing when anything moves more than 1 cm or 5°;
+//! - settle: the simulator's rapier3d settle ([`crate::sim::place::settle_with_step`], 1 s,
+//!   true colliders and masses) at the finer step [`JUDGE_SETTLE_DT`], failing when anything
+//!   moves more than 1 cm or 5°;
 //! - relations: [`crate::relations::holds`] on the world AABB and true centre of mass of each
 //!   transformed true mesh, with the truth's boards.
 //!
@@ -25,7 +26,7 @@ use crate::language::Relation;
 use crate::plan::ObjectOutcome;
 use crate::relations::{bind, sorted_boards, ObjectGeometry};
 use crate::sim::catalog::{catalog, index_of};
-use crate::sim::place::{settle, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
+use crate::sim::place::{settle_with_step, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
 use crate::scene::Scene;
@@ -43,6 +44,15 @@ pub const SUPPORT_SEARCH_BELOW_M: f32 = 0.2;
 pub const BOARD_BOX_PREFIX: &str = "board_";
 /// Height band (m) above an object's lowest point whose vertices form its footprint.
 pub const FOOTPRINT_BAND_M: f32 = 0.005;
+
+/// Time step (s) of the judge's settle. Objects released a few mm above their support must
+/// fall that far and stop; at the generator's 1/60 s they do not. On the 200 held-out
+/// scenes with every object released 4 mm high (`cargo run --release --example settle_step
+/// -- 200 0 2 4 6`), 1/60 s judged 173 of 200 arrangements unstable (median largest motion
+/// 10.7 mm for a 4 mm fall), while 1/120, 1/240 and 1/480 s judged none (4.1 mm, the fall
+/// itself); at a 2 mm release the median motion was 5.4 / 3.3 / 2.2 / 2.2 mm. 1/240 s is
+/// the coarsest step that agrees with 1/480 s to 0.1 mm there.
+pub const JUDGE_SETTLE_DT: f32 = 1.0 / 240.0;
 
 /// The true geometry of a generated scene, prepared once for many verdicts.
 #[derive(Clone, Debug)]
@@ -196,6 +206,10 @@ pub struct SettleVerdict {
     pub max_turn_deg: f32,
     /// Within 1 cm and 5° after the simulated time.
     pub stable: bool,
+    /// Segment id of the object that moved most relative to those limits (absent in older
+    /// reports).
+    #[serde(default)]
+    pub worst_segment: Option<u32>,
 }
 
 /// A goal relation and whether it holds on the true meshes.
@@ -354,11 +368,12 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
     let max_penetration_m = objects.iter().map(|o| o.object_penetration_m.max(o.shelf_penetration_m)).fold(0.0, f32::max);
     let collision_free = objects.iter().all(|o| o.collision_free);
     let supported = objects.iter().all(|o| o.supported);
-    let s = settle(&scene.shelf, &placed);
+    let s = settle_with_step(&scene.shelf, &placed, JUDGE_SETTLE_DT);
     let settle = SettleVerdict {
         max_shift_m: s.max_shift,
         max_turn_deg: s.max_turn.to_degrees(),
         stable: s.stable && s.max_shift <= SETTLE_MAX_SHIFT && s.max_turn <= SETTLE_MAX_TURN,
+        worst_segment: s.worst.and_then(|k| scene.segments.get(k).copied()),
     };
     let rel = judge_relations(scene, &geom, relations);
     let goal_met = rel.iter().all(|r| r.holds);
@@ -495,5 +510,27 @@ mod tests {
         assert!(!v.objects[0].supported, "{:?}", v.objects[0]);
         assert!(!v.physically_valid);
         assert!(v.objects[0].moved && !v.objects[1].moved);
+    }
+
+    #[test]
+    fn a_small_release_height_is_a_fall_not_a_failure() {
+        // Every object released 4 mm above its true resting pose falls 4 mm and stops: valid,
+        // and the settle names the object that moved most. (At the generator's 1/60 s step
+        // most such arrangements were judged unstable; see JUDGE_SETTLE_DT.)
+        for seed in [7_000_000u64, 7_000_001, 7_000_002] {
+            let g = scene(seed);
+            let ts = vec![shift(0.004); g.judge.len()];
+            let v = judge_physics(&g.judge, &ts);
+            assert!(v.physically_valid, "seed {seed}: {:?}", v.settle);
+            assert!(v.settle.max_shift_m > 0.003 && v.settle.max_shift_m < 0.006, "seed {seed}: {:?}", v.settle);
+            assert!(v.settle.worst_segment.is_some_and(|s| g.judge.index_of_segment(s).is_some()));
+        }
+        // One object released 3 cm high falls 3 cm: unstable, and it is the culprit.
+        let g = scene(7_000_003);
+        let mut ts = g.judge.identity();
+        ts[1] = shift(0.03);
+        let v = judge_physics(&g.judge, &ts);
+        assert!(!v.settle.stable && v.settle.max_shift_m > 0.01, "{:?}", v.settle);
+        assert_eq!(v.settle.worst_segment, Some(g.judge.segments[1]), "{:?}", v.settle);
     }
 }

@@ -33,7 +33,10 @@ pub const ARRANGEMENT_ATTEMPTS: usize = 12;
 pub const CONTACT_LIFT: f32 = 0.001;
 /// Settle: simulated time (s).
 pub const SETTLE_TIME: f32 = 1.0;
-/// Settle: time step (s); rapier substeps internally, 1/60 s is stable for these masses.
+/// Settle: time step (s) of the generator's placement settle. Its placements start exactly at
+/// rest, where 1/60 s gives the same verdicts as 1/480 s (`examples/settle_step.rs`: 0 of 200
+/// held-out arrangements unstable at every rate). It is *not* converged for objects released
+/// a few mm above their support; the truth judge uses [`crate::eval::judge::JUDGE_SETTLE_DT`].
 pub const SETTLE_DT: f32 = 1.0 / 60.0;
 /// Settle: rapier's length unit (m), the typical object size.
 pub const SETTLE_LENGTH_UNIT: f32 = 0.1;
@@ -189,15 +192,25 @@ pub struct SettleReport {
     pub time: f32,
     /// Whether every object stayed within `SETTLE_MAX_SHIFT` and `SETTLE_MAX_TURN`.
     pub stable: bool,
+    /// Index (into the settled placements) of the object that moved most relative to the
+    /// thresholds, `max(shift / SETTLE_MAX_SHIFT, turn / SETTLE_MAX_TURN)`; `None` when
+    /// nothing was settled. Names the culprit of a failed settle.
+    pub worst: Option<usize>,
 }
 
 /// Simulates the objects on the shelf for up to `SETTLE_TIME` under gravity and reports how
 /// far they moved. Rejects as soon as a threshold is exceeded; accepts early once all
 /// bodies are nearly at rest after `SETTLE_EARLY_TIME`.
 pub fn settle(shelf: &Shelf, placed: &[Placed]) -> SettleReport {
+    settle_with_step(shelf, placed, SETTLE_DT)
+}
+
+/// [`settle`] with an explicit integration step `dt` (s); the number of steps is
+/// `SETTLE_TIME / dt`, so the simulated time is the same.
+pub fn settle_with_step(shelf: &Shelf, placed: &[Placed], dt: f32) -> SettleReport {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -9.81);
-    world.integration_parameters.dt = SETTLE_DT;
+    world.integration_parameters.dt = dt;
     // Objects are ~0.1 m: rapier scales its slop (allowed penetration 0.005 × unit) and
     // contact prediction distance (0.02 × unit) by this length unit.
     world.integration_parameters.length_unit = SETTLE_LENGTH_UNIT;
@@ -217,21 +230,27 @@ pub fn settle(shelf: &Shelf, placed: &[Placed]) -> SettleReport {
         let (h, _) = world.insert(body, col);
         bodies.push((h, pose));
     }
-    let steps = (SETTLE_TIME / SETTLE_DT).round() as usize;
-    let mut report = SettleReport { max_shift: 0.0, max_turn: 0.0, time: 0.0, stable: true };
+    let steps = (SETTLE_TIME / dt).round() as usize;
+    let mut report = SettleReport { max_shift: 0.0, max_turn: 0.0, time: 0.0, stable: true, worst: None };
+    let mut worst_motion = f32::NEG_INFINITY;
     for step in 1..=steps {
         world.step();
         let mut at_rest = true;
-        for (h, p0) in &bodies {
+        for (k, (h, p0)) in bodies.iter().enumerate() {
             let Some(b) = world.bodies.get(*h) else { continue };
             let p = b.position();
             let shift = (p.translation - p0.translation).length();
             let turn = p.rotation.angle_between(p0.rotation);
             report.max_shift = report.max_shift.max(shift);
             report.max_turn = report.max_turn.max(turn);
+            let motion = (shift / SETTLE_MAX_SHIFT).max(turn / SETTLE_MAX_TURN);
+            if motion > worst_motion {
+                worst_motion = motion;
+                report.worst = Some(k);
+            }
             at_rest &= b.linvel().length() < REST_LINVEL && b.angvel().length() < REST_ANGVEL;
         }
-        report.time = step as f32 * SETTLE_DT;
+        report.time = step as f32 * dt;
         if report.max_shift > SETTLE_MAX_SHIFT || report.max_turn > SETTLE_MAX_TURN {
             report.stable = false;
             return report;
