@@ -3,7 +3,7 @@
 //! motion, physics margin, unseen-side rests and its verdict on the truth, as CSV on stdout:
 //! which proxy-side quantity tells the truly valid candidates from the rest.
 //!
-//! `cargo run --release --example candidate_risk -- [N] [BASE]`
+//! `cargo run --release --example candidate_risk -- [N] [BASE] [PLANNER_SEED]`
 use rearrange::eval::harness::{default_config, episodes, EvalSettings};
 use rearrange::eval::judge::judge;
 use rearrange::physics::settle;
@@ -12,7 +12,8 @@ use rearrange::plan::{plan, ObjectOutcome};
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: usize = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let base: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(rearrange::eval::HELD_OUT_SEED_BASE);
-    let settings = EvalSettings { progress: false, ..EvalSettings::default() };
+    let seed: u64 = std::env::args().nth(3).map(|s| s.parse()).transpose()?.unwrap_or(0);
+    let settings = EvalSettings { progress: false, seed, ..EvalSettings::default() };
     let config = default_config(&settings);
     println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,true_valid,true_settle_mm,true_settle_deg,true_failure");
     let (eps, _) = episodes(base, n, false);

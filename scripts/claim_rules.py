@@ -1,0 +1,44 @@
+#!/usr/bin/env python3
+"""Replays claim rules offline on `candidate_risk` CSVs (one per planner seed).
+
+Each CSV lists, per held-out scene, the first 8 candidates that passed the checks and the
+goal, in rank order, with their proxy settle motion, margins and truth verdict. A rule claims
+a scene feasible with its first candidate that the rule accepts; this prints, per rule, the
+claims, how many are truly valid, the precision, valid claims per scene, and the precision
+per seed. With the current rule it reproduces `rearrange eval --suite default` (session 10).
+
+    cargo run --release --example candidate_risk -- 200 7000000 SEED > risk-SEED.csv
+    python3 scripts/claim_rules.py [--scenes 200] risk-0.csv risk-1.csv risk-2.csv
+"""
+import csv,collections,sys
+args=sys.argv[1:]
+# Scenes per CSV (scenes without a passing candidate have no rows): `--scenes N`, default 200.
+SCENES=200
+if args[:1]==['--scenes']:
+  SCENES=int(args[1]); args=args[2:]
+files=args
+def load(f):
+  by=collections.OrderedDict()
+  for r in csv.DictReader(open(f)): by.setdefault(r['seed'],[]).append(r)
+  return by
+data=[load(f) for f in files]
+def sim(by,mm,deg,margin=None,clear=None):
+  claims=valid=0
+  for sd,l in by.items():
+    l=sorted(l,key=lambda r:int(r['rank']))
+    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg and (margin is None or float(r['min_stab_mm'])>=margin) and (clear is None or float(r['min_clear_mm'])>=clear)]
+    if c:
+      claims+=1; valid+= c[0]['true_valid']=='1'
+  return claims,valid
+def row(name,**kw):
+  per=[sim(by,**kw) for by in data]
+  C=sum(c for c,v in per); V=sum(v for c,v in per)
+  print(f"| {name} | {C} | {V} | {100*V/C:.1f}% | {100*V/(SCENES*len(data)):.1f}% | "+" / ".join(f"{100*v/c:.1f}%" for c,v in per)+" |")
+print("| rule | claims | valid | precision | valid claims / scenes | per seed |")
+print("|---|---|---|---|---|---|")
+row("current (settle 6 mm, 4°)",mm=6,deg=4)
+for m in [10,15,20,25,30]:
+  row(f"+ every moved object's stability margin ≥ {m} mm",mm=6,deg=4,margin=m)
+for c in [10,20]:
+  row(f"+ clearance ≥ {c} mm",mm=6,deg=4,clear=c)
+row("settle 3 mm, 2°",mm=3,deg=2)
