@@ -55,13 +55,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 })
                 .collect();
             let r = judge(&ep.scene.judge, &rested, &ep.goal.relations);
-            let who = |seg: Option<u32>| seg.and_then(|s| v.objects.iter().find(|o| o.segment == s)).map_or("-", |o| o.label.as_str());
+            let who = |v: &rearrange::eval::judge::Verdict| v.settle_culprit().map_or("-".to_string(), |o| o.label.clone());
             println!(
                 "  settle: {} moved most; resting exactly on the true supports: {:.1} mm / {:.1} deg ({} moved most), stable {}",
-                who(v.settle.worst_segment),
+                who(&v),
                 1e3 * r.settle.max_shift_m,
                 r.settle.max_turn_deg,
-                who(r.settle.worst_segment),
+                who(&r),
                 r.settle.stable
             );
         }

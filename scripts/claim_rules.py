@@ -18,29 +18,35 @@ if args[:1]==['--scenes']:
   SCENES=int(args[1]); args=args[2:]
 files=args
 def load(f):
+  """Candidates per scene, in rank order."""
   by=collections.OrderedDict()
   for r in csv.DictReader(open(f)): by.setdefault(r['seed'],[]).append(r)
+  for l in by.values(): l.sort(key=lambda r:int(r['rank']))
   return by
 data=[load(f) for f in files]
-def sim(by,mm,deg,margin=None,clear=None,accept=None):
+def sim(by,mm=6,deg=4,margin=None,clear=None,accept=None):
+  """(claims, truly valid claims) when a scene is claimed with its first candidate whose proxy
+  settle moved at most `mm` and `deg` (default: physics::settle's 6 mm and 4°) and that
+  passes the rule."""
   claims=valid=0
-  for sd,l in by.items():
-    l=sorted(l,key=lambda r:int(r['rank']))
-    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg and (margin is None or float(r['min_stab_mm'])>=margin) and (clear is None or float(r['min_clear_mm'])>=clear) and (accept is None or accept(r))]
+  for l in by.values():
+    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg
+       and (margin is None or float(r['min_stab_mm'])>=margin) and (clear is None or float(r['min_clear_mm'])>=clear)
+       and (accept is None or accept(r))]
     if c:
       claims+=1; valid+= c[0]['true_valid']=='1'
   return claims,valid
-def row(name,mm=6,deg=4,**kw):
-  per=[sim(by,mm,deg,**kw) for by in data]
+def row(name,**kw):
+  per=[sim(by,**kw) for by in data]
   C=sum(c for c,v in per); V=sum(v for c,v in per)
   print(f"| {name} | {C} | {V} | {100*V/C:.1f}% | {100*V/(SCENES*len(data)):.1f}% | "+" / ".join(f"{100*v/c:.1f}%" for c,v in per)+" |")
 print("| rule | claims | valid | precision | valid claims / scenes | per seed |")
 print("|---|---|---|---|---|---|")
-row("current (settle 6 mm, 4°)",mm=6,deg=4)
+row("current (settle 6 mm, 4°)")
 for m in [10,15,20,25,30]:
-  row(f"+ every moved object's stability margin ≥ {m} mm",mm=6,deg=4,margin=m)
+  row(f"+ every moved object's stability margin ≥ {m} mm",margin=m)
 for c in [10,20]:
-  row(f"+ clearance ≥ {c} mm",mm=6,deg=4,clear=c)
+  row(f"+ clearance ≥ {c} mm",clear=c)
 row("settle 3 mm, 2°",mm=3,deg=2)
 row("+ every moved object on the face it was seen standing on", accept=lambda r: r['turned']=='0')
 row("+ no moved object resting on a side the camera never saw", accept=lambda r: r['unseen']=='0')

@@ -408,8 +408,7 @@ pub fn failures(v: &Verdict) -> Vec<String> {
         }
     }
     if !v.settle.stable {
-        let culprit = v.settle.worst_segment.and_then(|seg| v.objects.iter().find(|o| o.segment == seg));
-        let who = culprit.map(|o| format!(" ({}{} moved most)", o.label, if o.moved { "" } else { ", fixed" })).unwrap_or_default();
+        let who = v.settle_culprit().map(|o| format!(" ({}{} moved most)", o.label, if o.moved { "" } else { ", fixed" })).unwrap_or_default();
         out.push(format!("settle: moved {:.1} mm / {:.1} deg{who}", v.settle.max_shift_m * 1e3, v.settle.max_turn_deg));
     }
     out

@@ -249,6 +249,11 @@ impl Verdict {
     pub fn success(&self) -> bool {
         self.physically_valid && self.goal_met
     }
+
+    /// The object that moved most in the settle ([`SettleVerdict::worst_segment`]).
+    pub fn settle_culprit(&self) -> Option<&ObjectVerdict> {
+        self.settle.worst_segment.and_then(|seg| self.objects.iter().find(|o| o.segment == seg))
+    }
 }
 
 /// Penetration depth of two colliders (0 when apart); an unsupported pair that intersects
