@@ -15,7 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = std::env::args().nth(3).map(|s| s.parse()).transpose()?.unwrap_or(0);
     let settings = EvalSettings { progress: false, seed, ..EvalSettings::default() };
     let config = default_config(&settings);
-    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,true_valid,true_settle_mm,true_settle_deg,true_failure");
+    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,known_moved,known_mm,known_deg,true_valid,true_settle_mm,true_settle_deg,true_failure");
     let (eps, _) = episodes(base, n, false);
     for ep in &eps {
         let p = plan(&ep.scene.scene, "diag", &ep.goal.text, &config)?;
@@ -26,6 +26,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (rank, &i) in order.iter().take(8).enumerate() {
             let r = &p.reports[i];
             let s = settle(&model, &r.transforms)?;
+            let known_moved = model.moved.iter().filter(|&&k| model.objects[k].known_pose.is_some()).count();
+            // The two simulations apart: proxies, and known shapes where fitted.
+            let largest = |f: &dyn Fn(&rearrange::physics::ObjectSettle) -> f32| s.objects.iter().map(f).fold(0.0, f32::max);
+            let (proxy_m, proxy_deg) = (largest(&|o| o.displacement_m), largest(&|o| o.rotation_deg));
+            let (known_m, known_deg) = (largest(&|o| o.known_displacement_m.unwrap_or(0.0)), largest(&|o| o.known_rotation_deg.unwrap_or(0.0)));
             let outcomes: Vec<ObjectOutcome> = objs.iter().zip(&p.moved).zip(&p.candidates[i]).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect();
             let ts = ep.scene.judge.transforms_from_outcomes(&outcomes);
             let v = judge(&ep.scene.judge, &ts, &ep.goal.relations);
@@ -52,12 +57,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let stacked = r.objects.iter().filter(|o| matches!(o.support, Some(rearrange::physics::Support::Object(_)))).count();
             let failure = rearrange::eval::harness::failures(&v).join("; ").replace(',', " ");
             println!(
-                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{},{:.2},{:.2},{}",
+                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{},{:.2},{:.2},{},{:.2},{:.2},{}",
                 ep.scene.seed,
                 rank,
                 (i == p.chosen) as u8,
-                1e3 * s.max_displacement_m,
-                s.max_rotation_deg,
+                1e3 * proxy_m,
+                proxy_deg,
                 s.passed as u8,
                 1e3 * r.margin_m,
                 unseen,
@@ -65,6 +70,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 1e3 * min_stab,
                 1e3 * min_clear,
                 stacked,
+                known_moved,
+                1e3 * known_m,
+                known_deg,
                 v.physically_valid as u8,
                 1e3 * v.settle.max_shift_m,
                 v.settle.max_turn_deg,

@@ -23,12 +23,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ep.scene.seed, ep.goal.text, p.output.feasible, v.physically_valid, v.goal_met, 1e3 * v.settle.max_shift_m, v.settle.max_turn_deg
         );
         let report = &p.reports[p.chosen];
-        for o in &v.objects {
+        for (o, t) in v.objects.iter().zip(&ts) {
             let proxy = report.objects.iter().find(|c| c.segment == o.segment);
+            // Tilt: the angle the plan turns the object's observed "up" by (0 when it only yaws).
+            let tilt_deg = t[(2, 2)].clamp(-1.0, 1.0).acos().to_degrees();
             println!(
-                "  {:<20} moved {:<5} truth: gap {:>6.1} mm on {:<12} shelf pen {:>5.1} obj pen {:>5.1} | proxy: {}",
+                "  {:<20} moved {:<5} tilt {:>5.1} deg truth: gap {:>6.1} mm on {:<12} shelf pen {:>5.1} obj pen {:>5.1} | proxy: {}",
                 o.label,
                 o.moved,
+                tilt_deg,
                 o.support_gap_m.map_or(f32::NAN, |g| 1e3 * g),
                 o.support.as_ref().map_or("-".to_string(), |k| format!("{k:?}")),
                 1e3 * o.shelf_penetration_m,

@@ -5,7 +5,9 @@ Each CSV lists, per held-out scene, the first 8 candidates that passed the check
 goal, in rank order, with their proxy settle motion, margins and truth verdict. A rule claims
 a scene feasible with its first candidate that the rule accepts; this prints, per rule, the
 claims, how many are truly valid, the precision, valid claims per scene, and the precision
-per seed. With the current rule it reproduces `rearrange eval --suite default` (session 10).
+per seed. With the current rule it reproduces `rearrange eval --suite default` (session 11:
+the proxy settle and, where the CSV has the `known_mm` column, the known-shape settle, both
+within 6 mm and 4°).
 
     cargo run --release --example candidate_risk -- 200 7000000 SEED > risk-SEED.csv
     python3 scripts/claim_rules.py [--scenes 200] risk-0.csv risk-1.csv risk-2.csv
@@ -24,13 +26,16 @@ def load(f):
   for l in by.values(): l.sort(key=lambda r:int(r['rank']))
   return by
 data=[load(f) for f in files]
-def sim(by,mm=6,deg=4,margin=None,clear=None,accept=None):
+def sim(by,mm=6,deg=4,known=(6,4),margin=None,clear=None,accept=None):
   """(claims, truly valid claims) when a scene is claimed with its first candidate whose proxy
-  settle moved at most `mm` and `deg` (default: physics::settle's 6 mm and 4°) and that
-  passes the rule."""
+  settle moved at most `mm` and `deg` (default: physics::settle's 6 mm and 4°), whose
+  known-shape settle moved at most `known` (mm, deg; None: not required) and that passes the
+  rule."""
+  def known_ok(r):
+    return known is None or 'known_mm' not in r or (float(r['known_mm'])<=known[0] and float(r['known_deg'])<=known[1])
   claims=valid=0
   for l in by.values():
-    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg
+    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg and known_ok(r)
        and (margin is None or float(r['min_stab_mm'])>=margin) and (clear is None or float(r['min_clear_mm'])>=clear)
        and (accept is None or accept(r))]
     if c:
@@ -42,7 +47,10 @@ def row(name,**kw):
   print(f"| {name} | {C} | {V} | {100*V/C:.1f}% | {100*V/(SCENES*len(data)):.1f}% | "+" / ".join(f"{100*v/c:.1f}%" for c,v in per)+" |")
 print("| rule | claims | valid | precision | valid claims / scenes | per seed |")
 print("|---|---|---|---|---|---|")
-row("current (settle 6 mm, 4°)")
+row("current (proxy and known-shape settles 6 mm, 4°)")
+row("proxy settle only (session 10)",known=None)
+for k in [(10,5),(4,3),(3,2)]:
+  row(f"known-shape settle {k[0]} mm, {k[1]}°",known=k)
 for m in [10,15,20,25,30]:
   row(f"+ every moved object's stability margin ≥ {m} mm",margin=m)
 for c in [10,20]:

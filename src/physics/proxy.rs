@@ -36,7 +36,7 @@ use super::convert::{to_glam, to_point};
 use super::error::PhysicsError;
 use super::polygon;
 use super::size_prior::{FrontFit, SizePrior};
-use crate::geometry::{Aabb, Point, Vec3};
+use crate::geometry::{Aabb, Iso, Point, Vec3};
 use nalgebra::Rotation3;
 use parry3d::shape::{ConvexPolyhedron, Shape};
 use std::collections::HashMap;
@@ -122,6 +122,9 @@ pub struct Completion {
     /// [`SizePrior::fit_solid`]), when the fit explains the seen points within
     /// [`SOLID_MAX_RMS_M`].
     pub model_points: Option<Vec<Point>>,
+    /// World pose of the known object's frame at that fit (the pose `model_points` are
+    /// placed by), when it was trusted.
+    pub model_pose: Option<Iso>,
 }
 
 /// Completes a partial single-view cloud by a half-turn about an estimated vertical axis
@@ -155,7 +158,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         z_max = z_max.max(p.z);
     }
     if points.is_empty() {
-        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false, depth_range: None, front_fit: None, model_points: None };
+        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false, depth_range: None, front_fit: None, model_points: None, model_pose: None };
     }
     let width = t_max - t_min;
     let seen_depth = s_max - s_min;
@@ -211,11 +214,12 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         from_prior = false;
     }
     depth = depth.max(MIN_DEPTH_M);
-    let model_points = prior.filter(|_| !fits.is_empty()).and_then(|p| {
+    let model_pose = prior.filter(|_| !fits.is_empty()).and_then(|p| {
         let stz: Vec<(f32, f32, f32)> = st.iter().zip(points).map(|(&(s, t), q)| (s, t, q.z)).collect();
         let solid = p.fit_solid(&fits, &stz, support_z.filter(|z| z.is_finite()), z_max)?;
-        (solid.rms_m <= SOLID_MAX_RMS_M).then(|| p.placed_hull(&solid, &c, &v)).flatten()
+        (solid.rms_m <= SOLID_MAX_RMS_M).then(|| p.placed_pose(&solid, &c, &v)).flatten()
     });
+    let model_points = prior.zip(model_pose).map(|(p, pose)| p.hull_points().iter().map(|v| pose * v).collect());
     let s_c = s_min + 0.5 * depth;
     let t_c = 0.5 * (t_min + t_max);
     let mut out = Vec::with_capacity(points.len() * 2);
@@ -236,6 +240,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         depth_range,
         front_fit,
         model_points,
+        model_pose,
     }
 }
 
@@ -277,6 +282,9 @@ pub struct ObjectProxy {
     pub depth_from_prior: bool,
     /// Unit vector from the centroid towards the camera (centred frame; `-x` without one).
     pub toward_camera: Vec3,
+    /// World pose of the label's catalogue object where its 3-D fit to the seen points was
+    /// trusted ([`Completion::model_pose`]): the known shape, for a second settle opinion.
+    pub known_pose: Option<Iso>,
 }
 
 impl ObjectProxy {
@@ -372,6 +380,7 @@ impl ObjectProxy {
             depth_m: completion.depth_m,
             depth_from_prior: completion.depth_from_prior,
             toward_camera: camera.map(|c| c - centroid).filter(|d| d.norm() > 1e-6).map(|d| d.normalize()).unwrap_or(-Vec3::x()),
+            known_pose: completion.model_pose,
         })
     }
 

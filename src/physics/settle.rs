@@ -7,6 +7,15 @@
 //! are reported; an object fails when it moved more than [`SETTLE_MAX_DISPLACEMENT_M`] or
 //! turned more than [`SETTLE_MAX_ROTATION_DEG`].
 //!
+//! Where a moved object's label names a catalogue object that was fitted to its seen points
+//! ([`ObjectProxy::known_pose`]), a second simulation runs with those objects as their known
+//! shapes (the catalogue's settle collider and mass, at `T · pose`, with the generator's
+//! length unit), the others as proxies; an object also fails when it moves or turns beyond the
+//! same limits there. The proxies' convex hulls miss what makes a known shape rock or roll (a
+//! banana's round tube, a bottle's shoulder, the tilt of a face the camera saw at an angle).
+//! On 200 held-out scenes and planner seeds 0-2, requiring both raised the truly valid share of
+//! feasible claims from 93.9% (414 of 441) to 96.7% (408 of 422) (docs/results.md, session 11).
+//!
 //! Contact generation in parry keeps at most four vertices of a face, so a hull with a
 //! many-sided bottom (a can's lid) would rest on four clustered vertices and rock. A dynamic
 //! proxy therefore enters the simulation as a compound of tetrahedra: the hull of its
@@ -17,6 +26,7 @@ use super::check::SceneModel;
 use super::convert::{to_glam, to_iso, to_pose};
 use super::error::PhysicsError;
 use super::proxy::{ObjectProxy, SUPPORT_BAND_M};
+use crate::sim::catalog::lookup;
 use crate::geometry::pose::iso_from_matrix;
 use nalgebra::{Matrix4, Translation3};
 use parry3d::shape::SharedShape;
@@ -52,10 +62,15 @@ pub struct ObjectSettle {
     pub segment: u32,
     /// Segment label.
     pub label: String,
-    /// Centre-of-mass displacement (m).
+    /// Centre-of-mass displacement (m), proxies.
     pub displacement_m: f32,
-    /// Rotation (deg).
+    /// Rotation (deg), proxies.
     pub rotation_deg: f32,
+    /// Centre-of-mass displacement (m) in the simulation with the known shapes (module docs);
+    /// `None` when no moved object had one.
+    pub known_displacement_m: Option<f32>,
+    /// Rotation (deg) in the simulation with the known shapes.
+    pub known_rotation_deg: Option<f32>,
     /// Moved more than the limits.
     pub failed: bool,
 }
@@ -65,17 +80,64 @@ pub struct ObjectSettle {
 pub struct SettleReport {
     /// Per moved object, in the order of [`SceneModel::moved`].
     pub objects: Vec<ObjectSettle>,
-    /// Largest displacement (m).
+    /// Largest displacement (m) in either simulation.
     pub max_displacement_m: f32,
-    /// Largest rotation (deg).
+    /// Largest rotation (deg) in either simulation.
     pub max_rotation_deg: f32,
     /// No object failed.
     pub passed: bool,
 }
 
 /// Simulates the arrangement (`transforms[k]` moves `model.moved[k]`, e.g. a
-/// [`CheckReport`](super::CheckReport)'s snapped transforms) for [`SETTLE_DURATION_S`].
+/// [`CheckReport`](super::CheckReport)'s snapped transforms) for [`SETTLE_DURATION_S`], with
+/// the proxies and, where a moved object has a known shape, again with the known shapes
+/// (module docs).
 pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleReport, PhysicsError> {
+    let proxies = simulate(model, transforms, Bodies::Proxies)?;
+    let any_known = model.moved.iter().any(|&i| known_shape(&model.objects[i]).is_some());
+    let known = if any_known { Some(simulate(model, transforms, Bodies::Known)?) } else { None };
+    let exceeds = |d: f32, r: f32| d > SETTLE_MAX_DISPLACEMENT_M || r > SETTLE_MAX_ROTATION_DEG;
+    let objects: Vec<ObjectSettle> = proxies
+        .iter()
+        .enumerate()
+        .map(|(k, &(displacement_m, rotation_deg))| {
+            let o = &model.objects[model.moved[k]];
+            let (known_displacement_m, known_rotation_deg) = known.as_ref().map(|m| m[k]).unzip();
+            ObjectSettle {
+                segment: o.segment,
+                label: o.label.clone(),
+                displacement_m,
+                rotation_deg,
+                known_displacement_m,
+                known_rotation_deg,
+                failed: exceeds(displacement_m, rotation_deg) || known_displacement_m.zip(known_rotation_deg).is_some_and(|(d, r)| exceeds(d, r)),
+            }
+        })
+        .collect();
+    let largest = |f: &dyn Fn(&ObjectSettle) -> f32| objects.iter().map(f).fold(0.0, f32::max);
+    let max_displacement_m = largest(&|o| o.displacement_m.max(o.known_displacement_m.unwrap_or(0.0)));
+    let max_rotation_deg = largest(&|o| o.rotation_deg.max(o.known_rotation_deg.unwrap_or(0.0)));
+    let passed = objects.iter().all(|o| !o.failed);
+    Ok(SettleReport { objects, max_displacement_m, max_rotation_deg, passed })
+}
+
+/// The fitted world pose and the catalogue object of `o`, when its known shape is trusted.
+fn known_shape(o: &ObjectProxy) -> Option<(crate::geometry::Iso, &'static crate::sim::catalog::CatalogObject)> {
+    o.known_pose.zip(lookup(&o.label))
+}
+
+/// Which geometry a moved object enters a simulation with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Bodies {
+    /// Its proxy.
+    Proxies,
+    /// Its known shape where fitted ([`known_shape`]), else its proxy.
+    Known,
+}
+
+/// One simulation of the arrangement: per moved object, its centre-of-mass displacement (m)
+/// and rotation (deg) after [`SETTLE_DURATION_S`].
+fn simulate(model: &SceneModel, transforms: &[Matrix4<f32>], bodies: Bodies) -> Result<Vec<(f32, f32)>, PhysicsError> {
     if transforms.len() != model.moved.len() {
         return Err(PhysicsError::TransformCount { expected: model.moved.len(), got: transforms.len() });
     }
@@ -85,6 +147,10 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
     let mut world = PhysicsWorld::new();
     world.gravity = parry3d::math::Vector::new(0.0, 0.0, -GRAVITY);
     world.integration_parameters.dt = SETTLE_DT_S;
+    if bodies == Bodies::Known {
+        // The catalogue's colliders, simulated at the scale the generator settles them at.
+        world.integration_parameters.length_unit = crate::sim::place::SETTLE_LENGTH_UNIT;
+    }
     for col in &model.env.colliders {
         let body = RigidBodyBuilder::fixed().translation(to_glam(&col.center));
         world.insert(body, ColliderBuilder::new(SharedShape::new(col.shape)).friction(SETTLE_FRICTION));
@@ -96,43 +162,45 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
         let body = RigidBodyBuilder::fixed().translation(to_glam(&o.centroid));
         world.insert(body, ColliderBuilder::new(SharedShape::new(o.hull.clone())).friction(SETTLE_FRICTION));
     }
+    // Per moved object: its body, its start pose and its centre of mass in the body frame.
     let mut handles = Vec::with_capacity(model.moved.len());
     for (k, &i) in model.moved.iter().enumerate() {
         let o = &model.objects[i];
-        let start = iso_from_matrix(&transforms[k]) * Translation3::from(o.centroid.coords);
-        let body = RigidBodyBuilder::dynamic().pose(to_pose(&start));
-        let down_local = start.rotation.inverse() * -crate::geometry::Vec3::z();
-        let collider = ColliderBuilder::new(settle_collider(o, &down_local)).friction(SETTLE_FRICTION).density(SETTLE_DENSITY);
-        let (h, _) = world.insert(body, collider);
-        handles.push((h, start));
+        let moved = iso_from_matrix(&transforms[k]);
+        let known = (bodies == Bodies::Known).then(|| known_shape(o)).flatten();
+        let (start, collider, com) = match known {
+            Some((pose, obj)) => {
+                let start = moved * pose;
+                let c = ColliderBuilder::new(obj.physics_collider.clone()).mass_properties(obj.mass_properties).friction(SETTLE_FRICTION);
+                (start, c, nalgebra::Point3::origin())
+            }
+            None => {
+                let start = moved * Translation3::from(o.centroid.coords);
+                let down_local = start.rotation.inverse() * -crate::geometry::Vec3::z();
+                let c = ColliderBuilder::new(settle_collider(o, &down_local)).friction(SETTLE_FRICTION).density(SETTLE_DENSITY);
+                (start, c, o.mass_centre)
+            }
+        };
+        let (h, _) = world.insert(RigidBodyBuilder::dynamic().pose(to_pose(&start)), collider);
+        handles.push((h, start, com));
     }
     let steps = (SETTLE_DURATION_S / SETTLE_DT_S).round() as usize;
     for _ in 0..steps {
         world.step();
     }
-    let mut objects = Vec::with_capacity(handles.len());
-    for (&i, (h, start)) in model.moved.iter().zip(&handles) {
-        let o = &model.objects[i];
-        let diverged = || PhysicsError::SettleDiverged { label: o.label.clone() };
+    let mut motions = Vec::with_capacity(handles.len());
+    for (&i, (h, start, com)) in model.moved.iter().zip(&handles) {
+        let diverged = || PhysicsError::SettleDiverged { label: model.objects[i].label.clone() };
         let end = world.bodies.get(*h).map(|b| to_iso(b.position())).ok_or_else(diverged)?;
-        let d = (end.transform_point(&o.mass_centre) - start.transform_point(&o.mass_centre)).norm();
+        let d = (end.transform_point(com) - start.transform_point(com)).norm();
         let dq = end.rotation * start.rotation.inverse();
         let rot_deg = (2.0 * dq.quaternion().w.abs().min(1.0).acos()).to_degrees();
         if !(d.is_finite() && rot_deg.is_finite()) {
             return Err(diverged());
         }
-        objects.push(ObjectSettle {
-            segment: o.segment,
-            label: o.label.clone(),
-            displacement_m: d,
-            rotation_deg: rot_deg,
-            failed: d > SETTLE_MAX_DISPLACEMENT_M || rot_deg > SETTLE_MAX_ROTATION_DEG,
-        });
+        motions.push((d, rot_deg));
     }
-    let max_displacement_m = objects.iter().map(|o| o.displacement_m).fold(0.0, f32::max);
-    let max_rotation_deg = objects.iter().map(|o| o.rotation_deg).fold(0.0, f32::max);
-    let passed = objects.iter().all(|o| !o.failed);
-    Ok(SettleReport { objects, max_displacement_m, max_rotation_deg, passed })
+    Ok(motions)
 }
 
 /// The tetrahedral fan of a proxy's simplified hull (module docs); the plain hull when the
@@ -188,5 +256,35 @@ mod tests {
         let s = settle(&model, &r.transforms).unwrap();
         assert!(!s.passed, "{s:?}");
         assert!(settle(&model, &[]).is_err());
+    }
+
+    #[test]
+    fn a_known_shape_that_would_tip_fails_the_settle_where_its_proxy_stands() {
+        // Held-out scene 7000020: the mustard bottle's catalogue shape is fitted to its seen
+        // points (examples/known_fit.rs: 6.6 mm, 1.1° from its true pose).
+        let seed = 7_000_020;
+        let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
+        let mut model = SceneModel::build(&g.scene, &[]).unwrap();
+        let i = model.objects.iter().position(|o| o.label == "mustard_bottle").unwrap();
+        let segment = model.objects[i].segment;
+        model.set_moved(&[segment]).unwrap();
+        let stay = [Matrix4::identity()];
+        let s = settle(&model, &stay).unwrap();
+        assert!(s.passed, "{s:?}");
+        assert!(s.objects[0].known_displacement_m.unwrap() < 0.003, "{s:?}");
+        // Tilt the known shape 25° about a horizontal axis, lifted so that it still touches
+        // the board at one point: the proxy stands, the bottle falls.
+        let pose = model.objects[i].known_pose.unwrap();
+        let obj = lookup("mustard_bottle").unwrap();
+        let lowest = |p: &crate::geometry::Iso| obj.mesh.vertices.iter().map(|v| (p * v).z).fold(f32::INFINITY, f32::min);
+        let turn = nalgebra::UnitQuaternion::from_axis_angle(&crate::geometry::Vec3::y_axis(), 25f32.to_radians());
+        let mut tilted = crate::geometry::Iso::from_parts(pose.translation, turn * pose.rotation);
+        tilted.translation.vector.z += lowest(&pose) - lowest(&tilted);
+        model.objects[i].known_pose = Some(tilted);
+        let s = settle(&model, &stay).unwrap();
+        assert!(!s.passed, "{s:?}");
+        let o = &s.objects[0];
+        assert!(o.displacement_m < SETTLE_MAX_DISPLACEMENT_M && o.rotation_deg < SETTLE_MAX_ROTATION_DEG, "{o:?}");
+        assert!(o.known_rotation_deg.unwrap() > SETTLE_MAX_ROTATION_DEG, "{o:?}");
     }
 }

@@ -31,9 +31,9 @@
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
 use super::convert::{to_glam, to_point};
-use crate::geometry::{Point, Vec3};
+use crate::geometry::{Iso, Point, Vec3};
 use crate::sim::catalog::catalog;
-use nalgebra::Rotation3;
+use nalgebra::{Rotation3, UnitQuaternion};
 use parry3d::shape::ConvexPolyhedron;
 use std::sync::OnceLock;
 
@@ -204,21 +204,32 @@ impl SizePrior {
         self.rests.iter().zip(turned).enumerate().filter(move |(_, (r, _))| r.robust && r.fits_height(seen_height_m)).map(|(i, (_, t))| (i, t))
     }
 
-    /// The object's hull vertices placed in the world by a 3-D fit. The fit's `(s, t)` frame
-    /// has its origin at `centre` (x, y) and `s` along the horizontal unit `view_dir`. A
-    /// rest-frame point `(x, y)` lies at `(s, t) = R(yaw) (x, y) + (Δs, Δt)`, and `(s, t)` at
+    /// World pose of the object frame at a 3-D fit. The fit's `(s, t)` frame has its origin
+    /// at `centre` (x, y) and `s` along the horizontal unit `view_dir`. A rest-frame point
+    /// `(x, y)` lies at `(s, t) = R(yaw) (x, y) + (Δs, Δt)`, and `(s, t)` at
     /// `centre + s v + t u` with `u = ẑ × v`, so the object turns by
     /// `R = R_z(atan2(v_y, v_x) + yaw) R_rest` and its origin lands at
     /// `centre + Δs v + Δt u`, lifted so that its bottom is at the fit's `bottom_z`.
-    pub fn placed_hull(&self, fit: &SolidFit, centre: &Point, view_dir: &Vec3) -> Option<Vec<Point>> {
+    pub fn placed_pose(&self, fit: &SolidFit, centre: &Point, view_dir: &Vec3) -> Option<Iso> {
         let rest = self.rests.get(fit.front.rest)?;
         let heading = view_dir.y.atan2(view_dir.x) + fit.front.yaw_rad;
         let rotation = Rotation3::from_axis_angle(&Vec3::z_axis(), heading) * rest.rotation;
         let u = Vec3::new(-view_dir.y, view_dir.x, 0.0);
         let (ds, dt) = fit.front.shift;
         let xy = centre.coords + view_dir * ds + u * dt;
-        let origin = Point::new(xy.x, xy.y, fit.bottom_z - rest.z_lo);
-        Some(self.hull.iter().map(|v| origin + rotation * v.coords).collect())
+        let origin = Vec3::new(xy.x, xy.y, fit.bottom_z - rest.z_lo);
+        Some(Iso::from_parts(origin.into(), UnitQuaternion::from_rotation_matrix(&rotation)))
+    }
+
+    /// The object's hull vertices (object frame).
+    pub fn hull_points(&self) -> &[Point] {
+        &self.hull
+    }
+
+    /// The object's hull vertices placed in the world by a 3-D fit ([`Self::placed_pose`]).
+    pub fn placed_hull(&self, fit: &SolidFit, centre: &Point, view_dir: &Vec3) -> Option<Vec<Point>> {
+        let pose = self.placed_pose(fit, centre, view_dir)?;
+        Some(self.hull.iter().map(|v| pose * v).collect())
     }
 }
 
