@@ -7,7 +7,9 @@
 //! that are collision-free and supported but fail the settle are counted.
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
-//! (`DUMP=1` prints every shelf-penetrating object to stderr.)
+//! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
+//! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
+//! how many would be valid if only the contact were exact.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
@@ -40,9 +42,22 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut partners: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let mut unsettled = 0usize;
     let dump = std::env::var_os("DUMP").is_some();
+    let project = std::env::var_os("PROJECT").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
-        for outcome in sample_prior(&g.scene, &config)? {
+        let ids: Vec<u32> = g.scene.objects().map(|s| s.id).collect();
+        let model = if project { Some(rearrange::physics::SceneModel::build(&g.scene, &ids)?) } else { None };
+        for mut outcome in sample_prior(&g.scene, &config)? {
+            if let Some(m) = &model {
+                let of = |segment: u32| outcome.iter().find(|o| o.segment == segment).map(|o| rearrange::geometry::pose::matrix_from_rows(&o.transform));
+                let moved: Option<Vec<_>> = m.moved.iter().map(|&i| of(m.objects[i].segment)).collect();
+                let projected = rearrange::physics::rest_on_support(m, &moved.ok_or("sample without an object")?);
+                for (&i, t) in m.moved.iter().zip(&projected.transforms) {
+                    if let Some(o) = outcome.iter_mut().find(|o| o.segment == m.objects[i].segment) {
+                        *o = rearrange::plan::ObjectOutcome::new(o.segment, &o.label.clone(), true, t);
+                    }
+                }
+            }
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
             samples += 1;

@@ -219,7 +219,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         let solid = p.fit_solid(&fits, &stz, support_z.filter(|z| z.is_finite()), z_max)?;
         (solid.rms_m <= SOLID_MAX_RMS_M).then(|| p.placed_pose(&solid, &c, &v)).flatten()
     });
-    let model_points = prior.zip(model_pose).map(|(p, pose)| p.hull_points().iter().map(|v| pose * v).collect());
+    let model_points = prior.zip(model_pose).map(|(p, pose)| p.hull_at(&pose));
     let s_c = s_min + 0.5 * depth;
     let t_c = 0.5 * (t_min + t_max);
     let mut out = Vec::with_capacity(points.len() * 2);

@@ -24,9 +24,9 @@
 //!   the mirror estimate is clamped between the smallest and the largest.
 //!
 //! * [`SizePrior::fit_solid`] scores the best front fits in 3-D: each seen point's distance
-//!   to the object's hull in the fitted pose, bottom on its board. [`SizePrior::placed_hull`]
+//!   to the object's hull in the fitted pose, bottom on its board. [`SizePrior::placed_pose`]
 //!   then places the whole object, which vetoes the proxy's resting faces it reaches through
-//!   (`proxy::faces_clear_of_model`).
+//!   (`proxy::faces_clear_of_model`) and joins the settle as a known shape (`physics::settle`).
 //!
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
@@ -221,15 +221,9 @@ impl SizePrior {
         Some(Iso::from_parts(origin.into(), UnitQuaternion::from_rotation_matrix(&rotation)))
     }
 
-    /// The object's hull vertices (object frame).
-    pub fn hull_points(&self) -> &[Point] {
-        &self.hull
-    }
-
-    /// The object's hull vertices placed in the world by a 3-D fit ([`Self::placed_pose`]).
-    pub fn placed_hull(&self, fit: &SolidFit, centre: &Point, view_dir: &Vec3) -> Option<Vec<Point>> {
-        let pose = self.placed_pose(fit, centre, view_dir)?;
-        Some(self.hull.iter().map(|v| pose * v).collect())
+    /// The object's hull vertices placed in the world by `pose` (e.g. [`Self::placed_pose`]).
+    pub fn hull_at(&self, pose: &Iso) -> Vec<Point> {
+        self.hull.iter().map(|v| pose * v).collect()
     }
 }
 
@@ -518,7 +512,7 @@ mod tests {
         let fits = p.front_fits(&st, h);
         let solid = p.fit_solid(&fits, &pts, Some(0.0), h).unwrap();
         assert!(solid.rms_m < 2e-3, "{solid:?}");
-        let hull = p.placed_hull(&solid, &Point::origin(), &Vec3::x()).unwrap();
+        let hull = p.hull_at(&p.placed_pose(&solid, &Point::origin(), &Vec3::x()).unwrap());
         let (sn, cs) = yaw.sin_cos();
         // The true corners, turned by the yaw.
         let truth: Vec<[f32; 2]> = [(-d, -w), (d, -w), (d, w), (-d, w)].iter().map(|&(x, y)| [cs * x / 2.0 - sn * y / 2.0, sn * x / 2.0 + cs * y / 2.0]).collect();
