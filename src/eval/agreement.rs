@@ -8,9 +8,10 @@
 //! emit the snapped transforms, so the truth verdict is taken on the snapped transforms
 //! (`CheckReport::transforms`); the unsnapped truth verdict is reported alongside.
 //!
-//! The proxy checks have no settle (the planner's `--settle` is off by default), so
-//! agreement is given both against the full truth verdict and against its static part
-//! (collision-free and supported).
+//! The static proxy checks are what is measured here, without the settle (the planner runs
+//! it only on the best candidates that pass them, `physics::settle`), so agreement is given
+//! both against the full truth verdict and against its static part (collision-free and
+//! supported).
 
 use super::harness::bar;
 use super::judge::{judge_physics, GeneratedScene};
