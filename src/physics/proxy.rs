@@ -118,12 +118,9 @@ pub struct Completion {
     pub depth_range: Option<(f32, f32)>,
     /// The known object's footprint fitted to the seen front, when the fit was trusted.
     pub front_fit: Option<FrontFit>,
-    /// The known object's hull vertices placed at its best 3-D fit (world frame,
-    /// [`SizePrior::fit_solid`]), when the fit explains the seen points within
-    /// [`SOLID_MAX_RMS_M`].
-    pub model_points: Option<Vec<Point>>,
-    /// World pose of the known object's frame at that fit (the pose `model_points` are
-    /// placed by), when it was trusted.
+    /// World pose of the known object's frame at its best 3-D fit ([`SizePrior::fit_solid`]),
+    /// when the fit explains the seen points within [`SOLID_MAX_RMS_M`]; its hull there is
+    /// [`SizePrior::hull_at`] of this pose.
     pub model_pose: Option<Iso>,
 }
 
@@ -158,7 +155,7 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         z_max = z_max.max(p.z);
     }
     if points.is_empty() {
-        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false, depth_range: None, front_fit: None, model_points: None, model_pose: None };
+        return Completion { points: Vec::new(), view_dir: v, axis: c, depth_m: 0.0, width_m: 0.0, depth_from_prior: false, depth_range: None, front_fit: None, model_pose: None };
     }
     let width = t_max - t_min;
     let seen_depth = s_max - s_min;
@@ -219,7 +216,6 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         let solid = p.fit_solid(&fits, &stz, support_z.filter(|z| z.is_finite()), z_max)?;
         (solid.rms_m <= SOLID_MAX_RMS_M).then(|| p.placed_pose(&solid, &c, &v)).flatten()
     });
-    let model_points = prior.zip(model_pose).map(|(p, pose)| p.hull_at(&pose));
     let s_c = s_min + 0.5 * depth;
     let t_c = 0.5 * (t_min + t_max);
     let mut out = Vec::with_capacity(points.len() * 2);
@@ -239,7 +235,6 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         depth_from_prior: from_prior,
         depth_range,
         front_fit,
-        model_points,
         model_pose,
     }
 }
@@ -315,7 +310,8 @@ impl ObjectProxy {
         let n = finite.len() as f32;
         let centroid = Point::from(finite.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
         let denoised = denoise(&finite);
-        let completion = complete_by_symmetry(&denoised, camera, super::size_prior::for_label(label), support_z);
+        let prior = super::size_prior::for_label(label);
+        let completion = complete_by_symmetry(&denoised, camera, prior, support_z);
         let mut cloud = completion.points;
         if let Some(free) = interior {
             for p in &mut cloud {
@@ -363,7 +359,7 @@ impl ObjectProxy {
         let local_bounds = Aabb::from_points(&hull_points).ok_or_else(|| degenerate("empty hull".into()))?;
         let tri_pts: Vec<Point> = verts.iter().map(|v| to_point(*v)).collect();
         let mut stable_faces = stable_faces(&tri_pts, &tris, &hull_points, &mass_centre);
-        if let Some(model) = &completion.model_points {
+        if let Some(model) = prior.zip(completion.model_pose).map(|(p, pose)| p.hull_at(&pose)) {
             let model_local: Vec<Point> = model.iter().map(|p| Point::from(p - centroid)).collect();
             stable_faces = faces_clear_of_model(stable_faces, &hull_points, &model_local);
         }
