@@ -6,6 +6,7 @@
 //!
 //! `cargo run --release --example board_tops -- [SCENES]` (default 200, seeds from 7000000).
 use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
+use rearrange::physics::check::PLACEMENT_CLEARANCE_M;
 use rearrange::physics::{EnvModel, SceneModel};
 
 /// Estimates further than this (m) from every truth board count as missed.
@@ -37,6 +38,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 continue;
             };
             let kind = if model.env.inferred.get(k).copied().unwrap_or(false) { "inferred" } else if cam_z > truth.top_z { "above" } else { "below" };
+            // The estimate, without the clearance objects are set down with.
+            let est = est - PLACEMENT_CLEARANCE_M;
             let (err, err_before) = (1000.0 * (est - truth.top_z), 1000.0 * (before - truth.top_z));
             println!("{seed} board {i}: top {:.4} {kind:8} camera {:+.3} m, error {err:+.1} mm (before refinement {err_before:+.1})", truth.top_z, cam_z - truth.top_z);
             rows.push((kind, err, err_before));

@@ -47,6 +47,15 @@ pub const PROXY_PENETRATION_TOL_M: f32 = 0.003;
 pub const SUPPORT_TOL_M: f32 = 0.01;
 /// Objects floating or sunk by less than this (m) are snapped onto their support.
 pub const SNAP_RANGE_M: f32 = 0.03;
+/// Height (m) above a board's estimated top at which moved objects are set down: once the
+/// observed objects' proxies are built on the estimated tops, [`SceneModel::build`] raises
+/// every board (its slab and collider) by this much, so the snap, the checks, both settles and
+/// the network's board-gap features all see the raised top. A top seen from below or at a
+/// grazing angle can be estimated up to 7 mm low (`examples/board_tops.rs`); objects put on
+/// such tops sank 5.0-6.5 mm into the true board in 5 of 17 false claims on 200 held-out
+/// scenes × planner seeds 0-2, and with 2 mm none did (docs/results.md, session 12). On the
+/// true board an object then drops at most a few mm, well inside the judge's 1 cm.
+pub const PLACEMENT_CLEARANCE_M: f32 = 0.002;
 /// Vertical moves smaller than this (m) do not count as a snap.
 pub const SNAP_EPS_M: f32 = 0.0005;
 /// Vertices within this of the top form an object's top (support) polygon.
@@ -448,6 +457,11 @@ impl SceneModel {
             let (c, z_min) = lows[k];
             let support_z = support_of(&env, k, &c, z_min).map(|i| env.boards[i].top_z);
             objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);
+        }
+        // The proxies stand on the estimated tops; what is placed is set down a little above.
+        for b in 0..env.boards.len() {
+            let top = env.boards[b].top_z;
+            env.set_board_top(b, top + PLACEMENT_CLEARANCE_M);
         }
         SceneModel::from_parts(env, objects, moved_ids)
     }
@@ -869,7 +883,8 @@ pub(crate) mod tests {
         let model = SceneModel::build(&scene, &[1]).unwrap();
         let r = check_candidate(&model, &[Matrix4::identity()]);
         assert!(r.passed, "{r:#?}");
-        assert!(!r.snapped);
+        // Left where it stands, it is only set down the placement clearance higher.
+        assert!((r.objects[0].snap_dz_m - PLACEMENT_CLEARANCE_M).abs() < 5e-4, "{}", r.objects[0].snap_dz_m);
         // moved 20 cm left, turned 90°: still fine
         let rot = Iso::from_parts(Translation3::new(0.0, 0.0, 0.0), UnitQuaternion::from_axis_angle(&Vec3::z_axis(), std::f32::consts::FRAC_PI_2));
         let c = model.objects[0].centroid;
@@ -885,8 +900,8 @@ pub(crate) mod tests {
         let model = SceneModel::build(&scene, &[1]).unwrap();
         let r = check_candidate(&model, &[translation(0.0, 0.1, 0.02)]);
         assert!(r.snapped && r.passed, "{r:#?}");
-        assert!((r.objects[0].snap_dz_m + 0.02).abs() < 0.002);
-        assert!((r.transforms[0][(2, 3)]).abs() < 0.002);
+        assert!((r.objects[0].snap_dz_m + 0.02 - PLACEMENT_CLEARANCE_M).abs() < 0.001);
+        assert!((r.transforms[0][(2, 3)] - PLACEMENT_CLEARANCE_M).abs() < 0.001);
         // sunk 2 cm: snapped up
         let r = check_candidate(&model, &[translation(0.0, 0.1, -0.02)]);
         assert!(r.snapped && r.passed, "{r:#?}");
@@ -992,7 +1007,7 @@ pub(crate) mod tests {
         let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
         let model = SceneModel::build(&g.scene, &[]).unwrap();
         let truth = g.truth.shelf.boards[1].top_z;
-        let (b, est) = model.env.boards.iter().enumerate().map(|(b, x)| (b, x.top_z)).min_by(|a, c| (a.1 - truth).abs().total_cmp(&(c.1 - truth).abs())).unwrap();
+        let (b, est) = model.env.boards.iter().enumerate().map(|(b, x)| (b, x.top_z - PLACEMENT_CLEARANCE_M)).min_by(|a, c| (a.1 - truth).abs().total_cmp(&(c.1 - truth).abs())).unwrap();
         assert!(model.env.inferred[b], "board {b} should be edge-only");
         assert!((est - truth).abs() < 0.002, "estimate {est} vs truth {truth}");
     }

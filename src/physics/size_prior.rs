@@ -273,6 +273,10 @@ impl SizePrior {
 pub const FIT_BIN_M: f32 = 0.005;
 /// Largest RMS misfit (m) of a front-contour fit that is trusted.
 pub const FIT_MAX_RMS_M: f32 = 0.004;
+/// How far (m) the seen front may reach beyond a fitted footprint's sides: depth noise at
+/// the silhouette, where the view grazes the surface, widens a standing can by 1-2 mm, and
+/// without it 75% of the tomato soup and master chef cans of 200 held-out scenes got no fit.
+pub const FIT_SILHOUETTE_TOL_M: f32 = 0.003;
 /// Fewest lateral bins with points for a front-contour fit.
 pub const FIT_MIN_BINS: usize = 6;
 /// Yaw steps over the full turn for the front-contour fit (a footprint's front is not
@@ -330,8 +334,9 @@ impl SizePrior {
             for (k, turned) in turned_rest.iter().enumerate() {
                 let (p_lo, p_hi) = turned.t_range;
                 let (s_lo, s_hi) = turned.s_range;
-                // Shifts Δt with [t_min, t_max] inside [p_lo + Δt, p_hi + Δt].
-                let (dt_lo, dt_hi) = (t_max - p_hi, t_min - p_lo);
+                // Shifts Δt with [t_min, t_max] inside [p_lo + Δt, p_hi + Δt], up to the
+                // silhouette tolerance on either side.
+                let (dt_lo, dt_hi) = (t_max - p_hi - FIT_SILHOUETTE_TOL_M, t_min - p_lo + FIT_SILHOUETTE_TOL_M);
                 if dt_lo > dt_hi + 1e-6 {
                     continue;
                 }
@@ -339,10 +344,18 @@ impl SizePrior {
                 let mut best: Option<FrontFit> = None;
                 for j in 0..=steps {
                     let dt = if steps == 0 { 0.5 * (dt_lo + dt_hi) } else { dt_lo + (dt_hi - dt_lo) * j as f32 / steps as f32 };
-                    // s_obs(t) − f(t − Δt) per seen bin; a bin outside the footprint rules the shift out.
+                    // s_obs(t) − f(t − Δt) per seen bin. A bin beyond the footprint's side by
+                    // at most the silhouette tolerance is left out (grazing-angle noise); one
+                    // farther out rules the shift out.
                     diffs.clear();
-                    let inside = seen.iter().all(|&(t, s)| turned.front_at(t - dt).map(|f| diffs.push(s - f)).is_some());
-                    if !inside {
+                    let inside = seen.iter().all(|&(t, s)| match turned.front_at(t - dt) {
+                        Some(f) => {
+                            diffs.push(s - f);
+                            true
+                        }
+                        None => t - dt >= p_lo - FIT_SILHOUETTE_TOL_M && t - dt <= p_hi + FIT_SILHOUETTE_TOL_M,
+                    });
+                    if !inside || diffs.len() < FIT_MIN_BINS {
                         continue;
                     }
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
@@ -525,6 +538,21 @@ mod tests {
         }
         let (zlo, zhi) = hull.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), q| (a.min(q.z), b.max(q.z)));
         assert!(zlo.abs() < 1e-4 && (zhi - h).abs() < 1e-4, "{zlo} {zhi}");
+    }
+
+    #[test]
+    fn a_can_seen_a_little_wider_than_it_is_still_fits() {
+        // A standing tomato soup can (66 mm across): its front arc, plus grazing-angle points
+        // 1.5 mm beyond either side, as depth noise at the silhouette puts them.
+        let can = for_label("tomato_soup_can").unwrap();
+        let r = 0.033f32;
+        let mut pts: Vec<(f32, f32)> = (0..=60).map(|k| std::f32::consts::PI * (k as f32 / 60.0 - 0.5)).map(|a| (-r * a.cos(), r * a.sin())).collect();
+        pts.extend([(0.0, -r - 0.0015), (0.0, r + 0.0015)]);
+        let fit = can.front_fits(&pts, 0.10).first().copied().expect("the can fits");
+        assert!((fit.depth_m - 0.066).abs() < 3e-3, "{fit:?}");
+        // Points 1 cm beyond a side are not the can's.
+        pts.push((0.0, r + 0.01));
+        assert!(can.front_fits(&pts, 0.10).is_empty());
     }
 
     #[test]
