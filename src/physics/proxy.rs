@@ -35,7 +35,7 @@
 use super::convert::{to_glam, to_point};
 use super::error::PhysicsError;
 use super::polygon;
-use super::size_prior::{FrontFit, SizePrior};
+use super::size_prior::{FrontFit, SizePrior, FIT_MAX_RMS_M, SOLID_FRONT_MAX_RMS_M};
 use crate::geometry::{Aabb, Iso, Point, Vec3};
 use nalgebra::Rotation3;
 use parry3d::shape::{ConvexPolyhedron, Shape};
@@ -198,8 +198,9 @@ pub fn complete_by_symmetry(points: &[Point], camera: Option<&Point>, prior: Opt
         (seen_depth.max(width), width > seen_depth)
     };
     let seen_height = z_max - z_min;
-    let fits = prior.map(|p| p.front_fits(&st, seen_height)).unwrap_or_default();
-    let front_fit = fits.first().copied();
+    // Candidates for the 3-D fit; the depth trusts only a close front fit.
+    let fits = prior.map(|p| p.front_fits(&st, seen_height, SOLID_FRONT_MAX_RMS_M)).unwrap_or_default();
+    let front_fit = fits.first().copied().filter(|f| f.rms_m <= FIT_MAX_RMS_M);
     // Only consulted when no fit is trusted.
     let depth_range = if front_fit.is_none() { prior.and_then(|p| p.depth_range(width, seen_height)) } else { None };
     // The seen extent is a hard lower bound: a label that disagrees with it loses.

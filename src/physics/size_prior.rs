@@ -277,6 +277,11 @@ pub const FIT_MAX_RMS_M: f32 = 0.004;
 /// the silhouette, where the view grazes the surface, widens a standing can by 1-2 mm, and
 /// without it 75% of the tomato soup and master chef cans of 200 held-out scenes got no fit.
 pub const FIT_SILHOUETTE_TOL_M: f32 = 0.003;
+/// Largest RMS misfit (m) of the seen front at which a rest and yaw is still tried in 3-D by
+/// [`SizePrior::fit_solid`], whose own misfit decides whether the object is placed. A lying
+/// bottle's front is noisier than its whole shape: at [`FIT_MAX_RMS_M`], 46% of the held-out
+/// bleach bottles had no candidate although some rest explained the whole cloud within 5 mm.
+pub const SOLID_FRONT_MAX_RMS_M: f32 = 0.012;
 /// Fewest lateral bins with points for a front-contour fit.
 pub const FIT_MIN_BINS: usize = 6;
 /// Yaw steps over the full turn for the front-contour fit (a footprint's front is not
@@ -311,9 +316,10 @@ impl SizePrior {
     /// for a given `Δt` the best `Δs` is the mean of `s_obs(t) − f(t − Δt)`, and the misfit is
     /// the RMS of what remains. `Δt` ranges over the shifts that keep every seen bin inside
     /// the footprint (the object may reach beyond what was seen, hidden by a neighbour).
-    /// Returns, for every rest and yaw, its best shift when that fits within
-    /// [`FIT_MAX_RMS_M`], best first (the first is the object's fit).
-    pub fn front_fits(&self, points: &[(f32, f32)], height_m: f32) -> Vec<FrontFit> {
+    /// Returns, for every rest and yaw, its best shift when that fits within `max_rms_m`,
+    /// best first: [`FIT_MAX_RMS_M`] for the fit that sets a depth, the looser
+    /// [`SOLID_FRONT_MAX_RMS_M`] for the candidates of [`Self::fit_solid`].
+    pub fn front_fits(&self, points: &[(f32, f32)], height_m: f32, max_rms_m: f32) -> Vec<FrontFit> {
         let (t_min, t_max) = points.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
         if !(t_max > t_min) {
             return Vec::new();
@@ -360,7 +366,7 @@ impl SizePrior {
                     }
                     let mean = diffs.iter().sum::<f32>() / diffs.len() as f32;
                     let rms = (diffs.iter().map(|d| (d - mean).powi(2)).sum::<f32>() / diffs.len() as f32).sqrt();
-                    if rms <= FIT_MAX_RMS_M && best.is_none_or(|b| rms < b.rms_m) {
+                    if rms <= max_rms_m && best.is_none_or(|b| rms < b.rms_m) {
                         let yaw_rad = fit_yaw(k);
                         best = Some(FrontFit { depth_m: s_hi - s_lo, rms_m: rms, rest, yaw_rad, shift: (mean, dt) });
                     }
@@ -485,7 +491,7 @@ mod tests {
         let p = SizePrior::cuboid(0.038, 0.089, 0.175);
         for yaw in [0.0f32, 0.3, 0.7, 1.2] {
             let pts = seen_front(0.089, 0.038, yaw);
-            let fit = *p.front_fits(&pts, 0.175).first().unwrap();
+            let fit = *p.front_fits(&pts, 0.175, FIT_MAX_RMS_M).first().unwrap();
             let (sn, cs) = yaw.sin_cos();
             let truth = 0.038 * cs.abs() + 0.089 * sn.abs();
             assert!((fit.depth_m - truth).abs() < 6e-3, "yaw {yaw}: fit {fit:?}, true depth {truth}");
@@ -496,7 +502,7 @@ mod tests {
     fn a_front_no_rest_explains_is_not_fitted() {
         // A 30 cm wide flat front cannot be the sugar box.
         let pts: Vec<(f32, f32)> = (0..60).map(|k| (0.0, k as f32 * 0.005)).collect();
-        assert!(SizePrior::cuboid(0.038, 0.089, 0.175).front_fits(&pts, 0.175).is_empty());
+        assert!(SizePrior::cuboid(0.038, 0.089, 0.175).front_fits(&pts, 0.175, FIT_MAX_RMS_M).is_empty());
     }
 
     #[test]
@@ -522,7 +528,7 @@ mod tests {
             }
         }
         let st: Vec<(f32, f32)> = pts.iter().map(|&(s, t, _)| (s, t)).collect();
-        let fits = p.front_fits(&st, h);
+        let fits = p.front_fits(&st, h, FIT_MAX_RMS_M);
         let solid = p.fit_solid(&fits, &pts, Some(0.0), h).unwrap();
         assert!(solid.rms_m < 2e-3, "{solid:?}");
         let hull = p.hull_at(&p.placed_pose(&solid, &Point::origin(), &Vec3::x()).unwrap());
@@ -548,18 +554,18 @@ mod tests {
         let r = 0.033f32;
         let mut pts: Vec<(f32, f32)> = (0..=60).map(|k| std::f32::consts::PI * (k as f32 / 60.0 - 0.5)).map(|a| (-r * a.cos(), r * a.sin())).collect();
         pts.extend([(0.0, -r - 0.0015), (0.0, r + 0.0015)]);
-        let fit = can.front_fits(&pts, 0.10).first().copied().expect("the can fits");
+        let fit = can.front_fits(&pts, 0.10, FIT_MAX_RMS_M).first().copied().expect("the can fits");
         assert!((fit.depth_m - 0.066).abs() < 3e-3, "{fit:?}");
         // Points 1 cm beyond a side are not the can's.
         pts.push((0.0, r + 0.01));
-        assert!(can.front_fits(&pts, 0.10).is_empty());
+        assert!(can.front_fits(&pts, 0.10, FIT_MAX_RMS_M).is_empty());
     }
 
     #[test]
     fn a_cloud_the_object_cannot_explain_fits_badly() {
         // A 20 cm cube of points is far from any pose of the sugar box.
         let p = SizePrior::cuboid(0.038, 0.089, 0.175);
-        let fits = p.front_fits(&seen_front(0.089, 0.038, 0.0), 0.175);
+        let fits = p.front_fits(&seen_front(0.089, 0.038, 0.0), 0.175, FIT_MAX_RMS_M);
         let cube: Vec<(f32, f32, f32)> = (0..1000).map(|k| ((k % 10) as f32 * 0.02, ((k / 10) % 10) as f32 * 0.02 - 0.1, (k / 100) as f32 * 0.02)).collect();
         let solid = p.fit_solid(&fits, &cube, Some(0.0), 0.175).unwrap();
         assert!(solid.rms_m > 0.01, "{solid:?}");
