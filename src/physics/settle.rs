@@ -10,9 +10,13 @@
 //! Where a moved object's label names a catalogue object that was fitted to its seen points
 //! ([`ObjectProxy::known_pose`]), a second simulation runs with those objects as their known
 //! shapes (the catalogue's settle collider and mass, at `T · pose`, with the generator's
-//! length unit), the others as proxies; an object also fails when it moves or turns beyond the
-//! same limits there. The proxies' convex hulls miss what makes a known shape rock or roll (a
-//! banana's round tube, a bottle's shoulder, the tilt of a face the camera saw at an angle).
+//! length unit), the others as proxies, and every fitted fixed object is a fixed body of its
+//! known shape at its fitted pose; an object also fails when it moves or turns beyond the
+//! same limits there. (A fixed proxy can be smaller than the object: with the fixed known
+//! shapes, 5 false claims of 418 on 200 held-out scenes × planner seeds 0-2, against 7 of 418
+//! without; docs/results.md, session 12.) The proxies' convex hulls miss what makes a known
+//! shape rock or roll (a banana's round tube, a bottle's shoulder, the tilt of a face the
+//! camera saw at an angle).
 //! On 200 held-out scenes and planner seeds 0-2, requiring both raised the truly valid share of
 //! feasible claims from 93.9% (414 of 441) to 96.7% (408 of 422) (docs/results.md, session 11).
 //!
@@ -159,6 +163,11 @@ fn simulate(model: &SceneModel, transforms: &[Matrix4<f32>], bodies: Bodies) -> 
         if model.moved.contains(&i) {
             continue;
         }
+        // A fitted fixed object is an obstacle of its known shape, where it was seen.
+        if let Some((pose, obj)) = (bodies == Bodies::Known).then(|| known_shape(o)).flatten() {
+            world.insert(RigidBodyBuilder::fixed().pose(to_pose(&pose)), ColliderBuilder::new(obj.physics_collider.clone()).friction(SETTLE_FRICTION));
+            continue;
+        }
         let body = RigidBodyBuilder::fixed().translation(to_glam(&o.centroid));
         world.insert(body, ColliderBuilder::new(SharedShape::new(o.hull.clone())).friction(SETTLE_FRICTION));
     }
@@ -286,5 +295,29 @@ mod tests {
         let o = &s.objects[0];
         assert!(o.displacement_m < SETTLE_MAX_DISPLACEMENT_M && o.rotation_deg < SETTLE_MAX_ROTATION_DEG, "{o:?}");
         assert!(o.known_rotation_deg.unwrap() > SETTLE_MAX_ROTATION_DEG, "{o:?}");
+    }
+
+    #[test]
+    fn a_fixed_known_shape_is_an_obstacle_of_the_known_simulation() {
+        // Scene 7000020 again, the mustard bottle moved (left standing). Put a fitted fixed
+        // object's known shape where the bottle stands: its proxy is elsewhere, so the proxy
+        // simulation is undisturbed, and in the known one the bottle is pushed out.
+        let seed = 7_000_020;
+        let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
+        let mut model = SceneModel::build(&g.scene, &[]).unwrap();
+        let i = model.objects.iter().position(|o| o.label == "mustard_bottle").unwrap();
+        let segment = model.objects[i].segment;
+        model.set_moved(&[segment]).unwrap();
+        let stay = [Matrix4::identity()];
+        assert!(settle(&model, &stay).unwrap().passed);
+        let f = model.objects.iter().position(|o| o.segment != segment && o.known_pose.is_some()).expect("another fitted object");
+        let bottle = model.objects[i].known_pose.unwrap();
+        let mut pose = model.objects[f].known_pose.unwrap();
+        pose.translation = bottle.translation;
+        model.objects[f].known_pose = Some(pose);
+        let s = settle(&model, &stay).unwrap();
+        let o = &s.objects[0];
+        assert!(o.displacement_m < SETTLE_MAX_DISPLACEMENT_M && o.rotation_deg < SETTLE_MAX_ROTATION_DEG, "{o:?}");
+        assert!(!s.passed && o.known_displacement_m.unwrap() > SETTLE_MAX_DISPLACEMENT_M, "{o:?}");
     }
 }
