@@ -267,16 +267,22 @@ mod tests {
         assert!(settle(&model, &[]).is_err());
     }
 
-    #[test]
-    fn a_known_shape_that_would_tip_fails_the_settle_where_its_proxy_stands() {
-        // Held-out scene 7000020: the mustard bottle's catalogue shape is fitted to its seen
-        // points (examples/known_fit.rs: 6.6 mm, 1.1° from its true pose).
+    /// Held-out scene 7000020 with only its mustard bottle moved, and the bottle's index.
+    /// The bottle's catalogue shape is fitted to its seen points (examples/known_fit.rs:
+    /// 6.6 mm, 1.1° from its true pose).
+    fn scene_7000020_mustard_moved() -> (SceneModel, usize) {
         let seed = 7_000_020;
         let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
         let mut model = SceneModel::build(&g.scene, &[]).unwrap();
         let i = model.objects.iter().position(|o| o.label == "mustard_bottle").unwrap();
         let segment = model.objects[i].segment;
         model.set_moved(&[segment]).unwrap();
+        (model, i)
+    }
+
+    #[test]
+    fn a_known_shape_that_would_tip_fails_the_settle_where_its_proxy_stands() {
+        let (mut model, i) = scene_7000020_mustard_moved();
         let stay = [Matrix4::identity()];
         let s = settle(&model, &stay).unwrap();
         assert!(s.passed, "{s:?}");
@@ -299,15 +305,11 @@ mod tests {
 
     #[test]
     fn a_fixed_known_shape_is_an_obstacle_of_the_known_simulation() {
-        // Scene 7000020 again, the mustard bottle moved (left standing). Put a fitted fixed
-        // object's known shape where the bottle stands: its proxy is elsewhere, so the proxy
-        // simulation is undisturbed, and in the known one the bottle is pushed out.
-        let seed = 7_000_020;
-        let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
-        let mut model = SceneModel::build(&g.scene, &[]).unwrap();
-        let i = model.objects.iter().position(|o| o.label == "mustard_bottle").unwrap();
+        // The mustard bottle moved (left standing). Put a fitted fixed object's known shape
+        // where the bottle stands: its proxy is elsewhere, so the proxy simulation is
+        // undisturbed, and in the known one the bottle is pushed out.
+        let (mut model, i) = scene_7000020_mustard_moved();
         let segment = model.objects[i].segment;
-        model.set_moved(&[segment]).unwrap();
         let stay = [Matrix4::identity()];
         assert!(settle(&model, &stay).unwrap().passed);
         let f = model.objects.iter().position(|o| o.segment != segment && o.known_pose.is_some()).expect("another fitted object");
