@@ -7,7 +7,8 @@
 //!    board or already-placed object whose top lies at most [`SNAP_RANGE_M`] above the object's
 //!    lowest point and whose top region overlaps the object's contact footprint in xy. If the
 //!    gap (lowest point − support top) is within ±[`SNAP_RANGE_M`] the object is moved
-//!    vertically by −gap onto it (the returned transforms include this shift).
+//!    vertically by −gap onto it (the returned transforms include this shift). A board's top
+//!    here is its estimate plus [`PLACEMENT_CLEARANCE_M`] ([`SceneModel::build`]).
 //! 2. **Support.** After the snap, `|gap| ≤ `[`SUPPORT_TOL_M`].
 //! 3. **Stability.** The contact polygon is the xy hull of the hull vertices within
 //!    [`SUPPORT_BAND_M`] of the lowest one, clipped by the support's region (the board rectangle
