@@ -279,8 +279,9 @@ pub const FIT_MAX_RMS_M: f32 = 0.004;
 pub const FIT_SILHOUETTE_TOL_M: f32 = 0.003;
 /// Largest RMS misfit (m) of the seen front at which a rest and yaw is still tried in 3-D by
 /// [`SizePrior::fit_solid`], whose own misfit decides whether the object is placed. A lying
-/// bottle's front is noisier than its whole shape: at [`FIT_MAX_RMS_M`], 46% of the held-out
-/// bleach bottles had no candidate although some rest explained the whole cloud within 5 mm.
+/// bottle's front is noisier than its whole shape: with only the fits within
+/// [`FIT_MAX_RMS_M`] as candidates, 46% of the bleach bottles of 200 held-out scenes got no
+/// 3-D fit; with these, 4% (`examples/known_coverage.rs`).
 pub const SOLID_FRONT_MAX_RMS_M: f32 = 0.012;
 /// Fewest lateral bins with points for a front-contour fit.
 pub const FIT_MIN_BINS: usize = 6;
@@ -315,7 +316,8 @@ impl SizePrior {
     /// `t`) is compared with each rotated footprint's front edge `f(t)` shifted by `(Δs, Δt)`:
     /// for a given `Δt` the best `Δs` is the mean of `s_obs(t) − f(t − Δt)`, and the misfit is
     /// the RMS of what remains. `Δt` ranges over the shifts that keep every seen bin inside
-    /// the footprint (the object may reach beyond what was seen, hidden by a neighbour).
+    /// the footprint (the object may reach beyond what was seen, hidden by a neighbour), or
+    /// at most [`FIT_SILHOUETTE_TOL_M`] past its sides (such bins are left out of the misfit).
     /// Returns, for every rest and yaw, its best shift when that fits within `max_rms_m`,
     /// best first: [`FIT_MAX_RMS_M`] for the fit that sets a depth, the looser
     /// [`SOLID_FRONT_MAX_RMS_M`] for the candidates of [`Self::fit_solid`].
