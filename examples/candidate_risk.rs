@@ -23,10 +23,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let mut order: Vec<usize> = (0..p.reports.len()).filter(|&i| p.reports[i].passed && p.goal_met[i]).collect();
         order.sort_by(|&i, &j| p.reports[j].margin_m.total_cmp(&p.reports[i].margin_m).then(i.cmp(&j)));
         let objs: Vec<&rearrange::scene::Segment> = ep.scene.scene.objects().collect();
+        let known_moved = model.moved.iter().filter(|&&k| model.objects[k].known_pose.is_some()).count();
         for (rank, &i) in order.iter().take(8).enumerate() {
             let r = &p.reports[i];
             let s = settle(&model, &r.transforms)?;
-            let known_moved = model.moved.iter().filter(|&&k| model.objects[k].known_pose.is_some()).count();
             // The two simulations apart: proxies, and known shapes where fitted.
             let largest = |f: &dyn Fn(&rearrange::physics::ObjectSettle) -> f32| s.objects.iter().map(f).fold(0.0, f32::max);
             let (proxy_m, proxy_deg) = (largest(&|o| o.displacement_m), largest(&|o| o.rotation_deg));

@@ -460,10 +460,7 @@ impl SceneModel {
             objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);
         }
         // The proxies stand on the estimated tops; what is placed is set down a little above.
-        for b in 0..env.boards.len() {
-            let top = env.boards[b].top_z;
-            env.set_board_top(b, top + PLACEMENT_CLEARANCE_M);
-        }
+        env.raise_boards(PLACEMENT_CLEARANCE_M);
         SceneModel::from_parts(env, objects, moved_ids)
     }
 

@@ -400,6 +400,18 @@ impl EnvModel {
         *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
     }
 
+    /// Raises every board's top (and slab) by `dz`, the roof excepted: [`Self::set_board_top`]
+    /// for all boards at once, with a single reassembly.
+    pub fn raise_boards(&mut self, dz: f32) {
+        let (mut slabs, inferred) = self.slabs_with_roof();
+        for s in slabs.iter_mut().take(self.boards.len()) {
+            let top = s.0.top_z + dz;
+            s.1 += top - s.0.top_z;
+            s.0.top_z = top;
+        }
+        *self = EnvModel::assemble(slabs, inferred, self.walls.clone(), self.bounds);
+    }
+
     /// Adds a board that was not seen (e.g. viewed edge-on) but that an object stands on:
     /// top at `top_z`, the xy rectangle of the seen board nearest in height,
     /// [`DEFAULT_BOARD_THICKNESS_M`] thick. Board indices may change (boards stay sorted).
