@@ -88,6 +88,16 @@ pub const RAY_TOP_ABOVE_EDGE_M: f32 = 3.0 * super::env::EDGE_ROW_SPACING_M;
 /// the edge estimate was up to 10 mm high (`examples/board_tops.rs`), and every object moved
 /// off such a board then sank that much into its new one (session 10).
 pub const STANDING_TOP_BELOW_EDGE_M: f32 = 0.012;
+/// A board seen from below is raised to the lowest top its fitted known objects allow, less
+/// this (m). An object's seen top is at or below its true top (its top face is hidden from
+/// below), so seen top − known height ([`known_bottom_bound`]) bounds its board's top from
+/// below. On 200 + 300 held-out scenes that bound was at most 2.1 mm above the true top (p95
+/// 1.0 mm), while boards seen from below were estimated up to 6.9 mm low; raising to the bound
+/// less 1 mm took such boards more than 3 mm low from 8 and 11 to 0, and none got worse
+/// (`examples/known_tops.rs`).
+pub const KNOWN_TOP_SLACK_M: f32 = 0.001;
+/// ... at most this far (m): a larger disagreement means the fit is wrong, not the board.
+pub const KNOWN_TOP_MAX_RAISE_M: f32 = 0.012;
 /// Floor of reported margins (m), keeping them finite.
 pub const MARGIN_FLOOR_M: f32 = -1.0;
 
@@ -356,6 +366,17 @@ fn bottom_hidden_by_object(objects: &[&crate::scene::Segment], k: usize, z_min: 
     2 * hidden >= probes.len()
 }
 
+/// The height below which an object's bottom cannot lie, from its known shape: its highest
+/// seen point less the height of its catalogue object at the fitted pose (None without a
+/// trusted fit, [`ObjectProxy::known_pose`]).
+pub fn known_bottom_bound(o: &ObjectProxy, points: &[Point]) -> Option<f32> {
+    let pose = o.known_pose?;
+    let prior = super::size_prior::for_label(&o.label)?;
+    let (lo, hi) = prior.hull_at(&pose).iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
+    let seen_top = points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::NEG_INFINITY, f32::max);
+    (seen_top.is_finite() && hi > lo).then(|| seen_top - (hi - lo))
+}
+
 impl SceneModel {
     /// Builds the shelf model and the proxies of a scene; `moved_ids` (segment ids) are the
     /// objects candidates move, in candidate order. Each proxy is extended down to the board
@@ -452,12 +473,46 @@ impl SceneModel {
                 env.set_board_top(b, lowest);
             }
         }
-        let interior = env.interior();
-        let mut objects = Vec::new();
-        for (k, seg) in segments.iter().enumerate() {
-            let (c, z_min) = lows[k];
-            let support_z = support_of(&env, k, &c, z_min).map(|i| env.boards[i].top_z);
-            objects.push(ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))?);
+        let build_proxies = |env: &EnvModel| -> Result<Vec<ObjectProxy>, PhysicsError> {
+            let interior = env.interior();
+            segments
+                .iter()
+                .enumerate()
+                .map(|(k, seg)| {
+                    let (c, z_min) = lows[k];
+                    let support_z = support_of(env, k, &c, z_min).map(|i| env.boards[i].top_z);
+                    ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))
+                })
+                .collect()
+        };
+        let mut objects = build_proxies(&env)?;
+        // A board seen from below is bounded from below by the fitted known objects standing
+        // on it (KNOWN_TOP_SLACK_M); raised boards get their objects' proxies rebuilt.
+        if let Some(cam) = &scene.camera {
+            let mut raised: Vec<(usize, f32)> = Vec::new();
+            for b in 0..env.boards.len() {
+                let top = env.boards[b].top_z;
+                if cam.z >= top {
+                    continue;
+                }
+                let bound = objects
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, _)| lows[k].1.is_finite() && !stacked[k] && support_of(&env, k, &lows[k].0, lows[k].1) == Some(b))
+                    .filter_map(|(k, o)| known_bottom_bound(o, &segments[k].points))
+                    .fold(f32::NEG_INFINITY, f32::max)
+                    - KNOWN_TOP_SLACK_M;
+                if bound > top && bound <= top + KNOWN_TOP_MAX_RAISE_M {
+                    raised.push((b, bound));
+                }
+            }
+            if !raised.is_empty() {
+                // Raising by a few mm keeps the boards' order, so the indices stay valid.
+                for (b, bound) in raised {
+                    env.set_board_top(b, bound);
+                }
+                objects = build_proxies(&env)?;
+            }
         }
         // The proxies stand on the estimated tops; what is placed is set down a little above.
         env.raise_boards(PLACEMENT_CLEARANCE_M);
@@ -1008,5 +1063,24 @@ pub(crate) mod tests {
         let (b, est) = model.env.boards.iter().enumerate().map(|(b, x)| (b, x.top_z - PLACEMENT_CLEARANCE_M)).min_by(|a, c| (a.1 - truth).abs().total_cmp(&(c.1 - truth).abs())).unwrap();
         assert!(model.env.inferred[b], "board {b} should be edge-only");
         assert!((est - truth).abs() < 0.002, "estimate {est} vs truth {truth}");
+    }
+    #[test]
+    fn fitted_objects_bound_a_board_seen_from_below() {
+        // Held-out scene 7000080: its third board is seen from below, and its front edge puts
+        // the top 6.9 mm low (examples/board_tops.rs); the tuna can standing on it then got a
+        // proxy 6.9 mm too tall and floated 10.8 mm when moved. The can's seen top less its
+        // known height raises the board to within 1 mm of the truth.
+        let seed = 7_000_080;
+        let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
+        let model = SceneModel::build(&g.scene, &[]).unwrap();
+        let cam = g.scene.camera.unwrap();
+        let tuna = model.objects.iter().find(|o| o.label == "tuna_fish_can").expect("the tuna can");
+        assert!(tuna.known_pose.is_some(), "the can has a trusted fit");
+        let bottom = tuna.centroid.z + tuna.local_bounds.min.z;
+        let truth = g.truth.shelf.boards.iter().map(|b| b.top_z).min_by(|a, c| (a - bottom).abs().total_cmp(&(c - bottom).abs())).unwrap();
+        assert!(cam.z < truth, "the board is seen from below");
+        let est = model.env.boards.iter().map(|b| b.top_z - PLACEMENT_CLEARANCE_M).min_by(|a, c| (a - truth).abs().total_cmp(&(c - truth).abs())).unwrap();
+        assert!((est - truth).abs() < 0.0015, "estimate {est} vs truth {truth}");
+        assert!((bottom - truth).abs() < 0.0015, "proxy bottom {bottom} vs truth {truth}");
     }
 }
