@@ -1,7 +1,12 @@
 //! Diagnostic: for the held-out episodes `BASE .. BASE + N`, every candidate the default
 //! planner found passing (checks and goal, first 8 in rank order) with its proxy settle
 //! motion, physics margin, unseen-side rests and its verdict on the truth, as CSV on stdout:
-//! which proxy-side quantity tells the truly valid candidates from the rest.
+//! which proxy-side quantity tells the truly valid candidates from the rest. Each episode is
+//! planned in two independent rounds (`round` 0 and 1: one round each, with the sampler seeds
+//! of the planner's first round and its retry, `plan::round_seed`), so a replay can claim
+//! from the retry where the first round has no accepted candidate (`scripts/claim_rules.py`).
+//! The retry round prepares the scene with its own seed, so its candidates are drawn like the
+//! planner's retry, not the same ones.
 //!
 //! `cargo run --release --example candidate_risk -- [N] [BASE] [PLANNER_SEED]`
 use rearrange::eval::harness::{default_config, episodes, EvalSettings};
@@ -14,10 +19,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(rearrange::eval::HELD_OUT_SEED_BASE);
     let seed: u64 = std::env::args().nth(3).map(|s| s.parse()).transpose()?.unwrap_or(0);
     let settings = EvalSettings { progress: false, seed, ..EvalSettings::default() };
-    let config = default_config(&settings);
-    println!("seed,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,known_moved,known_mm,known_deg,true_valid,true_settle_mm,true_settle_deg,true_failure");
+    let first = rearrange::plan::PlanConfig { retry_rounds: 0, ..default_config(&settings) };
+    println!("seed,round,rank,chosen,settle_mm,settle_deg,settle_passed,margin_mm,unseen,turned,min_stab_mm,min_clear_mm,stacked,known_moved,known_mm,known_deg,true_valid,true_settle_mm,true_settle_deg,true_failure");
     let (eps, _) = episodes(base, n, false);
-    for ep in &eps {
+    for (ep, round) in eps.iter().flat_map(|ep| (0..2).map(move |r| (ep, r))) {
+        let config = rearrange::plan::PlanConfig { seed: rearrange::plan::round_seed(seed, round), ..first.clone() };
         let p = plan(&ep.scene.scene, "diag", &ep.goal.text, &config)?;
         let model = rearrange::physics::SceneModel::build(&ep.scene.scene, &moved_ids(&p))?;
         let mut order: Vec<usize> = (0..p.reports.len()).filter(|&i| p.reports[i].passed && p.goal_met[i]).collect();
@@ -57,8 +63,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let stacked = r.objects.iter().filter(|o| matches!(o.support, Some(rearrange::physics::Support::Object(_)))).count();
             let failure = rearrange::eval::harness::failures(&v).join("; ").replace(',', " ");
             println!(
-                "{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{},{:.2},{:.2},{},{:.2},{:.2},{}",
+                "{},{},{},{},{:.2},{:.2},{},{:.1},{},{},{:.1},{:.1},{},{},{:.2},{:.2},{},{:.2},{:.2},{}",
                 ep.scene.seed,
+                round,
                 rank,
                 (i == p.chosen) as u8,
                 1e3 * proxy_m,

@@ -11,6 +11,10 @@ within 6 mm and 4°).
 
     cargo run --release --example candidate_risk -- 200 7000000 SEED > risk-SEED.csv
     python3 scripts/claim_rules.py [--scenes 200] risk-0.csv risk-1.csv risk-2.csv
+
+Where the CSVs have a `round` column (session 13: each episode planned in two independent
+rounds), a rule claims from round 0 and, with `retry`, from round 1 where round 0 has no
+candidate the rule accepts, as the planner's retry does (`PlanConfig::retry_rounds`).
 """
 import csv,collections,sys
 args=sys.argv[1:]
@@ -20,24 +24,29 @@ if args[:1]==['--scenes']:
   SCENES=int(args[1]); args=args[2:]
 files=args
 def load(f):
-  """Candidates per scene, in rank order."""
+  """Candidates per scene, per round, in rank order: {scene: [round 0 rows, round 1 rows]}."""
   by=collections.OrderedDict()
-  for r in csv.DictReader(open(f)): by.setdefault(r['seed'],[]).append(r)
-  for l in by.values(): l.sort(key=lambda r:int(r['rank']))
+  for r in csv.DictReader(open(f)):
+    rounds=by.setdefault(r['seed'],[[],[]])
+    rounds[int(r.get('round','0'))].append(r)
+  for rounds in by.values():
+    for l in rounds: l.sort(key=lambda r:int(r['rank']))
   return by
 data=[load(f) for f in files]
-def sim(by,mm=6,deg=4,known=(6,4),margin=None,clear=None,accept=None):
+def sim(by,mm=6,deg=4,known=(6,4),margin=None,clear=None,accept=None,retry=False):
   """(claims, truly valid claims) when a scene is claimed with its first candidate whose proxy
   settle moved at most `mm` and `deg` (default: physics::settle's 6 mm and 4°), whose
   known-shape settle moved at most `known` (mm, deg; None: not required) and that passes the
   rule."""
   def known_ok(r):
     return known is None or 'known_mm' not in r or (float(r['known_mm'])<=known[0] and float(r['known_deg'])<=known[1])
-  claims=valid=0
-  for l in by.values():
-    c=[r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg and known_ok(r)
+  def accepted(l):
+    return [r for r in l if float(r['settle_mm'])<=mm and float(r['settle_deg'])<=deg and known_ok(r)
        and (margin is None or float(r['min_stab_mm'])>=margin) and (clear is None or float(r['min_clear_mm'])>=clear)
        and (accept is None or accept(r))]
+  claims=valid=0
+  for rounds in by.values():
+    c=accepted(rounds[0]) or (accepted(rounds[1]) if retry else [])
     if c:
       claims+=1; valid+= c[0]['true_valid']=='1'
   return claims,valid
@@ -48,6 +57,15 @@ def row(name,**kw):
 print("| rule | claims | valid | precision | valid claims / scenes | per seed |")
 print("|---|---|---|---|---|---|")
 row("current (proxy and known-shape settles 6 mm, 4°)")
+if any(r[1] for by in data for r in by.values()):
+  print("| *with the retry round* | | | | | |")
+  row("retry: current",retry=True)
+  for k in [(4,3),(3,2)]:
+    row(f"retry: known-shape settle {k[0]} mm, {k[1]}°",known=k,retry=True)
+  row("retry: settle 4 mm, 3° and known-shape 4 mm, 3°",mm=4,deg=3,known=(4,3),retry=True)
+  for c in [10]:
+    row(f"retry: + clearance ≥ {c} mm",clear=c,retry=True)
+  print("| *first round only* | | | | | |")
 row("proxy settle only (session 10)",known=None)
 for k in [(10,5),(4,3),(3,2)]:
   row(f"known-shape settle {k[0]} mm, {k[1]}°",known=k)

@@ -37,6 +37,7 @@ fn readme_command_puts_mustard_left_of_can_on_true_meshes() {
     let (code, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "mustard left of can", "--json"]);
     assert_eq!(code, 0, "planner reported infeasible: {:?}", plan.candidates);
     assert!(plan.feasible);
+    assert_eq!(plan.candidates.sampled, 32 * plan.candidates.rounds, "rounds of --samples 32");
     assert_eq!(plan.relations.len(), 1);
     assert!(plan.relations[0].satisfied);
     // Every object of the scene appears; only the two named objects move.
@@ -51,6 +52,21 @@ fn readme_command_puts_mustard_left_of_can_on_true_meshes() {
     let (m_lo, _) = true_y_interval(&truth, "mustard_bottle", &plan);
     let (_, c_hi) = true_y_interval(&truth, "tomato_soup_can", &plan);
     assert!(m_lo > c_hi, "mustard y from {m_lo} is not left of can up to {c_hi}");
+}
+
+#[test]
+fn an_infeasible_plan_draws_another_round_and_says_so() {
+    // Two sampler steps give unusable poses, and a mustard bottle on an apple cannot stand:
+    // every round is infeasible, so the planner draws --retries more rounds of --samples.
+    let args = ["--scene", "scenes/shelf.ply", "--goal", "mustard on top of apple", "--json", "--samples", "2", "--steps", "2"];
+    let (code, plan) = plan_json(&args);
+    assert_eq!(code, 3, "{:?}", plan.candidates);
+    assert!(!plan.feasible);
+    assert_eq!((plan.candidates.rounds, plan.candidates.sampled), (2, 4), "the default: one retry");
+    let (code, plan) = plan_json(&[&args[..], &["--retries", "0"]].concat());
+    assert_eq!(code, 3);
+    assert_eq!((plan.candidates.rounds, plan.candidates.sampled), (1, 2));
+    assert_eq!(plan.config["retry_rounds"], 0);
 }
 
 #[test]

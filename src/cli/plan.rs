@@ -44,6 +44,9 @@ pub struct PlanArgs {
     /// Seed of every random choice.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Further rounds of --samples candidates drawn while no candidate is feasible (0: one round only).
+    #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
+    pub retries: usize,
     /// Objects to move (labels); default: the objects the goal names.
     #[arg(long = "move", num_args = 1..)]
     pub move_labels: Vec<String>,
@@ -103,7 +106,7 @@ pub enum GuidanceArg {
 impl PlanArgs {
     /// The library configuration these flags describe.
     pub fn config(&self) -> Result<PlanConfig, CliError> {
-        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: !self.no_settle, ..PlanConfig::default() };
+        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: !self.no_settle, retry_rounds: self.retries, ..PlanConfig::default() };
         let kind = match self.sampler {
             None => None,
             Some(SamplerArg::Ddpm) => Some(SamplerKind::Ddpm),

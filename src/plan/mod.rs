@@ -30,6 +30,21 @@ use std::path::PathBuf;
 use std::time::Instant;
 use thiserror::Error;
 
+/// Further rounds of `samples` candidates drawn when no candidate of the earlier rounds is
+/// feasible (passes the checks, meets the goal and settles). See docs/results.md, session 13.
+pub const DEFAULT_RETRY_ROUNDS: usize = 1;
+
+/// Sampler seed of round `round` of a plan with seed `seed`: the plan's own seed first, then
+/// seeds a golden-ratio stride apart (so rounds of nearby plan seeds do not coincide).
+pub fn round_seed(seed: u64, round: usize) -> u64 {
+    seed.wrapping_add((round as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15))
+}
+
+/// Adds `ms` to the timing entry `key` (stages run once per round).
+fn add_ms(timing: &mut BTreeMap<String, f64>, key: &str, ms: f64) {
+    *timing.entry(key.to_string()).or_insert(0.0) += ms;
+}
+
 /// Default sampler steps of a plan: DDIM-16 on the shipped DDPM model planned 70% of 20
 /// held-out goals jointly right at p50 0.6 s, against 80% at 3.6 s for full-T DDPM
 /// (`rearrange eval --suite samplers --scenes 20`, docs/results.md).
@@ -102,6 +117,9 @@ pub struct PlanConfig {
     pub settle: bool,
     /// Seed of every random choice.
     pub seed: u64,
+    /// Further rounds of `samples` candidates drawn while none is feasible.
+    #[serde(default = "default_retry_rounds")]
+    pub retry_rounds: usize,
     /// Keep the sampler's per-step trace (for visualisation).
     pub trace: bool,
     /// Folder of the learned map ψ for `--guidance sbert`.
@@ -110,6 +128,10 @@ pub struct PlanConfig {
     /// Folder of the sentence encoder for `--guidance sbert`.
     #[serde(default = "default_sentence_encoder_dir")]
     pub sentence_encoder: PathBuf,
+}
+
+fn default_retry_rounds() -> usize {
+    DEFAULT_RETRY_ROUNDS
 }
 
 fn default_textmap_dir() -> PathBuf {
@@ -132,6 +154,7 @@ impl Default for PlanConfig {
             top_k: 1,
             settle: true,
             seed: 0,
+            retry_rounds: DEFAULT_RETRY_ROUNDS,
             trace: false,
             textmap: default_textmap_dir(),
             sentence_encoder: default_sentence_encoder_dir(),
@@ -418,84 +441,112 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         None => guided.then_some(&loss as &dyn GuidanceLoss),
     };
     let b = config.samples;
-    let (x0, trace) = p.draw(config, guide)?;
-    timing.insert("sample".to_string(), lap(&mut t));
-
-    // Normalised poses → the transform contract, moved objects only (candidate order).
-    let candidates_moved: Vec<Vec<Matrix4<f32>>> =
-        (0..b).map(|c| {
-            let all = p.transforms(&x0, c);
-            scene_model.moved.iter().map(|&i| all[i]).collect()
-        }).collect();
-    // Physics decides the exact contact: resting face down, dropped onto its support.
-    let projections: Vec<Projection> = candidates_moved.iter().map(|c| rest_on_support(scene_model, c)).collect();
-    let projected: Vec<Vec<Matrix4<f32>>> = projections.iter().map(|p| p.transforms.clone()).collect();
-    let reports = check_candidates(scene_model, &projected);
-    timing.insert("checks".to_string(), lap(&mut t));
-
-    // Full per-object transforms after the snap (identity for fixed objects).
-    let full: Vec<Vec<Matrix4<f32>>> = reports.iter().map(|r| scene_model.full_transforms(&r.transforms)).collect();
+    let rank_met_of = |goal_met: &[bool], i: usize| sbert || goal_met[i];
+    let mut trace = None;
+    let (mut projections, mut reports, mut full, mut relation_flags, mut goal_met, mut goal_loss) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut order: Vec<usize>;
+    let mut settled: Vec<usize> = Vec::new();
+    let (mut chosen, mut settle_report, mut settle_failures, mut rounds) = (0, None, 0, 0);
     let bound = loss.relations();
     let sorted_boards = loss.boards();
-    let relation_flags: Vec<Vec<bool>> = full
-        .iter()
-        .map(|ts| {
-            let geom = geometries(scene_model, local_points, ts);
-            bound.iter().map(|r| geom.as_ref().is_some_and(|g| relations::holds(r, g, sorted_boards))).collect()
-        })
-        .collect();
-    let goal_met: Vec<bool> = relation_flags.iter().map(|f| f.iter().all(|&x| x)).collect();
-    // Goal loss of the snapped candidates, for ranking (sbert: its own loss, and the
-    // relational predicates play no part in the choice).
-    let goal_loss = match &text_loss {
-        Some(l) => snapped_goal_loss(l, &full, prepared, device)?,
-        None => snapped_goal_loss(&loss, &full, prepared, &device.clone().inner())?,
-    };
-    let rank_met = |i: usize| sbert || goal_met[i];
-
-    let mut order: Vec<usize> = (0..b).collect();
-    let key = |i: usize| {
-        let r = &reports[i];
-        (!(r.passed && rank_met(i)), !r.passed, !rank_met(i))
-    };
-    // Among candidates that pass and meet every relation, the one with the widest physics
-    // margin (stability margin and clearance to non-supporting neighbours) goes first: on 200
-    // held-out scenes this raised the truly-valid share of feasible claims from 85.6% to 87.5%
-    // and joint success from 74.5% to 76.5% against ranking by goal loss first. With sbert
-    // guidance the goal is only known through its loss, so the loss goes first there.
-    let by_margin = |i: usize, j: usize| reports[j].margin_m.total_cmp(&reports[i].margin_m);
-    let by_loss = |i: usize, j: usize| goal_loss[i].total_cmp(&goal_loss[j]);
-    order.sort_by(|&i, &j| {
-        let (first, second) = if sbert { (by_loss(i, j), by_margin(i, j)) } else { (by_margin(i, j), by_loss(i, j)) };
-        key(i).cmp(&key(j)).then(first).then(second).then(i.cmp(&j))
-    });
-    timing.insert("rank".to_string(), lap(&mut t));
-
-    // With --settle, simulate the best passing candidates in rank order until one stays put.
-    let mut chosen = order[0];
-    let mut settle_report = None;
-    let mut settle_failures = 0;
-    if config.settle {
-        let mut tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && rank_met(i)).take(SETTLE_TRIES).collect();
-        if tries.is_empty() {
-            tries.push(order[0]); // nothing passed: settle the best candidate to report on it
+    // Round r draws `b` more candidates with its own seed ([`round_seed`]); a further round
+    // is drawn only while no candidate is feasible, up to `config.retry_rounds` of them.
+    loop {
+        let round_config = PlanConfig { seed: round_seed(config.seed, rounds), ..config.clone() };
+        let (x0, round_trace) = p.draw(&round_config, guide)?;
+        if rounds == 0 {
+            trace = round_trace;
         }
-        for i in tries {
-            let report = settle(scene_model, &reports[i].transforms)?;
-            let ok = report.passed;
-            chosen = i;
-            settle_report = Some(report);
-            if ok {
-                break;
+        add_ms(&mut timing, "sample", lap(&mut t));
+
+        // Normalised poses → the transform contract, moved objects only (candidate order).
+        let candidates_moved: Vec<Vec<Matrix4<f32>>> = (0..b)
+            .map(|c| {
+                let all = p.transforms(&x0, c);
+                scene_model.moved.iter().map(|&i| all[i]).collect()
+            })
+            .collect();
+        // Physics decides the exact contact: resting face down, dropped onto its support.
+        let round_projections: Vec<Projection> = candidates_moved.iter().map(|c| rest_on_support(scene_model, c)).collect();
+        let projected: Vec<Vec<Matrix4<f32>>> = round_projections.iter().map(|p| p.transforms.clone()).collect();
+        let round_reports = check_candidates(scene_model, &projected);
+        add_ms(&mut timing, "checks", lap(&mut t));
+
+        // Full per-object transforms after the snap (identity for fixed objects).
+        let round_full: Vec<Vec<Matrix4<f32>>> = round_reports.iter().map(|r| scene_model.full_transforms(&r.transforms)).collect();
+        let round_flags: Vec<Vec<bool>> = round_full
+            .iter()
+            .map(|ts| {
+                let geom = geometries(scene_model, local_points, ts);
+                bound.iter().map(|r| geom.as_ref().is_some_and(|g| relations::holds(r, g, sorted_boards))).collect()
+            })
+            .collect();
+        goal_met.extend(round_flags.iter().map(|f| f.iter().all(|&x| x)));
+        // Goal loss of the snapped candidates, for ranking (sbert: its own loss, and the
+        // relational predicates play no part in the choice).
+        goal_loss.extend(match &text_loss {
+            Some(l) => snapped_goal_loss(l, &round_full, prepared, device)?,
+            None => snapped_goal_loss(&loss, &round_full, prepared, &device.clone().inner())?,
+        });
+        projections.extend(round_projections);
+        reports.extend(round_reports);
+        full.extend(round_full);
+        relation_flags.extend(round_flags);
+        rounds += 1;
+
+        order = (0..reports.len()).collect();
+        let key = |i: usize| {
+            let r: &CheckReport = &reports[i];
+            (!(r.passed && rank_met_of(&goal_met, i)), !r.passed, !rank_met_of(&goal_met, i))
+        };
+        // Among candidates that pass and meet every relation, the one with the widest physics
+        // margin (stability margin and clearance to non-supporting neighbours) goes first: on 200
+        // held-out scenes this raised the truly-valid share of feasible claims from 85.6% to 87.5%
+        // and joint success from 74.5% to 76.5% against ranking by goal loss first. With sbert
+        // guidance the goal is only known through its loss, so the loss goes first there.
+        let by_margin = |i: usize, j: usize| reports[j].margin_m.total_cmp(&reports[i].margin_m);
+        let by_loss = |i: usize, j: usize| goal_loss[i].total_cmp(&goal_loss[j]);
+        order.sort_by(|&i, &j| {
+            let (first, second) = if sbert { (by_loss(i, j), by_margin(i, j)) } else { (by_margin(i, j), by_loss(i, j)) };
+            key(i).cmp(&key(j)).then(first).then(second).then(i.cmp(&j))
+        });
+        add_ms(&mut timing, "rank", lap(&mut t));
+
+        // With --settle, simulate the best passing candidates not yet simulated, in rank
+        // order, until one stays put (at most SETTLE_TRIES per round).
+        let last_round = rounds > config.retry_rounds;
+        let mut found = !config.settle && reports[order[0]].passed && goal_met[order[0]];
+        if config.settle {
+            let tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && rank_met_of(&goal_met, i) && !settled.contains(&i)).take(SETTLE_TRIES).collect();
+            for i in tries {
+                let report = settle(scene_model, &reports[i].transforms)?;
+                settled.push(i);
+                let ok = report.passed;
+                chosen = i;
+                settle_report = Some(report);
+                if ok {
+                    found = true;
+                    break;
+                }
+                settle_failures += 1;
             }
-            settle_failures += 1;
+            found &= goal_met[chosen];
+            if last_round && settle_report.is_none() {
+                // Nothing passed: settle the best candidate to report on it.
+                chosen = order[0];
+                settle_report = Some(settle(scene_model, &reports[chosen].transforms)?);
+            }
+        } else {
+            chosen = order[0];
+        }
+        add_ms(&mut timing, "settle", lap(&mut t));
+        if found || last_round {
+            break;
         }
     }
     let settle_ok = settle_report.as_ref().is_none_or(|s| s.passed);
-    timing.insert("settle".to_string(), lap(&mut t));
-
     let feasible = reports[chosen].passed && goal_met[chosen] && settle_ok;
-    let mut counts = CandidateCounts { sampled: b, ..CandidateCounts::default() };
+    let mut counts = CandidateCounts { sampled: reports.len(), rounds, ..CandidateCounts::default() };
     for (r, g) in reports.iter().zip(&goal_met) {
         counts.passed_checks += (r.passed && *g) as usize;
         counts.failed_penetration += (!r.collision_free) as usize;

@@ -72,6 +72,13 @@ pub struct CandidateCounts {
     pub projected_rotated: usize,
     /// Objects (over all candidates) the projection dropped onto a support.
     pub projected_dropped: usize,
+    /// Sampling rounds drawn (1, plus one per retry while no candidate was feasible).
+    #[serde(default = "one_round")]
+    pub rounds: usize,
+}
+
+fn one_round() -> usize {
+    1
 }
 
 /// The whole plan document.
