@@ -65,6 +65,11 @@ pub const FRONT_EDGE_INSET_M: f32 = 0.05;
 pub const OPEN_TOP_CLEARANCE_M: f32 = 1.0;
 /// Lower/upper fraction of points ignored when reading extents (outlier guard).
 pub const EDGE_PERCENTILE: f32 = 0.005;
+/// Slack (m) of the shared board thickness ([`share_thickness_below`]).
+pub const SHARED_THICKNESS_SLACK_M: f32 = 0.001;
+/// Largest raise (m) of a board seen from below by the shared thickness: further off, the
+/// underside or the boards seen from above are wrong, not the top.
+pub const SHARED_THICKNESS_MAX_RAISE_M: f32 = 0.012;
 /// Walls are searched within this distance (m) of the env bounds' extremes.
 pub const WALL_BAND_M: f32 = 0.06;
 /// Bin (m) along a wall's normal.
@@ -188,6 +193,27 @@ fn percentile(v: &mut [f32], q: f32) -> f32 {
     v[i.min(v.len() - 1)]
 }
 
+/// Raises the top of every board seen from below (its top above `camera_z`) to its underside
+/// plus the thickest board seen from above, less [`SHARED_THICKNESS_SLACK_M`], when that is at
+/// most [`SHARED_THICKNESS_MAX_RAISE_M`] higher: the boards of one shelf are cut from one
+/// sheet, and from above a board shows its top and its front edge's full height, while from
+/// below only the underside is certain and the top comes from the front edge's highest rows,
+/// which the view can miss. On 500 held-out scenes (7000000-499) this took boards seen from
+/// below more than 5 mm low from 6 to 0 (worst −9.6 → −2.0 mm); one went 5.5 mm high
+/// (`examples/board_tops.rs`, session 13).
+fn share_thickness_below(slabs: &mut [(Board, f32)], camera_z: f32) {
+    let thickness = slabs.iter().filter(|(b, _)| camera_z > b.top_z).map(|(b, bottom)| b.top_z - bottom).fold(f32::NEG_INFINITY, f32::max);
+    if !thickness.is_finite() {
+        return;
+    }
+    for (b, bottom) in slabs.iter_mut().filter(|(b, _)| camera_z < b.top_z) {
+        let top = *bottom + thickness - SHARED_THICKNESS_SLACK_M;
+        if top > b.top_z && top - b.top_z <= SHARED_THICKNESS_MAX_RAISE_M {
+            b.top_z = top;
+        }
+    }
+}
+
 /// Cell index of a coordinate.
 fn cell(v: f32, size: f32) -> i64 {
     (v / size).floor() as i64
@@ -290,6 +316,9 @@ impl EnvModel {
         for (b, _) in &mut slabs {
             b.min_xy[0] = front;
             b.max_xy[0] = back;
+        }
+        if let Some(c) = camera {
+            share_thickness_below(&mut slabs, c.z);
         }
         let seen = slabs.len();
         let edge_only = edge_only_boards(&pts, &mut slabs, camera);
@@ -710,6 +739,22 @@ pub(crate) mod tests {
         let free = env.interior();
         assert_eq!((free.max.x, free.max.y, free.min.y), (env.walls[0].inner, env.walls[1].inner, env.walls[2].inner));
         assert!(free.min.x.is_infinite() && free.min.z.is_infinite() && free.max.z.is_infinite());
+    }
+
+    #[test]
+    fn boards_seen_from_below_share_the_thickness_of_those_seen_from_above() {
+        // Camera at 0.75 m: boards 0 and 1 are seen from above (25 and 27 mm thick), board 2
+        // from below with its top 6.9 mm low, board 3 from below 20 mm low (beyond the cap).
+        let board = |top: f32| Board { top_z: top, min_xy: [0.5, -0.5], max_xy: [0.9, 0.5], clearance: 0.3 };
+        let mut slabs = vec![(board(0.30), 0.275), (board(0.60), 0.573), (board(0.9931 - 0.0069), 0.9661), (board(1.25), 1.243)];
+        share_thickness_below(&mut slabs, 0.75);
+        assert_eq!((slabs[0].0.top_z, slabs[1].0.top_z), (0.30, 0.60), "boards seen from above keep their tops");
+        assert!((slabs[2].0.top_z - (0.9661 + 0.027 - SHARED_THICKNESS_SLACK_M)).abs() < 1e-6, "{}", slabs[2].0.top_z);
+        assert_eq!(slabs[3].0.top_z, 1.25, "a raise beyond the cap is not trusted");
+        // Without a board seen from above there is nothing to share.
+        let mut below = vec![(board(0.9862), 0.9661)];
+        share_thickness_below(&mut below, 0.5);
+        assert_eq!(below[0].0.top_z, 0.9862);
     }
 
     #[test]

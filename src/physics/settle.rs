@@ -11,8 +11,9 @@
 //! ([`ObjectProxy::known_pose`]), a second simulation runs with those objects as their known
 //! shapes (the catalogue's settle collider and mass, at `T · pose`, with the generator's
 //! length unit), the others as proxies, and every fitted fixed object is a fixed body of its
-//! known shape at its fitted pose; an object also fails when it moves or turns beyond the
-//! same limits there. (A fixed proxy can be smaller than the object: with the fixed known
+//! known shape at its fitted pose; an object also fails when it moves or turns beyond
+//! [`KNOWN_SETTLE_MAX_DISPLACEMENT_M`] or [`KNOWN_SETTLE_MAX_ROTATION_DEG`] there (tighter
+//! than the proxies' limits: the known shape moves much as the true object does). (A fixed proxy can be smaller than the object: with the fixed known
 //! shapes, 5 false claims of 418 on 200 held-out scenes × planner seeds 0-2, against 7 of 418
 //! without; docs/results.md, session 12.) The proxies' convex hulls miss what makes a known
 //! shape rock or roll (a banana's round tube, a bottle's shoulder, the tilt of a face the
@@ -50,6 +51,17 @@ pub const SETTLE_MAX_DISPLACEMENT_M: f32 = 0.006;
 /// Rotation (deg) beyond which an object fails the settle test (4°, inside the judge's 5°;
 /// see [`SETTLE_MAX_DISPLACEMENT_M`]).
 pub const SETTLE_MAX_ROTATION_DEG: f32 = 4.0;
+/// Displacement (m) beyond which an object fails the known-shape simulation: 3 mm. The known
+/// shape is the catalogue object at its fitted pose, so it moves much as the true object
+/// does, and a little less (fit error, a coarser step than the judge's). On 200 held-out
+/// scenes × planner seeds 0-2, with the retry round, 3 mm and 2° instead of the proxies' 6 mm
+/// and 4° raised the truly valid share of feasible claims from 98.5% (467 of 474) to 99.6%
+/// (454 of 456), and on 200 fresh scenes (7000200-399) × seeds 0-1 from 98.3% to 99.3%, for
+/// 1.2-2.1 points of delivered plans (`scripts/claim_rules.py`, docs/results.md, session 13).
+pub const KNOWN_SETTLE_MAX_DISPLACEMENT_M: f32 = 0.003;
+/// Rotation (deg) beyond which an object fails the known-shape simulation (see
+/// [`KNOWN_SETTLE_MAX_DISPLACEMENT_M`]).
+pub const KNOWN_SETTLE_MAX_ROTATION_DEG: f32 = 2.0;
 /// Friction coefficient of every collider.
 pub const SETTLE_FRICTION: f32 = 0.6;
 /// Density (kg/m³) of the dynamic proxies (household objects, roughly).
@@ -101,6 +113,7 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
     let any_known = model.moved.iter().any(|&i| known_shape(&model.objects[i]).is_some());
     let known = if any_known { Some(simulate(model, transforms, Bodies::Known)?) } else { None };
     let exceeds = |d: f32, r: f32| d > SETTLE_MAX_DISPLACEMENT_M || r > SETTLE_MAX_ROTATION_DEG;
+    let known_exceeds = |d: f32, r: f32| d > KNOWN_SETTLE_MAX_DISPLACEMENT_M || r > KNOWN_SETTLE_MAX_ROTATION_DEG;
     let objects: Vec<ObjectSettle> = proxies
         .iter()
         .enumerate()
@@ -114,7 +127,7 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
                 rotation_deg,
                 known_displacement_m,
                 known_rotation_deg,
-                failed: exceeds(displacement_m, rotation_deg) || known_displacement_m.zip(known_rotation_deg).is_some_and(|(d, r)| exceeds(d, r)),
+                failed: exceeds(displacement_m, rotation_deg) || known_displacement_m.zip(known_rotation_deg).is_some_and(|(d, r)| known_exceeds(d, r)),
             }
         })
         .collect();

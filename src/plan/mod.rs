@@ -190,9 +190,10 @@ pub struct Plan {
     pub output: PlanOutput,
     /// The parsed goal.
     pub goal: Goal,
-    /// Per-step sampler record, when `PlanConfig::trace`.
+    /// Per-step sampler record of the first round's candidates, when `PlanConfig::trace`.
     pub trace: Option<Trace>,
-    /// Every candidate's transforms (after the snap), scene object order; for visualisation.
+    /// Every candidate's transforms (after the snap), scene object order, all rounds (the
+    /// first round's candidates first); for visualisation.
     pub candidates: Vec<Vec<Matrix4<f32>>>,
     /// Every candidate's check report.
     pub reports: Vec<CheckReport>,
