@@ -33,11 +33,12 @@ def load(f):
     for l in rounds: l.sort(key=lambda r:int(r['rank']))
   return by
 data=[load(f) for f in files]
-def sim(by,mm=6,deg=4,known=(6,4),margin=None,clear=None,accept=None,retry=False):
+def sim(by,mm=6,deg=4,known=(3,2),margin=None,clear=None,accept=None,retry=True):
   """(claims, truly valid claims) when a scene is claimed with its first candidate whose proxy
   settle moved at most `mm` and `deg` (default: physics::settle's 6 mm and 4°), whose
-  known-shape settle moved at most `known` (mm, deg; None: not required) and that passes the
-  rule."""
+  known-shape settle moved at most `known` (mm, deg; None: not required; default: its 3 mm
+  and 2°) and that passes the rule; with `retry` (default), from the retry round where the
+  first round has none."""
   def known_ok(r):
     return known is None or 'known_mm' not in r or (float(r['known_mm'])<=known[0] and float(r['known_deg'])<=known[1])
   def accepted(l):
@@ -56,18 +57,12 @@ def row(name,**kw):
   print(f"| {name} | {C} | {V} | {100*V/C:.1f}% | {100*V/(SCENES*len(data)):.1f}% | "+" / ".join(f"{100*v/c:.1f}%" for c,v in per)+" |")
 print("| rule | claims | valid | precision | valid claims / scenes | per seed |")
 print("|---|---|---|---|---|---|")
-row("current (proxy and known-shape settles 6 mm, 4°)")
-if any(r[1] for by in data for r in by.values()):
-  print("| *with the retry round* | | | | | |")
-  row("retry: current",retry=True)
-  for k in [(4,3),(3,2)]:
-    row(f"retry: known-shape settle {k[0]} mm, {k[1]}°",known=k,retry=True)
-  row("retry: settle 4 mm, 3° and known-shape 4 mm, 3°",mm=4,deg=3,known=(4,3),retry=True)
-  for c in [10]:
-    row(f"retry: + clearance ≥ {c} mm",clear=c,retry=True)
-  print("| *first round only* | | | | | |")
+row("current (proxy settle 6 mm, 4°; known-shape settle 3 mm, 2°; retry round)")
+row("current, first round only",retry=False)
+row("session 12 rule (known-shape settle 6 mm, 4°)",known=(6,4))
+row("session 12 rule, first round only",known=(6,4),retry=False)
 row("proxy settle only (session 10)",known=None)
-for k in [(10,5),(4,3),(3,2)]:
+for k in [(10,5),(4,3),(2,1)]:
   row(f"known-shape settle {k[0]} mm, {k[1]}°",known=k)
 for m in [10,15,20,25,30]:
   row(f"+ every moved object's stability margin ≥ {m} mm",margin=m)

@@ -48,6 +48,8 @@ fn plan_recording_has_every_step_candidate_and_entity() {
     let scene = read_ply(root().join("scenes/shelf.ply")).unwrap();
     let mut cfg = config(4, 3);
     cfg.model = root().join(&cfg.model);
+    // One round: a retry's candidates have no trace and are recorded only under plan/final.
+    cfg.retry_rounds = 0;
     let p = plan(&scene, "shelf.ply", "mustard left of can", &cfg).unwrap();
     let trace = p.trace.as_ref().unwrap();
     let recurrence = cfg.guidance_config.recurrence;

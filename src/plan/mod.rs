@@ -686,6 +686,8 @@ mod tests {
         }
         // And the whole plan runs through it.
         let out = plan(&scene, "test", &format!("put the {} on the top shelf", labels[0].replace('_', " ")), &config).unwrap();
-        assert_eq!(out.output.candidates.sampled, 4);
+        let c = &out.output.candidates;
+        assert!(c.rounds == 1 || (c.rounds == 2 && !out.output.feasible), "a retry only when infeasible: {c:?}");
+        assert_eq!(c.sampled, 4 * c.rounds);
     }
 }
