@@ -250,8 +250,10 @@ fn print_summary(plan: &Plan, scene: &Scene) {
     );
     let k = &o.candidates;
     println!(
-        "candidates: {} sampled, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {}; projection turned {} and dropped {} objects)",
-        k.sampled, k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal, k.projected_rotated, k.projected_dropped
+        "candidates: {} sampled{}, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {}; projection turned {} and dropped {} objects)",
+        k.sampled,
+        if k.rounds > 1 { format!(" in {} rounds (no feasible candidate in the first)", k.rounds) } else { String::new() },
+        k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal, k.projected_rotated, k.projected_dropped
     );
     println!("time: {:.0} ms", o.timing_ms.get("total").copied().unwrap_or(0.0));
     println!("{}", if o.feasible { "feasible" } else { "INFEASIBLE: no candidate passed every check; the best one is shown" });
