@@ -25,6 +25,7 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
     let weights = model.join("model.bpk");
     let res = rearrange(&[
         "eval", "--suite", "default", "--scenes", "2", "--samples", "4", "--steps", "2", "--model", s(&weights), "--flow-model", s(&weights), "--out", s(&out), "--no-progress",
+        "--retries", "0",
     ]);
     ok(&res, "eval");
     let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("default.json")).unwrap()).unwrap();
@@ -35,6 +36,7 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
         assert!(summary[key].is_number(), "{key}: {summary}");
     }
     assert_eq!(v["seeds"][0], 7_000_000);
+    assert_eq!(v["configs"][0]["method"]["planner"]["retry_rounds"], 0, "--retries reaches the planner");
     assert!(std::fs::read_to_string(out.join("default.md")).unwrap().contains("| default |"));
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -58,6 +58,9 @@ pub struct EvalArgs {
     /// Universal Guidance self-recurrence k of the guided configurations.
     #[arg(long, default_value_t = crate::guidance::DEFAULT_RECURRENCE)]
     pub recurrence: usize,
+    /// Retry rounds of every planner configuration (the planner's --retries).
+    #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
+    pub retries: usize,
     /// DDPM model weights (default: the planner's, models/pose-ddpm; for the prior suite the
     /// prior's, models/pose-ddpm-prior).
     #[arg(long)]
@@ -89,6 +92,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         default_steps: args.steps,
         recurrence: args.recurrence,
         seed: args.seed,
+        retries: args.retries,
         spacing: args.spacing,
         progress: !args.no_progress,
     };

@@ -99,6 +99,8 @@ pub struct EvalSettings {
     pub recurrence: usize,
     /// Planner seed.
     pub seed: u64,
+    /// Retry rounds of every planner configuration ([`PlanConfig::retry_rounds`]).
+    pub retries: usize,
     /// Spacing of the DDIM / flow steps of every configuration; `None`: the planner's
     /// ([`crate::plan::PLAN_SPACING`]) in planning suites, `rearrange sample`'s
     /// ([`crate::plan::PRIOR_SPACING`]) in the prior suite.
@@ -118,6 +120,7 @@ impl Default for EvalSettings {
             default_steps: crate::plan::DEFAULT_PLAN_STEPS,
             recurrence: crate::guidance::DEFAULT_RECURRENCE,
             seed: 0,
+            retries: crate::plan::DEFAULT_RETRY_ROUNDS,
             spacing: None,
             progress: true,
         }
@@ -197,6 +200,7 @@ fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKi
         sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PLAN_SPACING), ..SamplerConfig::default() },
         guidance_config: crate::guidance::GuidanceConfig { recurrence: settings.recurrence.max(1), ..crate::guidance::GuidanceConfig::default() },
         seed: settings.seed,
+        retry_rounds: settings.retries,
         ..PlanConfig::default()
     }
 }
