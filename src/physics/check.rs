@@ -436,6 +436,11 @@ impl SceneModel {
                 near_board(env, c, z_min)
             }
         };
+        // The board an observed object stands on, for objects seen on no other object.
+        let stands_on = |env: &EnvModel, k: usize| {
+            let (c, z_min) = &lows[k];
+            (z_min.is_finite() && !stacked[k]).then(|| support_of(env, k, c, *z_min)).flatten()
+        };
         let mut hidden: Vec<f32> = Vec::new();
         for (k, (c, z_min)) in lows.iter().enumerate() {
             if !z_min.is_finite() || hidden_bottom[k] {
@@ -480,12 +485,7 @@ impl SceneModel {
             if !edge_only && !bottoms_seen {
                 continue;
             }
-            let lowest = lows
-                .iter()
-                .enumerate()
-                .filter(|&(k, (c, z_min))| z_min.is_finite() && !stacked[k] && support_of(&env, k, c, *z_min) == Some(b))
-                .map(|(_, (_, z_min))| *z_min)
-                .fold(f32::INFINITY, f32::min);
+            let lowest = (0..lows.len()).filter(|&k| stands_on(&env, k) == Some(b)).map(|k| lows[k].1).fold(f32::INFINITY, f32::min);
             let within = lowest >= top - STANDING_TOP_BELOW_EDGE_M && (lowest < top || (bottoms_seen && lowest <= top + STANDING_TOP_ABOVE_M));
             if within {
                 env.set_board_top(b, lowest);
@@ -507,23 +507,19 @@ impl SceneModel {
         // A board seen from below is bounded from below by the fitted known objects standing
         // on it (KNOWN_TOP_SLACK_M); raised boards get their objects' proxies rebuilt.
         if let Some(cam) = &scene.camera {
-            let mut raised: Vec<(usize, f32)> = Vec::new();
-            for b in 0..env.boards.len() {
-                let top = env.boards[b].top_z;
-                if cam.z >= top {
-                    continue;
-                }
-                let bound = objects
-                    .iter()
-                    .enumerate()
-                    .filter(|&(k, _)| lows[k].1.is_finite() && !stacked[k] && support_of(&env, k, &lows[k].0, lows[k].1) == Some(b))
-                    .filter_map(|(k, o)| known_bottom_bound(o, &segments[k].points))
-                    .fold(f32::NEG_INFINITY, f32::max)
-                    - KNOWN_TOP_SLACK_M;
-                if bound > top && bound <= top + KNOWN_TOP_MAX_RAISE_M {
-                    raised.push((b, bound));
+            let mut bound = vec![f32::NEG_INFINITY; env.boards.len()];
+            for (k, o) in objects.iter().enumerate() {
+                if let Some((b, z)) = stands_on(&env, k).zip(known_bottom_bound(o, &segments[k].points)) {
+                    bound[b] = bound[b].max(z);
                 }
             }
+            let raised: Vec<(usize, f32)> = bound
+                .iter()
+                .enumerate()
+                .map(|(b, z)| (b, env.boards[b].top_z, z - KNOWN_TOP_SLACK_M))
+                .filter(|&(_, top, z)| cam.z < top && z > top && z <= top + KNOWN_TOP_MAX_RAISE_M)
+                .map(|(b, _, z)| (b, z))
+                .collect();
             if !raised.is_empty() {
                 // Raising by a few mm keeps the boards' order, so the indices stay valid.
                 for (b, bound) in raised {

@@ -445,7 +445,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     let rank_met_of = |goal_met: &[bool], i: usize| sbert || goal_met[i];
     let mut trace = None;
     let (mut projections, mut reports, mut full, mut relation_flags, mut goal_met, mut goal_loss) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
-    let mut order: Vec<usize>;
+    let (mut order, mut feasible): (Vec<usize>, bool);
     let mut settled: Vec<usize> = Vec::new();
     let (mut chosen, mut settle_report, mut settle_failures, mut rounds) = (0, None, 0, 0);
     let bound = loss.relations();
@@ -516,7 +516,6 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
         // With --settle, simulate the best passing candidates not yet simulated, in rank
         // order, until one stays put (at most SETTLE_TRIES per round).
         let last_round = rounds > config.retry_rounds;
-        let mut found = !config.settle && reports[order[0]].passed && goal_met[order[0]];
         if config.settle {
             let tries: Vec<usize> = order.iter().copied().filter(|&i| reports[i].passed && rank_met_of(&goal_met, i) && !settled.contains(&i)).take(SETTLE_TRIES).collect();
             for i in tries {
@@ -526,12 +525,10 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
                 chosen = i;
                 settle_report = Some(report);
                 if ok {
-                    found = true;
                     break;
                 }
                 settle_failures += 1;
             }
-            found &= goal_met[chosen];
             if last_round && settle_report.is_none() {
                 // Nothing passed: settle the best candidate to report on it.
                 chosen = order[0];
@@ -541,12 +538,13 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
             chosen = order[0];
         }
         add_ms(&mut timing, "settle", lap(&mut t));
-        if found || last_round {
+        // With --settle, the chosen candidate must also have stayed put in its settle.
+        let settled_ok = !config.settle || settle_report.as_ref().is_some_and(|s| s.passed);
+        feasible = reports[chosen].passed && goal_met[chosen] && settled_ok;
+        if feasible || last_round {
             break;
         }
     }
-    let settle_ok = settle_report.as_ref().is_none_or(|s| s.passed);
-    let feasible = reports[chosen].passed && goal_met[chosen] && settle_ok;
     let mut counts = CandidateCounts { sampled: reports.len(), rounds, ..CandidateCounts::default() };
     for (r, g) in reports.iter().zip(&goal_met) {
         counts.passed_checks += (r.passed && *g) as usize;
