@@ -52,6 +52,11 @@ pub struct TrainArgs {
     /// version-3 datasets (`ModelConfig::completed_extents`; default: the config's default).
     #[arg(long)]
     pub completed_extents: Option<bool>,
+    /// Weight of the overlap loss (objects' boxes overlapping more than in the data, on the
+    /// network's clean-pose estimates; docs/architecture.md) added to the denoising loss;
+    /// 0 (the default) trains without it.
+    #[arg(long)]
+    pub overlap_weight: Option<f64>,
 }
 
 /// `--objective` values.
@@ -85,6 +90,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(c) = args.completed_extents {
         config.model.completed_extents = c;
+    }
+    if let Some(w) = args.overlap_weight {
+        config.overlap_weight = w;
     }
     if config.model.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.

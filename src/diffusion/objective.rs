@@ -8,9 +8,15 @@
 //! as input. The loss is the masked mean squared error
 //! `L = Σ_{b,n} w_{bn} |ŷ_{bn} - y_{bn}|² / (9 Σ w_{bn})`, `w = 1` for real moved objects.
 //! One scene encoding is reused at `K` noise levels (the batch is `S·K` noisy copies).
+//!
+//! Optionally ([`batch_loss`]'s `overlap_weight` λ) the network's clean-pose estimate `x̂0` is
+//! also charged for objects overlapping more than in the data ([`overlap_loss`]):
+//! `L = L_denoise + λ·L_overlap`. A third of raw prior samples put two objects into each other
+//! (docs/results.md), an error the denoising loss alone weighs no more than any other.
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
+use crate::model::network::{box_pairs, pose_boxes, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
 use crate::sim::dataset::Example;
 use burn::prelude::*;
@@ -20,6 +26,10 @@ use rayon::prelude::*;
 
 /// Smallest flow time drawn in training (keeps `t` away from exactly 0).
 pub const MIN_TRAIN_FLOW_T: f64 = 1e-4;
+
+/// Clean pose of padding slots: the identity at the centre. A zero pose has no rotation, and
+/// Gram-Schmidt's norm `√0` would turn the (masked) gradients through it into NaN.
+pub const PADDING_POSE: [f32; 9] = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0];
 
 /// A training example prepared for the network: inputs plus normalised target poses.
 #[derive(Clone, Debug, PartialEq)]
@@ -69,6 +79,12 @@ pub struct NoisyBatch {
     pub weight: Tensor<3>,
     /// `Σ w` over slots (objects, not coordinates).
     pub weight_sum: f32,
+    /// Clean poses `x0` `[S·G, N, 9]` (fixed objects: their given pose; padding: [`PADDING_POSE`]).
+    pub x0: Tensor<3>,
+    /// Signal scale `a` of `x_t = a·x0 + b·ε` per row, `[S·K]` (DDPM `√ᾱ_t`, flow `1 − t`).
+    pub signal: Tensor<1>,
+    /// Noise scale `b` per row, `[S·K]` (DDPM `√(1 − ᾱ_t)`, flow `t`).
+    pub noise: Tensor<1>,
 }
 
 /// Draws `k` noise levels and noise for each scene (see the module docs for the equations).
@@ -86,6 +102,8 @@ pub fn noisy_batch<R: Rng>(
     let mut target = Vec::with_capacity(rows * n_max * 9);
     let mut weight = Vec::with_capacity(rows * n_max * 9);
     let mut tau = Vec::with_capacity(rows);
+    let mut clean = Vec::with_capacity(rows * n_max * 9);
+    let (mut signal, mut noise) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
     let mut weight_sum = 0.0f32;
     let steps = schedule.steps().max(1);
     for scene in scenes {
@@ -102,6 +120,8 @@ pub fn noisy_batch<R: Rng>(
                 }
             };
             tau.push(unit as f32);
+            signal.push(a);
+            noise.push(b);
             for n in 0..n_max {
                 let real_moved = n < scene.target.len() && scene.moved[n];
                 for c in 0..9 {
@@ -110,9 +130,11 @@ pub fn noisy_batch<R: Rng>(
                         x_t.push(0.0);
                         target.push(0.0);
                         weight.push(0.0);
+                        clean.push(PADDING_POSE[c]);
                         continue;
                     }
                     let x0 = scene.target[n][c];
+                    clean.push(x0);
                     if real_moved {
                         x_t.push(a * x0 + b * eps);
                         target.push(match objective {
@@ -138,6 +160,9 @@ pub fn noisy_batch<R: Rng>(
         target: Tensor::from_data(TensorData::new(target, [rows, n_max, 9]), device),
         weight: Tensor::from_data(TensorData::new(weight, [rows, n_max, 9]), device),
         weight_sum,
+        x0: Tensor::from_data(TensorData::new(clean, [rows, n_max, 9]), device),
+        signal: Tensor::from_data(TensorData::new(signal, [rows]), device),
+        noise: Tensor::from_data(TensorData::new(noise, [rows]), device),
     }
 }
 
@@ -148,13 +173,81 @@ pub fn scene_batch(scenes: &[&TrainingScene], config: &ModelConfig, device: &Dev
     SceneBatch::new(&prepared, &moved, config, device)
 }
 
-/// Masked MSE of the network on a noisy batch: encode the `S` scenes once, predict all `S·K`
-/// copies. Returns a one-element tensor (differentiable on an autodiff device).
-pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch) -> Tensor<1> {
+/// The losses of one batch: what is minimised and its parts.
+#[derive(Clone, Debug)]
+pub struct BatchLoss {
+    /// `L_denoise + λ·L_overlap`, one element (differentiable on an autodiff device).
+    pub total: Tensor<1>,
+    /// The masked MSE of the module docs.
+    pub denoise: Tensor<1>,
+    /// [`overlap_loss`] of the batch's clean-pose estimates; `None` when `λ = 0`.
+    pub overlap: Option<Tensor<1>>,
+}
+
+/// Masked MSE of the network on a noisy batch, plus `overlap_weight` times [`overlap_loss`]:
+/// encode the `S` scenes once, predict all `S·K` copies.
+pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, objective: Objective, overlap_weight: f64) -> BatchLoss {
     let encoding = model.encode(batch);
     let pred = model.denoise(&encoding, noisy.x_t.clone(), noisy.tau.clone());
-    let err = (pred - noisy.target.clone()).square() * noisy.weight.clone();
-    err.sum().div_scalar((noisy.weight_sum.max(1.0) * 9.0) as f64)
+    let err = (pred.clone() - noisy.target.clone()).square() * noisy.weight.clone();
+    let denoise = err.sum().div_scalar((noisy.weight_sum.max(1.0) * 9.0) as f64);
+    if overlap_weight <= 0.0 {
+        return BatchLoss { total: denoise.clone(), denoise, overlap: None };
+    }
+    let estimate = clean_estimate(noisy, pred, objective);
+    let overlap = overlap_loss(&encoding.support, estimate, noisy);
+    BatchLoss { total: denoise.clone() + overlap.clone().mul_scalar(overlap_weight), denoise, overlap: Some(overlap) }
+}
+
+/// Floor on the signal scale `a` when a DDPM prediction is turned into a clean pose (the
+/// noisiest rows, whose overlap terms are weighted by `a² ≈ 0` anyway).
+pub const MIN_SIGNAL_SCALE: f32 = 1e-2;
+/// Length (metres) one unit of [`overlap_loss`]'s residuals stands for: a centimetre, twice
+/// the judge's penetration tolerance.
+pub const OVERLAP_SCALE_M: f32 = 0.01;
+
+/// The network's estimate of the clean poses from its prediction `pred` at `x_t = a·x0 + b·ε`:
+/// DDPM `x̂0 = (x_t − b·ε̂) / a`; flow (`v = ε − x0`, `a + b = 1`) `x̂0 = x_t − b·v̂`. Fixed
+/// objects and padding keep their given `x0`.
+pub fn clean_estimate(noisy: &NoisyBatch, pred: Tensor<3>, objective: Objective) -> Tensor<3> {
+    let [rows, n, _] = noisy.x_t.dims();
+    let per_row = |t: &Tensor<1>| t.clone().reshape([rows, 1, 1]).expand([rows, n, 9]);
+    let b = per_row(&noisy.noise);
+    let estimate = match objective {
+        Objective::Ddpm => (noisy.x_t.clone() - pred * b) / per_row(&noisy.signal).clamp_min(MIN_SIGNAL_SCALE),
+        Objective::Flow => noisy.x_t.clone() - pred * b,
+    };
+    let moved = noisy.weight.clone();
+    estimate * moved.clone() + noisy.x0.clone() * moved.neg().add_scalar(1.0)
+}
+
+/// Overlap loss of clean-pose estimates `x̂0` `[S·K, N, 9]`: how much more the objects'
+/// boxes ([`pose_boxes`]) overlap than in the data `x0`, in units of [`OVERLAP_SCALE_M`].
+///
+/// Overlap of a pair: `d_ij = max(0, −max_a q_a)` with `q` the box gaps of [`box_pairs`] (the
+/// depth along the axis that would separate them). With `ρ(u) = √(1 + u²) − 1` (quadratic
+/// near 0, linear far out, so the blurred estimates of noisy rows do not dominate), `s` =
+/// [`OVERLAP_SCALE_M`] and row weight `w = a²` (`ᾱ_t` for DDPM, so pure-noise rows count for
+/// nothing): `L = Σ w·ρ(max(0, d_ij(x̂0) − d_ij(x0)) / s) / #pairs`, the pairs being real,
+/// distinct slots with at least one moved object. Only overlap beyond the data's is charged,
+/// because the boxes of turned or round objects overlap where the objects do not.
+pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch) -> Tensor<1> {
+    let [rows, n, _] = estimate.dims();
+    let depth = |x: Tensor<3>| -> (Tensor<3>, Tensor<3>) {
+        let (centre, extent) = pose_boxes(support, x);
+        let (_, gap, mask) = box_pairs(support, centre, extent);
+        (gap.max_dim(3).neg().clamp_min(0.0).reshape([rows, n, n]), mask.reshape([rows, n, n]))
+    };
+    let (overlap, mask) = depth(estimate);
+    let (overlap0, _) = depth(noisy.x0.clone());
+    // A pair counts when either object moves: 1 − (1 − m_i)(1 − m_j).
+    let still = noisy.weight.clone().narrow(2, 0, 1).neg().add_scalar(1.0); // [rows, N, 1]
+    let either = (still.clone().reshape([rows, n, 1]).expand([rows, n, n]) * still.reshape([rows, 1, n]).expand([rows, n, n])).neg().add_scalar(1.0);
+    let pairs = mask * either;
+    let excess = (overlap - overlap0.detach()).clamp_min(0.0) / OVERLAP_SCALE_M;
+    let rho = (excess.square() + 1.0).sqrt() - 1.0;
+    let row_weight = noisy.signal.clone().square().reshape([rows, 1, 1]).expand([rows, n, n]);
+    (rho * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
 }
 
 #[cfg(test)]
@@ -225,6 +318,108 @@ pub(crate) mod tests {
                 }
             }
         }
+    }
+
+    /// A one-element tensor's value.
+    fn scalar(t: Tensor<1>) -> f32 {
+        t.into_scalar::<f32>()
+    }
+
+    #[test]
+    fn clean_estimate_inverts_the_forward_processes() {
+        let cfg = ModelConfig::tiny();
+        let ex = prepare_example(&synthetic_example(3, 2), &cfg).unwrap();
+        let device = Device::flex();
+        let sched = CosineSchedule::new(cfg.train_steps);
+        for objective in [Objective::Ddpm, Objective::Flow] {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+            let nb = noisy_batch(&[&ex], objective, &sched, 4, &mut rng, &device);
+            // The true noise (or velocity) gives back x0; fixed objects keep theirs whatever the prediction.
+            let back: Vec<f32> = clean_estimate(&nb, nb.target.clone(), objective).into_data().iter::<f32>().collect();
+            let x0: Vec<f32> = nb.x0.clone().into_data().iter::<f32>().collect();
+            let signal: Vec<f32> = nb.signal.clone().into_data().iter::<f32>().collect();
+            for (i, (b, x)) in back.iter().zip(&x0).enumerate() {
+                let tol = if objective == Objective::Ddpm { 1e-4 / signal[i / 27].max(MIN_SIGNAL_SCALE) } else { 1e-5 };
+                assert!((b - x).abs() < tol, "{objective:?} entry {i}: {b} vs {x}");
+            }
+            let junk = clean_estimate(&nb, nb.target.clone() + 3.0, objective).into_data().iter::<f32>().collect::<Vec<f32>>();
+            for row in 0..4 {
+                for c in 0..9 {
+                    let i = (row * 3 + 2) * 9 + c;
+                    assert_eq!(junk[i], x0[i], "the fixed object keeps its pose");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn overlap_loss_is_zero_at_the_data_and_grows_as_objects_overlap() {
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        let sched = CosineSchedule::new(cfg.train_steps);
+        let model = PoseModel::seeded(&cfg, &device, 3);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        // Three objects, two moved: the data itself costs nothing.
+        let ex = prepare_example(&synthetic_example(3, 4), &cfg).unwrap();
+        let batch = scene_batch(&[&ex], &cfg, &device).unwrap();
+        let support = model.encode(&batch).support;
+        let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rng, &device);
+        assert!(scalar(overlap_loss(&support, nb.x0.clone(), &nb)).abs() < 1e-6);
+        let x0: Vec<f32> = nb.x0.clone().into_data().iter::<f32>().collect();
+        let cost = |x: Vec<f32>| scalar(overlap_loss(&support, Tensor::from_data(TensorData::new(x, [4, 3, 9]), &device), &nb));
+        // Object 0 estimated part or all of the way onto object 1: more overlap, more cost.
+        let onto = |share: f32| {
+            let mut x = x0.clone();
+            for row in 0..4 {
+                for c in 0..3 {
+                    let (a, b) = ((row * 3) * 9 + c, (row * 3 + 1) * 9 + c);
+                    x[a] = (1.0 - share) * x0[a] + share * x0[b];
+                }
+            }
+            x
+        };
+        let (part, full) = (cost(onto(0.7)), cost(onto(1.0)));
+        assert!(full > part && part > 0.0, "overlap cost {part} at 70% of the way, {full} on top");
+        // Moving object 0 away from the others costs nothing: only overlap is charged.
+        let mut away = x0.clone();
+        for row in 0..4 {
+            away[row * 27] += 0.5;
+        }
+        assert!(cost(away).abs() < 1e-6);
+        // The cost of one pair at depth d on every row: Σ a²·ρ(d / s) over the rows' pairs.
+        let (centre, extent) = pose_boxes(&support, Tensor::from_data(TensorData::new(onto(1.0), [4, 3, 9]), &device));
+        let (_, gap, _) = box_pairs(&support, centre, extent);
+        let gap: Vec<f32> = gap.into_data().iter::<f32>().collect();
+        let signal: Vec<f32> = nb.signal.clone().into_data().iter::<f32>().collect();
+        let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
+        let mut want = 0.0;
+        for row in 0..4 {
+            // Pairs (0, 1) and (1, 0) overlap by the same depth; objects 0 and 2 do not touch.
+            let at = |i: usize, j: usize| ((row * 3 + i) * 3 + j) * 3;
+            let d = -(0..3).map(|a| gap[at(0, 1) + a]).fold(f32::MIN, f32::max);
+            assert!(d > 0.0 && (0..3).any(|a| gap[at(0, 2) + a] > 0.0));
+            want += 2.0 * signal[row] * signal[row] * rho(d / OVERLAP_SCALE_M);
+        }
+        let want = want / (4.0 * 6.0); // 6 ordered pairs per row, every one with a moved object
+        assert!((full - want).abs() < 1e-3 * want, "{full} vs {want}");
+    }
+
+    #[test]
+    fn an_overlap_weight_adds_to_the_denoising_loss() {
+        let cfg = ModelConfig::tiny();
+        let device = Device::flex();
+        let sched = CosineSchedule::new(cfg.train_steps);
+        let model = PoseModel::seeded(&cfg, &device, 1);
+        let ex = prepare_example(&synthetic_example(3, 6), &cfg).unwrap();
+        let batch = scene_batch(&[&ex], &cfg, &device).unwrap();
+        let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rand_chacha::ChaCha8Rng::seed_from_u64(2), &device);
+        let plain = batch_loss(&model, &batch, &nb, Objective::Ddpm, 0.0);
+        assert!(plain.overlap.is_none());
+        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, 0.5);
+        let (d0, d1, t1) = (scalar(plain.denoise), scalar(weighted.denoise), scalar(weighted.total));
+        let overlap = scalar(weighted.overlap.expect("an overlap term"));
+        assert_eq!(d0, d1);
+        assert!((t1 - (d1 + 0.5 * overlap)).abs() < 1e-5);
     }
 
     #[test]

@@ -120,6 +120,9 @@ pub struct TrainConfig {
     pub ema_decay: f64,
     /// Seed of everything random.
     pub seed: u64,
+    /// Weight `λ` of the overlap loss of the clean-pose estimates (`objective::overlap_loss`)
+    /// added to the denoising loss; 0 trains on denoising alone.
+    pub overlap_weight: f64,
     /// Resume from `out_dir/checkpoint` when present.
     pub resume: bool,
     /// Show a progress bar on stderr.
@@ -142,6 +145,7 @@ impl Default for TrainConfig {
             grad_clip: 1.0,
             ema_decay: 0.999,
             seed: 0,
+            overlap_weight: 0.0,
             resume: true,
             progress: true,
         }
@@ -163,6 +167,9 @@ impl TrainConfig {
         }
         if !(0.0..=1.0).contains(&self.min_lr_ratio) {
             return Err(TrainError::Config("`min_lr_ratio` must be in [0, 1]".into()));
+        }
+        if !(self.overlap_weight >= 0.0 && self.overlap_weight.is_finite()) {
+            return Err(TrainError::Config("`overlap_weight` must be >= 0".into()));
         }
         if self.weight_decay < 0.0 {
             return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
@@ -205,6 +212,9 @@ pub struct EpochRecord {
     pub lr: f64,
     /// Wall-clock seconds of training so far.
     pub elapsed_s: f64,
+    /// Mean overlap loss over the epoch (unweighted; 0 when the run has none).
+    #[serde(default)]
+    pub overlap_loss: f64,
 }
 
 /// What a training run produced.
@@ -340,7 +350,8 @@ pub fn evaluate(model: &PoseModel, scenes: &[TrainingScene], config: &TrainConfi
         let batch = scene_batch(&refs, &config.model, &device)?;
         let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
         let w = noisy.weight_sum as f64;
-        let loss = batch_loss(model, &batch, &noisy).into_scalar::<f32>() as f64;
+        // Validation scores denoising alone, so runs with and without the overlap loss compare.
+        let loss = batch_loss(model, &batch, &noisy, config.model.objective, 0.0).denoise.into_scalar::<f32>() as f64;
         total += loss * w;
         weight += w;
     }
@@ -391,9 +402,9 @@ fn load_checkpoint(dir: &Path, config: &TrainConfig, device: &Device, optim: Mod
 }
 
 fn write_csvs(out_dir: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), TrainError> {
-    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s\n");
+    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss\n");
     for r in history {
-        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s));
+        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1},{:.6}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss));
     }
     write_atomic(&out_dir.join(LOSS_CSV_FILE), csv.as_bytes())?;
     let mut steps = String::from("step,train_loss\n");
@@ -466,18 +477,21 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let epoch = state.epochs_done;
         let mut order: Vec<usize> = (0..train_scenes.len()).collect();
         order.shuffle(&mut stream(config.seed, epoch as u64, 0));
-        let (mut epoch_loss, mut epoch_batches, mut window) = (0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
+        let (mut epoch_loss, mut epoch_overlap, mut epoch_batches, mut window) = (0.0f64, 0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
         for chunk in order.chunks(config.batch_size) {
             let refs: Vec<&TrainingScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
             let mut rng = stream(config.seed, state.step as u64, 1);
             let batch = scene_batch(&refs, &config.model, &device)?;
             let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
-            let loss = batch_loss(&model, &batch, &noisy);
-            let loss_value = loss.clone().inner().into_scalar::<f32>();
-            if !loss_value.is_finite() {
-                return Err(TrainError::Diverged { step: state.step, loss: loss_value });
+            let losses = batch_loss(&model, &batch, &noisy, config.model.objective, config.overlap_weight);
+            let total_value = losses.total.clone().inner().into_scalar::<f32>();
+            if !total_value.is_finite() {
+                return Err(TrainError::Diverged { step: state.step, loss: total_value });
             }
-            let mut grads = GradientsParams::from_grads(loss.backward(), &model);
+            // The curves record the denoising loss, comparable across overlap weights.
+            let loss_value = losses.denoise.clone().inner().into_scalar::<f32>();
+            let overlap_value = losses.overlap.as_ref().map_or(0.0, |l| l.clone().inner().into_scalar::<f32>() as f64);
+            let mut grads = GradientsParams::from_grads(losses.total.backward(), &model);
             clip_global_norm(&model, &mut grads, config.grad_clip);
             let progress_steps = (state.step as f64) / schedule_steps.max(1) as f64;
             let progress_time = budget_s.map(|b| elapsed(&session_start) / b).unwrap_or(0.0);
@@ -490,6 +504,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
 
             state.step += 1;
             epoch_loss += loss_value as f64;
+            epoch_overlap += overlap_value;
             epoch_batches += 1;
             window.push(loss_value as f64);
             if window.len() == LOG_EVERY {
@@ -506,7 +521,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
                 bar.set_length(estimate.min(total_steps) as u64);
             }
             bar.set_position(state.step as u64);
-            bar.set_message(format!("epoch {} loss {:.4} lr {:.1e}", epoch + 1, loss_value, last_lr));
+            let overlap_msg = if config.overlap_weight > 0.0 { format!(" overlap {overlap_value:.4}") } else { String::new() };
+            bar.set_message(format!("epoch {} loss {:.4}{overlap_msg} lr {:.1e}", epoch + 1, loss_value, last_lr));
             if state.step >= total_steps || budget_s.is_some_and(|b| elapsed(&session_start) >= b) {
                 stop = true;
                 break;
@@ -519,7 +535,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let val_loss = evaluate(&ema, &val_scenes, config)?;
         state.epochs_done += 1;
         state.elapsed_s = elapsed(&session_start);
-        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s });
+        let overlap_loss = epoch_overlap / epoch_batches.max(1) as f64;
+        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s, overlap_loss });
         bar.println(format!("epoch {:>3}: train {:.4}  val(EMA) {:.4}  step {}  {:.0}s", state.epochs_done, final_train, val_loss, state.step, state.elapsed_s));
         write_csvs(out_dir, &state.history, &state.step_log)?;
         // A plot that cannot be drawn is not worth stopping training for.
@@ -715,7 +732,7 @@ mod tests {
             let mut rng = stream(0, i as u64, 1);
             let batch = scene_batch(&refs, &config.model, &device).unwrap();
             let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
-            let loss = batch_loss(&model, &batch, &noisy);
+            let loss = batch_loss(&model, &batch, &noisy, config.model.objective, config.overlap_weight).total;
             let _v = loss.clone().inner().into_scalar::<f32>();
             let fwd = t.elapsed().as_secs_f64();
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);

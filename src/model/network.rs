@@ -293,11 +293,9 @@ fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
 /// Pair-gap features of noisy poses `x_t` `[S·G, N, 9]`, `[S·G, N, N, PAIR_FEATURES]`, and the
 /// pair mask `[S·G, N, N, 1]` (1 where both slots are real and `i ≠ j`).
 ///
-/// Each object's cloud `{p}` (centred, decimetres; its first [`PAIR_BOX_POINTS`]) is turned
-/// by its noisy rotation `R` and boxed: world box centre `o_i = h ⊙ t_i + (max_p R p + min_p R p) / 20` and half-size
-/// `e_i = (max_p R p − min_p R p) / 20` (metres, relative to the environment centre). For the
-/// pair `(i, j)`, per axis `a`, the gap `q_a = |o_j,a − o_i,a| − e_i,a − e_j,a` is negative on
-/// every axis exactly when the boxes overlap; it is encoded as
+/// Each object's cloud is turned by its noisy rotation and boxed ([`pose_boxes`]); for the
+/// pair `(i, j)`, per axis `a`, the gap `q_a = |o_j,a − o_i,a| − e_i,a − e_j,a` ([`box_pairs`])
+/// is negative on every axis exactly when the boxes overlap; it is encoded as
 /// `[tanh(q_a / s) for s in PAIR_GAP_SCALES_M] ++ [tanh((o_j,a − o_i,a) / PAIR_OFFSET_SCALE_M)]`
 /// (the offset says which way to move). The boxes are of the clouds [`SupportInputs`] holds:
 /// the seen part of each object, or its completed shape with
@@ -308,8 +306,29 @@ pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tens
 }
 
 /// [`pair_features`] with the rotation columns of `x_t` already computed.
-fn pair_features_of(inputs: &SupportInputs, x_t: Tensor<3>, [c1, c2, c3]: [Tensor<3>; 3]) -> (Tensor<4>, Tensor<4>) {
-    let [sg, n, _] = x_t.dims();
+fn pair_features_of(inputs: &SupportInputs, x_t: Tensor<3>, columns: [Tensor<3>; 3]) -> (Tensor<4>, Tensor<4>) {
+    let (centre, extent) = turned_boxes(inputs, x_t, columns);
+    let (offset, gap, mask) = box_pairs(inputs, centre, extent);
+    let mut parts: Vec<Tensor<4>> = PAIR_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh()).collect();
+    parts.push((offset / PAIR_OFFSET_SCALE_M).tanh());
+    (Tensor::cat(parts, 3), mask)
+}
+
+/// World-aligned boxes of the objects' clouds under poses `x` `[S·G, N, 9]`: centres and
+/// half-sizes `[S·G, N, 3]` (metres, relative to the environment centre).
+///
+/// Each cloud `{p}` (centred, decimetres; its first [`PAIR_BOX_POINTS`]) is turned by the
+/// pose's rotation `R`: centre `o = h ⊙ t + (max_p R p + min_p R p) / 20`, half-size
+/// `e = (max_p R p − min_p R p) / 20`, `h` the normaliser's half-extents. So `o_z − e_z` is the
+/// object's lowest point, the quantity the board gaps of [`support_features`] read.
+pub fn pose_boxes(inputs: &SupportInputs, x: Tensor<3>) -> (Tensor<3>, Tensor<3>) {
+    let columns = rotation_columns(&x);
+    turned_boxes(inputs, x, columns)
+}
+
+/// [`pose_boxes`] with the rotation columns of `x` already computed.
+fn turned_boxes(inputs: &SupportInputs, x: Tensor<3>, [c1, c2, c3]: [Tensor<3>; 3]) -> (Tensor<3>, Tensor<3>) {
+    let [sg, n, _] = x.dims();
     let [s, _, p, _] = inputs.slot_points.dims();
     let g = sg / s.max(1);
     let p = p.min(PAIR_BOX_POINTS);
@@ -321,18 +340,25 @@ fn pair_features_of(inputs: &SupportInputs, x_t: Tensor<3>, [c1, c2, c3]: [Tenso
     let hi = turned.clone().max_dim(2).reshape([sg, n, 3]) / super::scene::LOCAL_SCALE;
     let lo = turned.min_dim(2).reshape([sg, n, 3]) / super::scene::LOCAL_SCALE;
     let half = repeat_scenes(inputs.half_extent.clone(), g).reshape([sg, 1, 3]).expand([sg, n, 3]);
-    let device = x_t.device();
-    let centre = x_t.narrow(2, 0, 3) * half + (hi.clone() + lo.clone()) * 0.5;
-    let extent = (hi - lo) * 0.5;
+    let centre = x.narrow(2, 0, 3) * half + (hi.clone() + lo.clone()) * 0.5;
+    (centre, (hi - lo) * 0.5)
+}
+
+/// For boxes `(o, e)` `[S·G, N, 3]` of [`pose_boxes`], every pair's offset `o_j − o_i` and gap
+/// per axis `q_a = |o_j,a − o_i,a| − e_i,a − e_j,a` (`[S·G, N, N, 3]`; negative on every axis
+/// exactly when the boxes overlap), and the pair mask `[S·G, N, N, 1]` (1 where both slots are
+/// real and `i ≠ j`).
+pub fn box_pairs(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -> (Tensor<4>, Tensor<4>, Tensor<4>) {
+    let [sg, n, _] = centre.dims();
+    let g = sg / inputs.slot_points.dims()[0].max(1);
+    let device = centre.device();
     let offset = centre.clone().reshape([sg, 1, n, 3]).expand([sg, n, n, 3]) - centre.reshape([sg, n, 1, 3]).expand([sg, n, n, 3]);
     let reach = extent.clone().reshape([sg, n, 1, 3]).expand([sg, n, n, 3]) + extent.reshape([sg, 1, n, 3]).expand([sg, n, n, 3]);
     let gap = offset.clone().abs() - reach;
-    let mut parts: Vec<Tensor<4>> = PAIR_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh()).collect();
-    parts.push((offset / PAIR_OFFSET_SCALE_M).tanh());
     let valid = repeat_scenes(inputs.slot_valid.clone(), g); // [SG, N]
     let both = valid.clone().reshape([sg, n, 1, 1]).expand([sg, n, n, 1]) * valid.reshape([sg, 1, n, 1]).expand([sg, n, n, 1]);
     let not_self = Tensor::<2>::eye(n, &device).neg().add_scalar(1.0).reshape([1, n, n, 1]).expand([sg, n, n, 1]);
-    (Tensor::cat(parts, 3), both * not_self)
+    (offset, gap, both * not_self)
 }
 
 /// Repeats each scene's row `G` times (scene-major): `[S, d] -> [S·G, d]`.
