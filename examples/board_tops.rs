@@ -5,7 +5,7 @@
 //! estimates where there is none.
 //!
 //! `cargo run --release --example board_tops -- [SCENES] [FIRST_SEED]` (default 200 from seed 7000000).
-use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
+use rearrange::eval::{quantile, scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
 use rearrange::physics::check::PLACEMENT_CLEARANCE_M;
 use rearrange::physics::{EnvModel, SceneModel};
 
@@ -49,16 +49,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\n| seen | boards | p5 mm | p50 mm | p95 mm | min mm | max mm | > 5 mm low | > 5 mm high | > 5 mm low before refinement |");
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for kind in ["above", "below", "inferred"] {
-        let mut e: Vec<f32> = rows.iter().filter(|r| r.0 == kind).map(|r| r.1).collect();
+        let e: Vec<f64> = rows.iter().filter(|r| r.0 == kind).map(|r| r.1 as f64).collect();
         if e.is_empty() {
             continue;
         }
-        e.sort_by(f32::total_cmp);
-        let q = |p: f32| e[((e.len() - 1) as f32 * p).round() as usize];
+        let q = |p: f64| quantile(&e, p).unwrap_or(f64::NAN);
         let low_before = rows.iter().filter(|r| r.0 == kind && r.2 < -5.0).count();
         println!(
             "| {kind} | {} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {} | {} | {low_before} |",
-            e.len(), q(0.05), q(0.5), q(0.95), e[0], e[e.len() - 1],
+            e.len(), q(0.05), q(0.5), q(0.95), q(0.0), q(1.0),
             e.iter().filter(|x| **x < -5.0).count(), e.iter().filter(|x| **x > 5.0).count()
         );
     }

@@ -5,7 +5,7 @@
 //! from below, where `SceneModel::build` raises the board to it.
 //!
 //! `cargo run --release --example known_tops -- [SCENES] [FIRST_SEED]` (default 200 from seed 7000000).
-use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
+use rearrange::eval::{quantile, scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
 use rearrange::physics::check::{known_bottom_bound, KNOWN_TOP_SLACK_M};
 use rearrange::physics::SceneModel;
 
@@ -36,14 +36,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("\n| board seen | fitted objects | p5 mm | p50 mm | p95 mm | max mm | above the top by > {:.0} mm |", 1000.0 * KNOWN_TOP_SLACK_M);
     println!("|---|---|---|---|---|---|---|");
     for kind in ["above", "below", "inferred"] {
-        let mut e: Vec<f32> = rows.iter().filter(|r| r.0 == kind).map(|r| r.1).collect();
+        let e: Vec<f64> = rows.iter().filter(|r| r.0 == kind).map(|r| r.1 as f64).collect();
         if e.is_empty() {
             continue;
         }
-        e.sort_by(f32::total_cmp);
-        let q = |p: f32| e[((e.len() - 1) as f32 * p).round() as usize];
-        let over = e.iter().filter(|x| **x > 1000.0 * KNOWN_TOP_SLACK_M).count();
-        println!("| {kind} | {} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {over} |", e.len(), q(0.05), q(0.5), q(0.95), e[e.len() - 1]);
+        let q = |p: f64| quantile(&e, p).unwrap_or(f64::NAN);
+        let over = e.iter().filter(|x| **x > 1000.0 * KNOWN_TOP_SLACK_M as f64).count();
+        println!("| {kind} | {} | {:+.1} | {:+.1} | {:+.1} | {:+.1} | {over} |", e.len(), q(0.05), q(0.5), q(0.95), q(1.0));
     }
     Ok(())
 }
