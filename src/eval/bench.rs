@@ -460,7 +460,7 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
     tick("physics_checks");
     let all = scene.object_labels();
     let prior = PreparedPlan::new(scene, &all, pc, false)?;
-    let (x0, _) = prior.draw(pc, None)?;
+    let (x0, _) = prior.draw(pc, pc.seed, None)?;
     let sm = &prior.scene_model;
     let candidates: Vec<Vec<Matrix4<f32>>> = (0..b)
         .map(|c| {

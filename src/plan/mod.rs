@@ -340,13 +340,14 @@ impl PreparedPlan {
         Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
     }
 
-    /// Draws `config.samples` candidates (clean normalised poses `[B·N·9]`), guided by `loss` when given.
-    pub fn draw(&self, config: &PlanConfig, loss: Option<&dyn GuidanceLoss>) -> Result<(Vec<f32>, Option<Trace>), PlanError> {
+    /// Draws `config.samples` candidates (clean normalised poses `[B·N·9]`) with the sampler
+    /// seeded by `seed` (a retry round's [`round_seed`]), guided by `loss` when given.
+    pub fn draw(&self, config: &PlanConfig, seed: u64, loss: Option<&dyn GuidanceLoss>) -> Result<(Vec<f32>, Option<Trace>), PlanError> {
         let b = config.samples;
         let n = self.labels.len();
         let hold = Hold::new(&self.moved, &self.prepared.observed_poses, b, &self.device).map_err(|e| PlanError::Sampler(e.to_string()))?;
         let mut sampler = config.sampler.clone();
-        sampler.seed = config.seed;
+        sampler.seed = seed;
         let options = SampleOptions {
             hold: Some(&hold),
             guidance: loss.map(|loss| Guidance { config: &config.guidance_config, loss }),
@@ -395,7 +396,7 @@ pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConf
 pub fn sample_prior(scene: &Scene, config: &PlanConfig) -> Result<Vec<Vec<ObjectOutcome>>, PlanError> {
     let labels = scene.object_labels();
     let p = PreparedPlan::new(scene, &labels, config, false)?;
-    let (x0, _) = p.draw(config, None)?;
+    let (x0, _) = p.draw(config, config.seed, None)?;
     Ok((0..config.samples)
         .map(|c| {
             p.transforms(&x0, c)
@@ -453,8 +454,7 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlanConfi
     // Round r draws `b` more candidates with its own seed ([`round_seed`]); a further round
     // is drawn only while no candidate is feasible, up to `config.retry_rounds` of them.
     loop {
-        let round_config = PlanConfig { seed: round_seed(config.seed, rounds), ..config.clone() };
-        let (x0, round_trace) = p.draw(&round_config, guide)?;
+        let (x0, round_trace) = p.draw(config, round_seed(config.seed, rounds), guide)?;
         if rounds == 0 {
             trace = round_trace;
         }
