@@ -62,7 +62,8 @@ fn an_infeasible_plan_draws_another_round_and_says_so() {
     let (code, plan) = plan_json(&args);
     assert_eq!(code, 3, "{:?}", plan.candidates);
     assert!(!plan.feasible);
-    assert_eq!((plan.candidates.rounds, plan.candidates.sampled), (2, 4), "the default: one retry");
+    let rounds = 1 + rearrange::plan::DEFAULT_RETRY_ROUNDS;
+    assert_eq!((plan.candidates.rounds, plan.candidates.sampled), (rounds, 2 * rounds), "every default retry round");
     let (code, plan) = plan_json(&[&args[..], &["--retries", "0"]].concat());
     assert_eq!(code, 3);
     assert_eq!((plan.candidates.rounds, plan.candidates.sampled), (1, 2));

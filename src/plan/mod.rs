@@ -31,8 +31,9 @@ use std::time::Instant;
 use thiserror::Error;
 
 /// Further rounds of `samples` candidates drawn when no candidate of the earlier rounds is
-/// feasible (passes the checks, meets the goal and settles). See docs/results.md, session 13.
-pub const DEFAULT_RETRY_ROUNDS: usize = 1;
+/// feasible (passes the checks, meets the goal and settles). Two deliver 2-4 points more
+/// plans than one at the same precision (docs/results.md, sessions 13 and 14).
+pub const DEFAULT_RETRY_ROUNDS: usize = 2;
 
 /// Sampler seed of round `round` of a plan with seed `seed`: the plan's own seed first, then
 /// seeds a golden-ratio stride apart (so rounds of nearby plan seeds do not coincide).
@@ -685,7 +686,8 @@ mod tests {
         // And the whole plan runs through it.
         let out = plan(&scene, "test", &format!("put the {} on the top shelf", labels[0].replace('_', " ")), &config).unwrap();
         let c = &out.output.candidates;
-        assert!(c.rounds == 1 || (c.rounds == 2 && !out.output.feasible), "a retry only when infeasible: {c:?}");
+        assert!((1..=1 + config.retry_rounds).contains(&c.rounds), "{c:?}");
+        assert!(out.output.feasible || c.rounds == 1 + config.retry_rounds, "an infeasible plan draws every retry round: {c:?}");
         assert_eq!(c.sampled, 4 * c.rounds);
     }
 }
