@@ -293,7 +293,12 @@ pub(crate) mod tests {
             let x: Vec<f32> = nb.x_t.into_data().iter::<f32>().collect();
             let y: Vec<f32> = nb.target.into_data().iter::<f32>().collect();
             let tau: Vec<f32> = nb.tau.into_data().iter::<f32>().collect();
+            let clean: Vec<f32> = nb.x0.into_data().iter::<f32>().collect();
+            let (signal, noise): (Vec<f32>, Vec<f32>) = (nb.signal.into_data().iter::<f32>().collect(), nb.noise.into_data().iter::<f32>().collect());
             for row in 0..6 {
+                for n in 0..3 {
+                    assert_eq!(&clean[(row * 3 + n) * 9..(row * 3 + n + 1) * 9], &ex.target[n][..], "x0 is every object's clean pose");
+                }
                 // fixed object (index 2) keeps its clean pose
                 for c in 0..9 {
                     assert_eq!(x[(row * 3 + 2) * 9 + c], ex.target[2][c]);
@@ -307,6 +312,7 @@ pub(crate) mod tests {
                     }
                     Objective::Flow => (1.0 - tau[row], tau[row]),
                 };
+                assert!((signal[row] - a).abs() < 1e-6 && (noise[row] - b).abs() < 1e-6);
                 for c in 0..9 {
                     let i = row * 27 + c;
                     let x0 = ex.target[0][c];
