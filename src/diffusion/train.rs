@@ -488,9 +488,12 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             if !total_value.is_finite() {
                 return Err(TrainError::Diverged { step: state.step, loss: total_value });
             }
-            // The curves record the denoising loss, comparable across overlap weights.
-            let loss_value = losses.denoise.clone().inner().into_scalar::<f32>();
-            let overlap_value = losses.overlap.as_ref().map_or(0.0, |l| l.clone().inner().into_scalar::<f32>() as f64);
+            // The curves record the denoising loss, comparable across overlap weights; without
+            // an overlap term it is the total already read.
+            let (loss_value, overlap_value) = match &losses.overlap {
+                Some(overlap) => (losses.denoise.clone().inner().into_scalar::<f32>(), overlap.clone().inner().into_scalar::<f32>() as f64),
+                None => (total_value, 0.0),
+            };
             let mut grads = GradientsParams::from_grads(losses.total.backward(), &model);
             clip_global_norm(&model, &mut grads, config.grad_clip);
             let progress_steps = (state.step as f64) / schedule_steps.max(1) as f64;
