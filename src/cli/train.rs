@@ -57,6 +57,11 @@ pub struct TrainArgs {
     /// 0 (the default) trains without it.
     #[arg(long)]
     pub overlap_weight: Option<f64>,
+    /// Weight of the support loss (objects' box bottoms farther from a board or object top
+    /// than in the data, on the network's clean-pose estimates; docs/architecture.md) added to
+    /// the denoising loss; 0 (the default) trains without it.
+    #[arg(long)]
+    pub support_weight: Option<f64>,
 }
 
 /// `--objective` values.
@@ -93,6 +98,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;
+    }
+    if let Some(w) = args.support_weight {
+        config.support_weight = w;
     }
     if config.model.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.

@@ -13,10 +13,13 @@
 //! also charged for objects overlapping more than in the data ([`overlap_loss`]):
 //! `L = L_denoise + λ·L_overlap`. A third of raw prior samples put two objects into each other
 //! (docs/results.md), an error the denoising loss alone weighs no more than any other.
+//! Likewise ([`PoseLossWeights::support`] μ) for objects farther from any support than in the
+//! data ([`support_loss`]): `L = L_denoise + λ·L_overlap + μ·L_support`. Half of the raw
+//! samples float an object more than a centimetre or sink one into a board.
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
-use crate::model::network::{box_pairs, pose_boxes, SupportInputs};
+use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
 use crate::sim::dataset::Example;
 use burn::prelude::*;
@@ -173,30 +176,50 @@ pub fn scene_batch(scenes: &[&TrainingScene], config: &ModelConfig, device: &Dev
     SceneBatch::new(&prepared, &moved, config, device)
 }
 
+/// Weights of the pose terms [`batch_loss`] adds to the denoising loss (0 = off).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PoseLossWeights {
+    /// `λ` of [`overlap_loss`].
+    pub overlap: f64,
+    /// `μ` of [`support_loss`].
+    pub support: f64,
+}
+
 /// The losses of one batch: what is minimised and its parts.
 #[derive(Clone, Debug)]
 pub struct BatchLoss {
-    /// `L_denoise + λ·L_overlap`, one element (differentiable on an autodiff device).
+    /// `L_denoise + λ·L_overlap + μ·L_support`, one element (differentiable on an autodiff device).
     pub total: Tensor<1>,
     /// The masked MSE of the module docs.
     pub denoise: Tensor<1>,
     /// [`overlap_loss`] of the batch's clean-pose estimates; `None` when `λ = 0`.
     pub overlap: Option<Tensor<1>>,
+    /// [`support_loss`] of the batch's clean-pose estimates; `None` when `μ = 0`.
+    pub support: Option<Tensor<1>>,
 }
 
-/// Masked MSE of the network on a noisy batch, plus `overlap_weight` times [`overlap_loss`]:
-/// encode the `S` scenes once, predict all `S·K` copies.
-pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, objective: Objective, overlap_weight: f64) -> BatchLoss {
+/// Masked MSE of the network on a noisy batch, plus the weighted [`overlap_loss`] and
+/// [`support_loss`] of its clean-pose estimates: encode the `S` scenes once, predict all `S·K`
+/// copies.
+pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, objective: Objective, weights: PoseLossWeights) -> BatchLoss {
     let encoding = model.encode(batch);
     let pred = model.denoise(&encoding, noisy.x_t.clone(), noisy.tau.clone());
     let err = (pred.clone() - noisy.target.clone()).square() * noisy.weight.clone();
     let denoise = err.sum().div_scalar((noisy.weight_sum.max(1.0) * 9.0) as f64);
-    if overlap_weight <= 0.0 {
-        return BatchLoss { total: denoise.clone(), denoise, overlap: None };
+    if weights.overlap <= 0.0 && weights.support <= 0.0 {
+        return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None };
     }
     let estimate = clean_estimate(noisy, pred, objective);
-    let overlap = overlap_loss(&encoding.support, estimate, noisy);
-    BatchLoss { total: denoise.clone() + overlap.clone().mul_scalar(overlap_weight), denoise, overlap: Some(overlap) }
+    let overlap = (weights.overlap > 0.0).then(|| overlap_loss(&encoding.support, estimate.clone(), noisy));
+    let support = (weights.support > 0.0).then(|| support_loss(&encoding.support, estimate, noisy));
+    let mut total = denoise.clone();
+    if let Some(o) = &overlap {
+        total = total + o.clone().mul_scalar(weights.overlap);
+    }
+    if let Some(u) = &support {
+        total = total + u.clone().mul_scalar(weights.support);
+    }
+    BatchLoss { total, denoise, overlap, support }
 }
 
 /// Floor on the signal scale `a` when a DDPM prediction is turned into a clean pose (the
@@ -248,6 +271,54 @@ pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyB
     let rho = (excess.square() + 1.0).sqrt() - 1.0;
     let row_weight = noisy.signal.clone().square().reshape([rows, 1, 1]).expand([rows, n, n]);
     (rho * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
+}
+
+/// Length (metres) one unit of [`support_loss`]'s residuals stands for: the judge's 1 cm
+/// support tolerance.
+pub const SUPPORT_SCALE_M: f32 = 0.01;
+/// Distance (metres) that stands for "not a support": a padding board, or an object whose
+/// footprint is elsewhere. Farther than any shelf is tall, so a real support always wins.
+const NOT_A_SUPPORT_M: f32 = 10.0;
+
+/// Every object's distance (metres) from its lowest point to the nearest support under poses
+/// `x` `[S·G, N, 9]`, `[S·G, N]`: `d_i = min(min_b |z_i − top_b|, min_j |z_i − top_j|)` with
+/// `z_i = o_z − e_z` the bottom of its box ([`pose_boxes`]), `top_b` the real boards' tops and
+/// `top_j = o_z + e_z` the top of any other object whose box footprint overlaps its own in x
+/// and y (the footprint test is a mask, not differentiated).
+pub fn support_distance(support: &SupportInputs, x: Tensor<3>) -> Tensor<2> {
+    let [rows, n, _] = x.dims();
+    let [s, b] = support.tops.dims();
+    let g = rows / s.max(1);
+    let (centre, extent) = pose_boxes(support, x);
+    let (z, e) = (centre.clone().narrow(2, 2, 1), extent.clone().narrow(2, 2, 1));
+    let (bottom, top) = ((z.clone() - e.clone()).reshape([rows, n]), (z + e).reshape([rows, n]));
+    let tops = repeat_scenes(support.tops.clone(), g).reshape([rows, 1, b]).expand([rows, n, b]);
+    let not_board = repeat_scenes(support.valid.clone(), g).reshape([rows, 1, b]).expand([rows, n, b]).neg().add_scalar(1.0);
+    let to_board = (bottom.clone().reshape([rows, n, 1]).expand([rows, n, b]) - tops).abs() + not_board * NOT_A_SUPPORT_M;
+    let (_, gap, mask) = box_pairs(support, centre, extent);
+    let footprint = gap.narrow(3, 0, 2).max_dim(3).lower_elem(0.0).float() * mask; // [rows, N, N, 1]
+    let not_under = footprint.reshape([rows, n, n]).detach().neg().add_scalar(1.0);
+    let to_object = (bottom.reshape([rows, n, 1]).expand([rows, n, n]) - top.reshape([rows, 1, n]).expand([rows, n, n])).abs() + not_under * NOT_A_SUPPORT_M;
+    Tensor::cat(vec![to_board.min_dim(2), to_object.min_dim(2)], 2).min_dim(2).reshape([rows, n])
+}
+
+/// Support loss of clean-pose estimates `x̂0` `[S·G, N, 9]`: how much farther each moved
+/// object is from its nearest support ([`support_distance`]) than in the data `x0`, in units
+/// of [`SUPPORT_SCALE_M`].
+///
+/// With `ρ(u) = √(1 + u²) − 1` and row weight `w = a²` as in [`overlap_loss`]:
+/// `L = Σ w·m_i·ρ(max(0, d_i(x̂0) − d_i(x0)) / s) / Σ m_i`, `m_i = 1` for real moved objects.
+/// The distance is unsigned, so a floating object is pulled down and a sunk one up. Only the
+/// excess over the data's distance is charged, because boxes of the completed shapes rest a
+/// few millimetres off the boards where the objects themselves touch them, and an object on a
+/// support the model is not given (another object's curved top) has its data distance as slack.
+pub fn support_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch) -> Tensor<1> {
+    let [rows, n, _] = estimate.dims();
+    let excess = (support_distance(support, estimate) - support_distance(support, noisy.x0.clone()).detach()).clamp_min(0.0) / SUPPORT_SCALE_M;
+    let rho = (excess.square() + 1.0).sqrt() - 1.0;
+    let moved = noisy.weight.clone().narrow(2, 0, 1).reshape([rows, n]);
+    let row_weight = noisy.signal.clone().square().reshape([rows, 1]).expand([rows, n]);
+    (rho * moved.clone() * row_weight).sum() / moved.sum().clamp_min(1.0)
 }
 
 #[cfg(test)]
@@ -419,13 +490,86 @@ pub(crate) mod tests {
         let ex = prepare_example(&synthetic_example(3, 6), &cfg).unwrap();
         let batch = scene_batch(&[&ex], &cfg, &device).unwrap();
         let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rand_chacha::ChaCha8Rng::seed_from_u64(2), &device);
-        let plain = batch_loss(&model, &batch, &nb, Objective::Ddpm, 0.0);
-        assert!(plain.overlap.is_none());
-        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, 0.5);
+        let plain = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights::default());
+        assert!(plain.overlap.is_none() && plain.support.is_none());
+        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.5, support: 0.25 });
         let (d0, d1, t1) = (scalar(plain.denoise), scalar(weighted.denoise), scalar(weighted.total));
         let overlap = scalar(weighted.overlap.expect("an overlap term"));
+        let support = scalar(weighted.support.expect("a support term"));
         assert_eq!(d0, d1);
-        assert!((t1 - (d1 + 0.5 * overlap)).abs() < 1e-5);
+        assert!(support > 0.0, "an untrained network's estimates float or sink");
+        assert!((t1 - (d1 + 0.5 * overlap + 0.25 * support)).abs() < 1e-5);
+        let only_support = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.0, support: 0.25 });
+        assert!(only_support.overlap.is_none());
+        assert!((scalar(only_support.total) - (d1 + 0.25 * support)).abs() < 1e-5);
+    }
+
+    /// One scene of 10 cm cubes (8 corners each) over boards at z = 0 and 0.3 m (a padding
+    /// board at 0.1 m), with unit normaliser half-extents so poses are in metres.
+    fn cube_support(objects: usize) -> SupportInputs {
+        let device = Device::flex();
+        let corners: Vec<f32> = (0..8).flat_map(|k| [(k & 1) as f32 - 0.5, ((k >> 1) & 1) as f32 - 0.5, ((k >> 2) & 1) as f32 - 0.5]).collect();
+        let points: Vec<f32> = (0..objects).flat_map(|_| corners.clone()).collect();
+        SupportInputs {
+            slot_points: Tensor::from_data(TensorData::new(points, [1, objects, 8, 3]), &device),
+            tops: Tensor::from_data(TensorData::new(vec![0.0f32, 0.3, 0.1], [1, 3]), &device),
+            valid: Tensor::from_data(TensorData::new(vec![1.0f32, 1.0, 0.0], [1, 3]), &device),
+            half_extent: Tensor::from_data(TensorData::new(vec![1.0f32; 3], [1, 3]), &device),
+            slot_valid: Tensor::ones([1, objects], &device),
+        }
+    }
+
+    /// Unrotated poses at the given centres, `[rows, N, 9]`.
+    fn upright(rows: &[Vec<[f32; 3]>]) -> Tensor<3> {
+        let n = rows[0].len();
+        let data: Vec<f32> = rows.iter().flatten().flat_map(|c| [c[0], c[1], c[2], 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]).collect();
+        Tensor::from_data(TensorData::new(data, [rows.len(), n, 9]), &Device::flex())
+    }
+
+    #[test]
+    fn support_distance_is_to_the_nearest_board_or_object_top_below() {
+        let support = cube_support(2);
+        let far = [0.5, 0.0, 0.5]; // object 1 out of the way, 45 cm over board 0 and 15 cm over board 1
+        let rows = vec![
+            vec![[0.0, 0.0, 0.05], far],               // resting on board 0
+            vec![[0.0, 0.0, 0.08], far],               // floating 3 cm (not "on" the padding board at 0.1)
+            vec![[0.0, 0.0, 0.04], far],               // sunk 1 cm into board 0
+            vec![[0.0, 0.0, 0.05], [0.02, 0.0, 0.155]], // object 1 5 mm over object 0's top
+            vec![[0.0, 0.0, 0.05], [0.2, 0.0, 0.155]],  // the same height beside it: board 0 is nearest
+        ];
+        let d: Vec<f32> = support_distance(&support, upright(&rows)).into_data().iter::<f32>().collect();
+        let want = [0.0, 0.15, 0.03, 0.15, 0.01, 0.15, 0.0, 0.005, 0.0, 0.105];
+        for (k, (got, want)) in d.iter().zip(want).enumerate() {
+            assert!((got - want).abs() < 1e-5, "row {} object {}: {got} vs {want}", k / 2, k % 2);
+        }
+    }
+
+    #[test]
+    fn support_loss_charges_only_distance_beyond_the_data() {
+        let support = cube_support(2);
+        let device = Device::flex();
+        let x0 = upright(&vec![vec![[0.0, 0.0, 0.05], [0.02, 0.0, 0.16]]; 2]);
+        // Object 0 moved, object 1 fixed on top of it; two rows with signal scales 1 and 0.5.
+        let weight = Tensor::<3>::from_data(TensorData::new([vec![1.0f32; 9], vec![0.0; 9], vec![1.0; 9], vec![0.0; 9]].concat(), [2, 2, 9]), &device);
+        let nb = NoisyBatch {
+            x_t: x0.clone(),
+            tau: Tensor::zeros([2], &device),
+            target: Tensor::zeros([2, 2, 9], &device),
+            weight,
+            weight_sum: 2.0,
+            x0: x0.clone(),
+            signal: Tensor::from_data(TensorData::new(vec![1.0f32, 0.5], [2]), &device),
+            noise: Tensor::zeros([2], &device),
+        };
+        assert!(scalar(support_loss(&support, x0, &nb)).abs() < 1e-7, "the data costs nothing");
+        let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
+        // Object 0 floats 2 cm: (1² + 0.5²)·ρ(2) over its 2 moved slots.
+        let float = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.07], [0.02, 0.0, 0.16]]; 2]), &nb));
+        let want = 1.25 * rho(2.0) / 2.0;
+        assert!((float - want).abs() < 1e-4 * want, "{float} vs {want}");
+        // Sinking 2 cm costs the same; the fixed object's own distance is not charged.
+        let sink = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.03], [0.02, 0.0, 0.16]]; 2]), &nb));
+        assert!((sink - want).abs() < 1e-4 * want, "{sink} vs {want}");
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! ChaCha streams derived from `(seed, epoch)` and `(seed, step)`, so a run (and a run resumed
 //! from an epoch checkpoint) is reproducible — except when a time budget stops it.
 
-use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, TrainingScene};
+use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene};
 use super::CosineSchedule;
 use crate::model::io::load_weights_into;
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
@@ -123,6 +123,9 @@ pub struct TrainConfig {
     /// Weight `λ` of the overlap loss of the clean-pose estimates (`objective::overlap_loss`)
     /// added to the denoising loss; 0 trains on denoising alone.
     pub overlap_weight: f64,
+    /// Weight `μ` of the support loss of the clean-pose estimates (`objective::support_loss`):
+    /// objects farther from a board or object top than in the data; 0 = off.
+    pub support_weight: f64,
     /// Resume from `out_dir/checkpoint` when present.
     pub resume: bool,
     /// Show a progress bar on stderr.
@@ -146,6 +149,7 @@ impl Default for TrainConfig {
             ema_decay: 0.999,
             seed: 0,
             overlap_weight: 0.0,
+            support_weight: 0.0,
             resume: true,
             progress: true,
         }
@@ -171,6 +175,9 @@ impl TrainConfig {
         if !(self.overlap_weight >= 0.0 && self.overlap_weight.is_finite()) {
             return Err(TrainError::Config("`overlap_weight` must be >= 0".into()));
         }
+        if !(self.support_weight >= 0.0 && self.support_weight.is_finite()) {
+            return Err(TrainError::Config("`support_weight` must be >= 0".into()));
+        }
         if self.weight_decay < 0.0 {
             return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
         }
@@ -180,6 +187,11 @@ impl TrainConfig {
             }
         }
         Ok(())
+    }
+
+    /// The weights of the pose terms added to the denoising loss.
+    pub fn pose_loss_weights(&self) -> PoseLossWeights {
+        PoseLossWeights { overlap: self.overlap_weight, support: self.support_weight }
     }
 
     /// Learning rate at step `step` and progress `p` (see the module docs).
@@ -215,6 +227,9 @@ pub struct EpochRecord {
     /// Mean overlap loss over the epoch (unweighted; 0 when the run has none).
     #[serde(default)]
     pub overlap_loss: f64,
+    /// Mean support loss over the epoch (unweighted; 0 when the run has none).
+    #[serde(default)]
+    pub support_loss: f64,
 }
 
 /// What a training run produced.
@@ -350,8 +365,8 @@ pub fn evaluate(model: &PoseModel, scenes: &[TrainingScene], config: &TrainConfi
         let batch = scene_batch(&refs, &config.model, &device)?;
         let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
         let w = noisy.weight_sum as f64;
-        // Validation scores denoising alone, so runs with and without the overlap loss compare.
-        let loss = batch_loss(model, &batch, &noisy, config.model.objective, 0.0).denoise.into_scalar::<f32>() as f64;
+        // Validation scores denoising alone, so runs with and without pose terms compare.
+        let loss = batch_loss(model, &batch, &noisy, config.model.objective, PoseLossWeights::default()).denoise.into_scalar::<f32>() as f64;
         total += loss * w;
         weight += w;
     }
@@ -402,9 +417,9 @@ fn load_checkpoint(dir: &Path, config: &TrainConfig, device: &Device, optim: Mod
 }
 
 fn write_csvs(out_dir: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), TrainError> {
-    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss\n");
+    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss,support_loss\n");
     for r in history {
-        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1},{:.6}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss));
+        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1},{:.6},{:.6}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss, r.support_loss));
     }
     write_atomic(&out_dir.join(LOSS_CSV_FILE), csv.as_bytes())?;
     let mut steps = String::from("step,train_loss\n");
@@ -477,23 +492,22 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let epoch = state.epochs_done;
         let mut order: Vec<usize> = (0..train_scenes.len()).collect();
         order.shuffle(&mut stream(config.seed, epoch as u64, 0));
-        let (mut epoch_loss, mut epoch_overlap, mut epoch_batches, mut window) = (0.0f64, 0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
+        let (mut epoch_loss, mut epoch_overlap, mut epoch_support, mut epoch_batches, mut window) = (0.0f64, 0.0f64, 0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
         for chunk in order.chunks(config.batch_size) {
             let refs: Vec<&TrainingScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
             let mut rng = stream(config.seed, state.step as u64, 1);
             let batch = scene_batch(&refs, &config.model, &device)?;
             let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
-            let losses = batch_loss(&model, &batch, &noisy, config.model.objective, config.overlap_weight);
+            let losses = batch_loss(&model, &batch, &noisy, config.model.objective, config.pose_loss_weights());
             let total_value = losses.total.clone().inner().into_scalar::<f32>();
             if !total_value.is_finite() {
                 return Err(TrainError::Diverged { step: state.step, loss: total_value });
             }
-            // The curves record the denoising loss, comparable across overlap weights; without
-            // an overlap term it is the total already read.
-            let (loss_value, overlap_value) = match &losses.overlap {
-                Some(overlap) => (losses.denoise.clone().inner().into_scalar::<f32>(), overlap.clone().inner().into_scalar::<f32>() as f64),
-                None => (total_value, 0.0),
-            };
+            // The curves record the denoising loss, comparable across pose-term weights; without
+            // a pose term it is the total already read.
+            let read = |term: &Option<Tensor<1>>| term.as_ref().map_or(0.0, |t| t.clone().inner().into_scalar::<f32>() as f64);
+            let (overlap_value, support_value) = (read(&losses.overlap), read(&losses.support));
+            let loss_value = if losses.overlap.is_none() && losses.support.is_none() { total_value } else { losses.denoise.clone().inner().into_scalar::<f32>() };
             let mut grads = GradientsParams::from_grads(losses.total.backward(), &model);
             clip_global_norm(&model, &mut grads, config.grad_clip);
             let progress_steps = (state.step as f64) / schedule_steps.max(1) as f64;
@@ -508,6 +522,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             state.step += 1;
             epoch_loss += loss_value as f64;
             epoch_overlap += overlap_value;
+            epoch_support += support_value;
             epoch_batches += 1;
             window.push(loss_value as f64);
             if window.len() == LOG_EVERY {
@@ -525,7 +540,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             }
             bar.set_position(state.step as u64);
             let overlap_msg = if config.overlap_weight > 0.0 { format!(" overlap {overlap_value:.4}") } else { String::new() };
-            bar.set_message(format!("epoch {} loss {:.4}{overlap_msg} lr {:.1e}", epoch + 1, loss_value, last_lr));
+            let support_msg = if config.support_weight > 0.0 { format!(" support {support_value:.4}") } else { String::new() };
+            bar.set_message(format!("epoch {} loss {:.4}{overlap_msg}{support_msg} lr {:.1e}", epoch + 1, loss_value, last_lr));
             if state.step >= total_steps || budget_s.is_some_and(|b| elapsed(&session_start) >= b) {
                 stop = true;
                 break;
@@ -538,8 +554,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let val_loss = evaluate(&ema, &val_scenes, config)?;
         state.epochs_done += 1;
         state.elapsed_s = elapsed(&session_start);
-        let overlap_loss = epoch_overlap / epoch_batches.max(1) as f64;
-        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s, overlap_loss });
+        let (overlap_loss, support_loss) = (epoch_overlap / epoch_batches.max(1) as f64, epoch_support / epoch_batches.max(1) as f64);
+        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s, overlap_loss, support_loss });
         bar.println(format!("epoch {:>3}: train {:.4}  val(EMA) {:.4}  step {}  {:.0}s", state.epochs_done, final_train, val_loss, state.step, state.elapsed_s));
         write_csvs(out_dir, &state.history, &state.step_log)?;
         // A plot that cannot be drawn is not worth stopping training for.
@@ -735,7 +751,7 @@ mod tests {
             let mut rng = stream(0, i as u64, 1);
             let batch = scene_batch(&refs, &config.model, &device).unwrap();
             let noisy = noisy_batch(&refs, config.model.objective, &schedule, config.noise_levels, &mut rng, &device);
-            let loss = batch_loss(&model, &batch, &noisy, config.model.objective, config.overlap_weight).total;
+            let loss = batch_loss(&model, &batch, &noisy, config.model.objective, config.pose_loss_weights()).total;
             let _v = loss.clone().inner().into_scalar::<f32>();
             let fwd = t.elapsed().as_secs_f64();
             let mut grads = GradientsParams::from_grads(loss.backward(), &model);

@@ -363,7 +363,7 @@ pub fn box_pairs(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -
 
 /// Repeats each scene's row `G` times (scene-major): `[S, d] -> [S·G, d]`.
 /// (`repeat_dim(1, G)` gives `[S, G·d]`, the same memory as `[S·G, d]`.)
-fn repeat_scenes(t: Tensor<2>, g: usize) -> Tensor<2> {
+pub(crate) fn repeat_scenes(t: Tensor<2>, g: usize) -> Tensor<2> {
     let [s, d] = t.dims();
     if g == 1 {
         t
