@@ -62,6 +62,10 @@ pub struct TrainArgs {
     /// the denoising loss; 0 (the default) trains without it.
     #[arg(long)]
     pub support_weight: Option<f64>,
+    /// Power p of the support loss's weight per noise level, ᾱ^p: 1 (the default) weighs the
+    /// levels as the overlap loss does; larger leaves out all but the nearly clean ones.
+    #[arg(long)]
+    pub support_power: Option<f64>,
 }
 
 /// `--objective` values.
@@ -101,6 +105,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(w) = args.support_weight {
         config.support_weight = w;
+    }
+    if let Some(p) = args.support_power {
+        config.support_power = p;
     }
     if config.model.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.

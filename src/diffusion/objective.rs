@@ -177,12 +177,20 @@ pub fn scene_batch(scenes: &[&TrainingScene], config: &ModelConfig, device: &Dev
 }
 
 /// Weights of the pose terms [`batch_loss`] adds to the denoising loss (0 = off).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoseLossWeights {
     /// `λ` of [`overlap_loss`].
     pub overlap: f64,
     /// `μ` of [`support_loss`].
     pub support: f64,
+    /// Power `p` of [`support_loss`]'s row weight `ᾱ^p`.
+    pub support_power: f64,
+}
+
+impl Default for PoseLossWeights {
+    fn default() -> PoseLossWeights {
+        PoseLossWeights { overlap: 0.0, support: 0.0, support_power: 1.0 }
+    }
 }
 
 /// The losses of one batch: what is minimised and its parts.
@@ -211,7 +219,7 @@ pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, obj
     }
     let estimate = clean_estimate(noisy, pred, objective);
     let overlap = (weights.overlap > 0.0).then(|| overlap_loss(&encoding.support, estimate.clone(), noisy));
-    let support = (weights.support > 0.0).then(|| support_loss(&encoding.support, estimate, noisy));
+    let support = (weights.support > 0.0).then(|| support_loss(&encoding.support, estimate, noisy, weights.support_power));
     let mut total = denoise.clone();
     if let Some(o) = &overlap {
         total = total + o.clone().mul_scalar(weights.overlap);
@@ -306,18 +314,20 @@ pub fn support_distance(support: &SupportInputs, x: Tensor<3>) -> Tensor<2> {
 /// object is from its nearest support ([`support_distance`]) than in the data `x0`, in units
 /// of [`SUPPORT_SCALE_M`].
 ///
-/// With `ρ(u) = √(1 + u²) − 1` and row weight `w = a²` as in [`overlap_loss`]:
-/// `L = Σ w·m_i·ρ(max(0, d_i(x̂0) − d_i(x0)) / s) / Σ m_i`, `m_i = 1` for real moved objects.
+/// With `ρ(u) = √(1 + u²) − 1` and row weight `w = a^(2p)` (`ᾱ_t^p` for DDPM; `p = 1` is
+/// [`overlap_loss`]'s weight): `L = Σ w·m_i·ρ(max(0, d_i(x̂0) − d_i(x0)) / s) / Σ m_i`,
+/// `m_i = 1` for real moved objects. A larger `p` leaves the noisy rows out, whose estimate is
+/// a posterior mean blurred between boards that no support can fit.
 /// The distance is unsigned, so a floating object is pulled down and a sunk one up. Only the
 /// excess over the data's distance is charged, because boxes of the completed shapes rest a
 /// few millimetres off the boards where the objects themselves touch them, and an object on a
 /// support the model is not given (another object's curved top) has its data distance as slack.
-pub fn support_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch) -> Tensor<1> {
+pub fn support_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
     let [rows, n, _] = estimate.dims();
     let excess = (support_distance(support, estimate) - support_distance(support, noisy.x0.clone()).detach()).clamp_min(0.0) / SUPPORT_SCALE_M;
     let rho = (excess.square() + 1.0).sqrt() - 1.0;
     let moved = noisy.weight.clone().narrow(2, 0, 1).reshape([rows, n]);
-    let row_weight = noisy.signal.clone().square().reshape([rows, 1]).expand([rows, n]);
+    let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1]).expand([rows, n]);
     (rho * moved.clone() * row_weight).sum() / moved.sum().clamp_min(1.0)
 }
 
@@ -492,14 +502,14 @@ pub(crate) mod tests {
         let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rand_chacha::ChaCha8Rng::seed_from_u64(2), &device);
         let plain = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights::default());
         assert!(plain.overlap.is_none() && plain.support.is_none());
-        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.5, support: 0.25 });
+        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.5, support: 0.25, support_power: 1.0 });
         let (d0, d1, t1) = (scalar(plain.denoise), scalar(weighted.denoise), scalar(weighted.total));
         let overlap = scalar(weighted.overlap.expect("an overlap term"));
         let support = scalar(weighted.support.expect("a support term"));
         assert_eq!(d0, d1);
         assert!(support > 0.0, "an untrained network's estimates float or sink");
         assert!((t1 - (d1 + 0.5 * overlap + 0.25 * support)).abs() < 1e-5);
-        let only_support = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.0, support: 0.25 });
+        let only_support = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.0, support: 0.25, support_power: 1.0 });
         assert!(only_support.overlap.is_none());
         assert!((scalar(only_support.total) - (d1 + 0.25 * support)).abs() < 1e-5);
     }
@@ -561,14 +571,19 @@ pub(crate) mod tests {
             signal: Tensor::from_data(TensorData::new(vec![1.0f32, 0.5], [2]), &device),
             noise: Tensor::zeros([2], &device),
         };
-        assert!(scalar(support_loss(&support, x0, &nb)).abs() < 1e-7, "the data costs nothing");
+        assert!(scalar(support_loss(&support, x0, &nb, 1.0)).abs() < 1e-7, "the data costs nothing");
         let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
         // Object 0 floats 2 cm: (1² + 0.5²)·ρ(2) over its 2 moved slots.
-        let float = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.07], [0.02, 0.0, 0.16]]; 2]), &nb));
+        let floating = upright(&vec![vec![[0.0, 0.0, 0.07], [0.02, 0.0, 0.16]]; 2]);
+        let float = scalar(support_loss(&support, floating.clone(), &nb, 1.0));
         let want = 1.25 * rho(2.0) / 2.0;
         assert!((float - want).abs() < 1e-4 * want, "{float} vs {want}");
+        // Power 3 weighs the rows by (1², 0.5²)³.
+        let sharp = scalar(support_loss(&support, floating, &nb, 3.0));
+        let want3 = (1.0 + 0.25f32.powi(3)) * rho(2.0) / 2.0;
+        assert!((sharp - want3).abs() < 1e-4 * want3, "{sharp} vs {want3}");
         // Sinking 2 cm costs the same; the fixed object's own distance is not charged.
-        let sink = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.03], [0.02, 0.0, 0.16]]; 2]), &nb));
+        let sink = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.03], [0.02, 0.0, 0.16]]; 2]), &nb, 1.0));
         assert!((sink - want).abs() < 1e-4 * want, "{sink} vs {want}");
     }
 

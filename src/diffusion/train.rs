@@ -126,6 +126,9 @@ pub struct TrainConfig {
     /// Weight `μ` of the support loss of the clean-pose estimates (`objective::support_loss`):
     /// objects farther from a board or object top than in the data; 0 = off.
     pub support_weight: f64,
+    /// Power `p` of the support loss's row weight `ᾱ^p` (1 weighs rows as the overlap loss
+    /// does; larger keeps only the nearly clean rows).
+    pub support_power: f64,
     /// Resume from `out_dir/checkpoint` when present.
     pub resume: bool,
     /// Show a progress bar on stderr.
@@ -150,6 +153,7 @@ impl Default for TrainConfig {
             seed: 0,
             overlap_weight: 0.0,
             support_weight: 0.0,
+            support_power: 1.0,
             resume: true,
             progress: true,
         }
@@ -178,6 +182,9 @@ impl TrainConfig {
         if !(self.support_weight >= 0.0 && self.support_weight.is_finite()) {
             return Err(TrainError::Config("`support_weight` must be >= 0".into()));
         }
+        if !(self.support_power >= 0.0 && self.support_power.is_finite()) {
+            return Err(TrainError::Config("`support_power` must be >= 0".into()));
+        }
         if self.weight_decay < 0.0 {
             return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
         }
@@ -191,7 +198,7 @@ impl TrainConfig {
 
     /// The weights of the pose terms added to the denoising loss.
     pub fn pose_loss_weights(&self) -> PoseLossWeights {
-        PoseLossWeights { overlap: self.overlap_weight, support: self.support_weight }
+        PoseLossWeights { overlap: self.overlap_weight, support: self.support_weight, support_power: self.support_power }
     }
 
     /// Learning rate at step `step` and progress `p` (see the module docs).
