@@ -180,9 +180,9 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
         }
     }
     // Heights drawn uniformly over this 1.75 m shelf would put about 5% of the objects within
-    // 1 cm of one of its four board tops; the shipped prior (session 14's, trained with the
-    // overlap loss) puts 62% there with its default self-recurrence (session 8's put 73%,
-    // and 45% with `--recurrence 1`; lying objects and unseen backs make the rest hard).
+    // 1 cm of one of its four board tops; the shipped prior (session 15's, trained with the
+    // overlap and support losses) puts 82% there with its default self-recurrence (session
+    // 14's put 62%, session 8's 73%; lying objects and unseen backs make the rest hard).
     let near = gaps.iter().filter(|&&g| g < 0.01).count() as f32 / gaps.len() as f32;
-    assert!(near > 0.5, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
+    assert!(near > 0.7, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
 }

@@ -76,7 +76,7 @@ pub const SETTLE_TRIES: usize = 8;
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm/model.bpk";
 /// Default weights of unguided sampling (`rearrange sample`, the prior suite): the DDPM model
 /// trained on the simulator's board tops that reads completed shapes and pair gaps, trained
-/// with the overlap loss (models/README.md, session 14). Plans keep [`DEFAULT_MODEL`]: as the
+/// with the overlap and support losses (models/README.md, session 15). Plans keep [`DEFAULT_MODEL`]: as the
 /// planner's network, the prior models of sessions 7 and 8 made less precise claims (87.4%
 /// against 90.5%, 89.8% against 92.5%); this one has not been tried as the planner.
 pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
