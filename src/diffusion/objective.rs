@@ -318,6 +318,7 @@ pub fn support_distance(support: &SupportInputs, x: Tensor<3>) -> Tensor<2> {
 /// [`overlap_loss`]'s weight): `L = Σ w·m_i·ρ(max(0, d_i(x̂0) − d_i(x0)) / s) / Σ m_i`,
 /// `m_i = 1` for real moved objects. A larger `p` leaves the noisy rows out, whose estimate is
 /// a posterior mean blurred between boards that no support can fit.
+///
 /// The distance is unsigned, so a floating object is pulled down and a sunk one up. Only the
 /// excess over the data's distance is charged, because boxes of the completed shapes rest a
 /// few millimetres off the boards where the objects themselves touch them, and an object on a

@@ -727,6 +727,10 @@ mod tests {
         let ex = synthetic_example(2, 3);
         let bad = TrainConfig { batch_size: 0, ..tiny_config(Objective::Ddpm) };
         assert!(matches!(train(&bad, &[ex.clone()], &[ex.clone()], dir.path()), Err(TrainError::Config(_))));
+        for (weight, power, field) in [(-0.1, 1.0, "support_weight"), (f64::NAN, 1.0, "support_weight"), (0.1, -1.0, "support_power"), (0.1, f64::INFINITY, "support_power")] {
+            let bad = TrainConfig { support_weight: weight, support_power: power, ..tiny_config(Objective::Ddpm) };
+            assert!(matches!(bad.validate(), Err(TrainError::Config(m)) if m.contains(field)), "{weight} {power}");
+        }
         assert!(matches!(train(&tiny_config(Objective::Ddpm), &[], &[ex], dir.path()), Err(TrainError::NoData(_))));
         let lr = tiny_config(Objective::Ddpm);
         assert!((lr.learning_rate(0, 0.0) - lr.lr / 20.0).abs() < 1e-12);
