@@ -79,6 +79,16 @@ pub struct EvalArgs {
     pub no_progress: bool,
 }
 
+/// Appends image links to the plots, which lie beside the markdown report, so the links are
+/// their file names (a link with the `--out` path would break once the report is opened from
+/// its own folder or copied elsewhere with its plots).
+fn push_plot_links(md: &mut String, plots: &[String]) {
+    for p in plots {
+        let name = std::path::Path::new(p).file_name().map_or_else(|| p.clone(), |n| n.to_string_lossy().into_owned());
+        md.push_str(&format!("\n![]({name})\n"));
+    }
+}
+
 /// Runs the chosen comparison, writes `<out>/<suite>.{json,md}` and plots, prints the table.
 pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let settings = EvalSettings {
@@ -105,9 +115,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             write_json(&out.join("prior.json"), &rows).map_err(fail)?;
             let plots = prior_plots(out, &rows).map_err(fail)?;
             let mut md = prior_markdown(&rows);
-            for p in plots {
-                md.push_str(&format!("\n![]({p})\n"));
-            }
+            push_plot_links(&mut md, &plots);
             ("prior".to_string(), md)
         }
         SuiteArg::Agreement => {
@@ -131,9 +139,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             write_json(&out.join(format!("{name}.json")), &r).map_err(fail)?;
             let plots = suite_plots(out, &r).map_err(fail)?;
             let mut md = suite_markdown(&r);
-            for p in plots {
-                md.push_str(&format!("\n![]({p})\n"));
-            }
+            push_plot_links(&mut md, &plots);
             if suite == Suite::Language {
                 let encoder = crate::model::SentenceEncoder::load(&default_config(&settings).sentence_encoder).map_err(CliError::input)?;
                 let rows = crate::eval::language::contrast_cosines(&encoder).map_err(CliError::input)?;
@@ -146,4 +152,16 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     write_text(&out.join(format!("{name}.md")), &md).map_err(fail)?;
     println!("{md}");
     Ok(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_plot_links;
+
+    #[test]
+    fn plot_links_are_relative_to_the_report_beside_them() {
+        let mut md = String::from("| table |\n");
+        push_plot_links(&mut md, &["runs/eval/prior_valid.png".to_string(), "/tmp/out/prior_ms_per_step.png".to_string()]);
+        assert_eq!(md, "| table |\n\n![](prior_valid.png)\n\n![](prior_ms_per_step.png)\n");
+    }
 }
