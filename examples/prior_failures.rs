@@ -4,7 +4,8 @@
 //! and the spread of their support gaps; then, per sample, which failure kinds occur.
 //!
 //! Shelf penetrations are also tallied by the shelf part (or object) hit deepest, and samples
-//! that are collision-free and supported but fail the settle are counted.
+//! that are collision-free and supported but fail the settle are counted, with the object that
+//! moved most in each (by label) and which limit it broke (shift, turn or both).
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
@@ -41,6 +42,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut gaps: Vec<f32> = Vec::new();
     let mut partners: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let mut unsettled = 0usize;
+    let mut culprits: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
+    let (mut too_far, mut too_turned) = (0usize, 0usize);
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
@@ -64,6 +67,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             valid += v.physically_valid as usize;
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
             unsettled += (clean && !v.physically_valid) as usize;
+            if clean && !v.physically_valid {
+                *culprits.entry(v.settle_culprit().map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
+                too_far += (v.settle.max_shift_m > rearrange::sim::place::SETTLE_MAX_SHIFT) as usize;
+                too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;
+            }
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;
             any_object += v.objects.iter().any(|o| o.object_penetration_m > 0.005) as usize;
             any_unsupported += v.objects.iter().any(|o| !o.supported) as usize;
@@ -103,5 +111,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     );
     println!("shelf-penetrating objects by deepest part: {partners:?}");
     println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
+    println!("  of those, shifting > limit {:.1}%, turning > limit {:.1}%; moved most: {culprits:?}", pct(too_far, unsettled), pct(too_turned, unsettled));
     Ok(())
 }

@@ -72,14 +72,16 @@ pub const PRIOR_RECURRENCE: usize = 12;
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
 pub const SETTLE_TRIES: usize = 8;
-/// Default shipped model weights.
-pub const DEFAULT_MODEL: &str = "models/pose-ddpm/model.bpk";
-/// Default weights of unguided sampling (`rearrange sample`, the prior suite): the DDPM model
-/// trained on the simulator's board tops that reads completed shapes and pair gaps, trained
-/// with the overlap and support losses (models/README.md, session 15). Plans keep [`DEFAULT_MODEL`]: as the
-/// planner's network, the prior models of sessions 7 and 8 made less precise claims (87.4%
-/// against 90.5%, 89.8% against 92.5%); this one has not been tried as the planner.
-pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
+/// Default weights of planning: the DDPM model trained on the simulator's board tops that
+/// reads completed shapes and pair gaps, trained with the overlap and support losses
+/// (models/README.md, session 15). As the planner's network it delivers truly valid plans for
+/// 86% of held-out goals against 77% for session 3's `models/pose-ddpm`, at the same
+/// precision (docs/results.md, session 15).
+pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
+/// Default weights of unguided sampling (`rearrange sample`, the prior suite): the planner's
+/// since session 15, a separate name because the two roles were served by different models
+/// before and are measured apart.
+pub const DEFAULT_PRIOR_MODEL: &str = DEFAULT_MODEL;
 
 /// Which loss steers sampling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
