@@ -61,8 +61,8 @@ pub struct EvalArgs {
     /// Retry rounds of every planner configuration (the planner's --retries).
     #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
     pub retries: usize,
-    /// DDPM model weights (default: the planner's, models/pose-ddpm; for the prior suite the
-    /// prior's, models/pose-ddpm-prior).
+    /// DDPM model weights (default: the planner's, and for the prior suite the prior's; both
+    /// models/pose-ddpm-prior since session 15).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Flow-matching model weights.
