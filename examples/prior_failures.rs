@@ -66,8 +66,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             samples += 1;
             valid += v.physically_valid as usize;
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
-            unsettled += (clean && !v.physically_valid) as usize;
             if clean && !v.physically_valid {
+                unsettled += 1;
                 *culprits.entry(v.settle_culprit().map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
                 too_far += (v.settle.max_shift_m > rearrange::sim::place::SETTLE_MAX_SHIFT) as usize;
                 too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;

@@ -217,9 +217,11 @@ pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, obj
     if weights.overlap <= 0.0 && weights.support <= 0.0 {
         return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None };
     }
-    let estimate = clean_estimate(noisy, pred, objective);
-    let overlap = (weights.overlap > 0.0).then(|| overlap_loss(&encoding.support, estimate.clone(), noisy));
-    let support = (weights.support > 0.0).then(|| support_loss(&encoding.support, estimate, noisy, weights.support_power));
+    let support_inputs = &encoding.support;
+    let estimate = BoxGeometry::of(support_inputs, clean_estimate(noisy, pred, objective));
+    let data = BoxGeometry::of(support_inputs, noisy.x0.clone());
+    let overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy));
+    let support = (weights.support > 0.0).then(|| support_of(support_inputs, &estimate, &data, noisy, weights.support_power));
     let mut total = denoise.clone();
     if let Some(o) = &overlap {
         total = total + o.clone().mul_scalar(weights.overlap);
@@ -263,14 +265,36 @@ pub fn clean_estimate(noisy: &NoisyBatch, pred: Tensor<3>, objective: Objective)
 /// distinct slots with at least one moved object. Only overlap beyond the data's is charged,
 /// because the boxes of turned or round objects overlap where the objects do not.
 pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch) -> Tensor<1> {
-    let [rows, n, _] = estimate.dims();
-    let depth = |x: Tensor<3>| -> (Tensor<3>, Tensor<3>) {
+    overlap_of(&BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy)
+}
+
+/// The boxes of one set of poses `[S·G, N, 9]` and their pairwise gaps, shared by
+/// [`overlap_loss`] and [`support_loss`] so each pose set is boxed once per batch.
+struct BoxGeometry {
+    /// Box centres `[S·G, N, 3]` ([`pose_boxes`]).
+    centre: Tensor<3>,
+    /// Box half-sizes `[S·G, N, 3]`.
+    extent: Tensor<3>,
+    /// Per-axis pair gaps `[S·G, N, N, 3]` ([`box_pairs`]).
+    gap: Tensor<4>,
+    /// Pair mask `[S·G, N, N, 1]`.
+    mask: Tensor<4>,
+}
+
+impl BoxGeometry {
+    fn of(support: &SupportInputs, x: Tensor<3>) -> BoxGeometry {
         let (centre, extent) = pose_boxes(support, x);
-        let (_, gap, mask) = box_pairs(support, centre, extent);
-        (gap.max_dim(3).neg().clamp_min(0.0).reshape([rows, n, n]), mask.reshape([rows, n, n]))
-    };
-    let (overlap, mask) = depth(estimate);
-    let (overlap0, _) = depth(noisy.x0.clone());
+        let (_, gap, mask) = box_pairs(support, centre.clone(), extent.clone());
+        BoxGeometry { centre, extent, gap, mask }
+    }
+}
+
+/// [`overlap_loss`] of boxed estimates and data.
+fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch) -> Tensor<1> {
+    let [rows, n, _] = estimate.centre.dims();
+    let depth = |g: &BoxGeometry| g.gap.clone().max_dim(3).neg().clamp_min(0.0).reshape([rows, n, n]);
+    let (overlap, mask) = (depth(estimate), estimate.mask.clone().reshape([rows, n, n]));
+    let overlap0 = depth(data);
     // A pair counts when either object moves: 1 − (1 − m_i)(1 − m_j).
     let still = noisy.weight.clone().narrow(2, 0, 1).neg().add_scalar(1.0); // [rows, N, 1]
     let either = (still.clone().reshape([rows, n, 1]).expand([rows, n, n]) * still.reshape([rows, 1, n]).expand([rows, n, n])).neg().add_scalar(1.0);
@@ -294,17 +318,20 @@ const NOT_A_SUPPORT_M: f32 = 10.0;
 /// `top_j = o_z + e_z` the top of any other object whose box footprint overlaps its own in x
 /// and y (the footprint test is a mask, not differentiated).
 pub fn support_distance(support: &SupportInputs, x: Tensor<3>) -> Tensor<2> {
-    let [rows, n, _] = x.dims();
+    distance_of(support, &BoxGeometry::of(support, x))
+}
+
+/// [`support_distance`] of boxed poses.
+fn distance_of(support: &SupportInputs, boxes: &BoxGeometry) -> Tensor<2> {
+    let [rows, n, _] = boxes.centre.dims();
     let [s, b] = support.tops.dims();
     let g = rows / s.max(1);
-    let (centre, extent) = pose_boxes(support, x);
-    let (z, e) = (centre.clone().narrow(2, 2, 1), extent.clone().narrow(2, 2, 1));
+    let (z, e) = (boxes.centre.clone().narrow(2, 2, 1), boxes.extent.clone().narrow(2, 2, 1));
     let (bottom, top) = ((z.clone() - e.clone()).reshape([rows, n]), (z + e).reshape([rows, n]));
     let tops = repeat_scenes(support.tops.clone(), g).reshape([rows, 1, b]).expand([rows, n, b]);
     let not_board = repeat_scenes(support.valid.clone(), g).reshape([rows, 1, b]).expand([rows, n, b]).neg().add_scalar(1.0);
     let to_board = (bottom.clone().reshape([rows, n, 1]).expand([rows, n, b]) - tops).abs() + not_board * NOT_A_SUPPORT_M;
-    let (_, gap, mask) = box_pairs(support, centre, extent);
-    let footprint = gap.narrow(3, 0, 2).max_dim(3).lower_elem(0.0).float() * mask; // [rows, N, N, 1]
+    let footprint = boxes.gap.clone().narrow(3, 0, 2).max_dim(3).lower_elem(0.0).float() * boxes.mask.clone(); // [rows, N, N, 1]
     let not_under = footprint.reshape([rows, n, n]).detach().neg().add_scalar(1.0);
     let to_object = (bottom.reshape([rows, n, 1]).expand([rows, n, n]) - top.reshape([rows, 1, n]).expand([rows, n, n])).abs() + not_under * NOT_A_SUPPORT_M;
     Tensor::cat(vec![to_board.min_dim(2), to_object.min_dim(2)], 2).min_dim(2).reshape([rows, n])
@@ -324,8 +351,13 @@ pub fn support_distance(support: &SupportInputs, x: Tensor<3>) -> Tensor<2> {
 /// few millimetres off the boards where the objects themselves touch them, and an object on a
 /// support the model is not given (another object's curved top) has its data distance as slack.
 pub fn support_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
-    let [rows, n, _] = estimate.dims();
-    let excess = (support_distance(support, estimate) - support_distance(support, noisy.x0.clone()).detach()).clamp_min(0.0) / SUPPORT_SCALE_M;
+    support_of(support, &BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy, power)
+}
+
+/// [`support_loss`] of boxed estimates and data.
+fn support_of(support: &SupportInputs, estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    let [rows, n, _] = estimate.centre.dims();
+    let excess = (distance_of(support, estimate) - distance_of(support, data).detach()).clamp_min(0.0) / SUPPORT_SCALE_M;
     let rho = (excess.square() + 1.0).sqrt() - 1.0;
     let moved = noisy.weight.clone().narrow(2, 0, 1).reshape([rows, n]);
     let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1]).expand([rows, n]);
