@@ -5,7 +5,8 @@
 //!
 //! Shelf penetrations are also tallied by the shelf part (or object) hit deepest, and samples
 //! that are collision-free and supported but fail the settle are counted, with the object that
-//! moved most in each (by label) and which limit it broke (shift, turn or both).
+//! moved most in each (by label), which limit it broke (shift, turn or both) and how far the
+//! largest turn went (a few degrees: a face off level; tens: a fall).
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
@@ -44,6 +45,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut unsettled = 0usize;
     let mut culprits: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let (mut too_far, mut too_turned) = (0usize, 0usize);
+    let mut turns: Vec<f32> = Vec::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
@@ -71,6 +73,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 *culprits.entry(v.settle_culprit().map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
                 too_far += (v.settle.max_shift_m > rearrange::sim::place::SETTLE_MAX_SHIFT) as usize;
                 too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;
+                turns.push(v.settle.max_turn_deg);
             }
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;
             any_object += v.objects.iter().any(|o| o.object_penetration_m > 0.005) as usize;
@@ -97,7 +100,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     gaps.sort_by(|a, b| a.total_cmp(b));
-    let q = |f: f64| gaps.get(((gaps.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
+    turns.sort_by(|a, b| a.total_cmp(b));
+    let quantile = |v: &[f32], f: f64| v.get(((v.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
+    let q = |f: f64| quantile(&gaps, f);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     println!("{mode} {steps} steps, k = {recurrence}, eta = {eta}, {scenes} scenes, {samples} samples, {objects} objects");
     println!("objects: shelf pen > 5 mm {:.1}%, object pen > 5 mm {:.1}%, supported {:.1}%", pct(shelf_hit, objects), pct(object_hit, objects), pct(supported, objects));
@@ -112,5 +117,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("shelf-penetrating objects by deepest part: {partners:?}");
     println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
     println!("  of those, shifting > limit {:.1}%, turning > limit {:.1}%; moved most: {culprits:?}", pct(too_far, unsettled), pct(too_turned, unsettled));
+    let t = |f: f64| quantile(&turns, f);
+    println!("  their largest turn, degrees: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", t(0.1), t(0.25), t(0.5), t(0.75), t(0.9));
     Ok(())
 }

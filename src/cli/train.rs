@@ -66,6 +66,15 @@ pub struct TrainArgs {
     /// levels as the overlap loss does; larger leaves out all but the nearly clean ones.
     #[arg(long)]
     pub support_power: Option<f64>,
+    /// Weight of the tilt loss (objects' resting faces tilted off the data's, on the network's
+    /// clean-pose estimates; docs/architecture.md) added to the denoising loss; 0 (the
+    /// default) trains without it.
+    #[arg(long)]
+    pub tilt_weight: Option<f64>,
+    /// Power p of the tilt loss's weight per noise level, ᾱ^p (default 8: only the nearly
+    /// clean levels).
+    #[arg(long)]
+    pub tilt_power: Option<f64>,
 }
 
 /// `--objective` values.
@@ -108,6 +117,12 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(p) = args.support_power {
         config.support_power = p;
+    }
+    if let Some(w) = args.tilt_weight {
+        config.tilt_weight = w;
+    }
+    if let Some(p) = args.tilt_power {
+        config.tilt_power = p;
     }
     if config.model.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.

@@ -16,10 +16,13 @@
 //! Likewise ([`PoseLossWeights::support`] μ) for objects farther from any support than in the
 //! data ([`support_loss`]): `L = L_denoise + λ·L_overlap + μ·L_support`. Half of the raw
 //! samples float an object more than a centimetre or sink one into a board.
+//! And ([`PoseLossWeights::tilt`] ν) for objects whose resting face is tilted off the data's
+//! ([`tilt_loss`]): `+ ν·L_tilt`. Most statically clean samples that fail the settle turn
+//! flat-faced objects by more than 5°.
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
-use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, SupportInputs};
+use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, rotation_columns, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
 use crate::sim::dataset::Example;
 use burn::prelude::*;
@@ -185,18 +188,23 @@ pub struct PoseLossWeights {
     pub support: f64,
     /// Power `p` of [`support_loss`]'s row weight `ᾱ^p`.
     pub support_power: f64,
+    /// `ν` of [`tilt_loss`].
+    pub tilt: f64,
+    /// Power `p` of [`tilt_loss`]'s row weight `ᾱ^p`.
+    pub tilt_power: f64,
 }
 
 impl Default for PoseLossWeights {
     fn default() -> PoseLossWeights {
-        PoseLossWeights { overlap: 0.0, support: 0.0, support_power: 1.0 }
+        PoseLossWeights { overlap: 0.0, support: 0.0, support_power: 1.0, tilt: 0.0, tilt_power: DEFAULT_TILT_POWER }
     }
 }
 
 /// The losses of one batch: what is minimised and its parts.
 #[derive(Clone, Debug)]
 pub struct BatchLoss {
-    /// `L_denoise + λ·L_overlap + μ·L_support`, one element (differentiable on an autodiff device).
+    /// `L_denoise + λ·L_overlap + μ·L_support + ν·L_tilt`, one element (differentiable on an
+    /// autodiff device).
     pub total: Tensor<1>,
     /// The masked MSE of the module docs.
     pub denoise: Tensor<1>,
@@ -204,32 +212,38 @@ pub struct BatchLoss {
     pub overlap: Option<Tensor<1>>,
     /// [`support_loss`] of the batch's clean-pose estimates; `None` when `μ = 0`.
     pub support: Option<Tensor<1>>,
+    /// [`tilt_loss`] of the batch's clean-pose estimates; `None` when `ν = 0`.
+    pub tilt: Option<Tensor<1>>,
 }
 
-/// Masked MSE of the network on a noisy batch, plus the weighted [`overlap_loss`] and
-/// [`support_loss`] of its clean-pose estimates: encode the `S` scenes once, predict all `S·K`
-/// copies.
+/// Masked MSE of the network on a noisy batch, plus the weighted [`overlap_loss`],
+/// [`support_loss`] and [`tilt_loss`] of its clean-pose estimates: encode the `S` scenes once,
+/// predict all `S·K` copies.
 pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, objective: Objective, weights: PoseLossWeights) -> BatchLoss {
     let encoding = model.encode(batch);
     let pred = model.denoise(&encoding, noisy.x_t.clone(), noisy.tau.clone());
     let err = (pred.clone() - noisy.target.clone()).square() * noisy.weight.clone();
     let denoise = err.sum().div_scalar((noisy.weight_sum.max(1.0) * 9.0) as f64);
-    if weights.overlap <= 0.0 && weights.support <= 0.0 {
-        return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None };
+    if weights.overlap <= 0.0 && weights.support <= 0.0 && weights.tilt <= 0.0 {
+        return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None, tilt: None };
     }
-    let support_inputs = &encoding.support;
-    let estimate = BoxGeometry::of(support_inputs, clean_estimate(noisy, pred, objective));
-    let data = BoxGeometry::of(support_inputs, noisy.x0.clone());
-    let overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy));
-    let support = (weights.support > 0.0).then(|| support_of(support_inputs, &estimate, &data, noisy, weights.support_power));
+    let x_hat = clean_estimate(noisy, pred, objective);
+    let tilt = (weights.tilt > 0.0).then(|| tilt_loss(x_hat.clone(), noisy, weights.tilt_power));
+    let (mut overlap, mut support) = (None, None);
+    if weights.overlap > 0.0 || weights.support > 0.0 {
+        let support_inputs = &encoding.support;
+        let estimate = BoxGeometry::of(support_inputs, x_hat);
+        let data = BoxGeometry::of(support_inputs, noisy.x0.clone());
+        overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy));
+        support = (weights.support > 0.0).then(|| support_of(support_inputs, &estimate, &data, noisy, weights.support_power));
+    }
     let mut total = denoise.clone();
-    if let Some(o) = &overlap {
-        total = total + o.clone().mul_scalar(weights.overlap);
+    for (term, weight) in [(&overlap, weights.overlap), (&support, weights.support), (&tilt, weights.tilt)] {
+        if let Some(t) = term {
+            total = total + t.clone().mul_scalar(weight);
+        }
     }
-    if let Some(u) = &support {
-        total = total + u.clone().mul_scalar(weights.support);
-    }
-    BatchLoss { total, denoise, overlap, support }
+    BatchLoss { total, denoise, overlap, support, tilt }
 }
 
 /// Floor on the signal scale `a` when a DDPM prediction is turned into a clean pose (the
@@ -300,9 +314,8 @@ fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch) ->
     let either = (still.clone().reshape([rows, n, 1]).expand([rows, n, n]) * still.reshape([rows, 1, n]).expand([rows, n, n])).neg().add_scalar(1.0);
     let pairs = mask * either;
     let excess = (overlap - overlap0.detach()).clamp_min(0.0) / OVERLAP_SCALE_M;
-    let rho = (excess.square() + 1.0).sqrt() - 1.0;
     let row_weight = noisy.signal.clone().square().reshape([rows, 1, 1]).expand([rows, n, n]);
-    (rho * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
+    (pseudo_huber(excess) * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
 }
 
 /// Length (metres) one unit of [`support_loss`]'s residuals stands for: the judge's 1 cm
@@ -356,12 +369,52 @@ pub fn support_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyB
 
 /// [`support_loss`] of boxed estimates and data.
 fn support_of(support: &SupportInputs, estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
-    let [rows, n, _] = estimate.centre.dims();
     let excess = (distance_of(support, estimate) - distance_of(support, data).detach()).clamp_min(0.0) / SUPPORT_SCALE_M;
-    let rho = (excess.square() + 1.0).sqrt() - 1.0;
+    moved_mean(pseudo_huber(excess), noisy, power)
+}
+
+/// `ρ(u) = √(1 + u²) − 1`: quadratic near 0, linear far out, so the blurred estimates of noisy
+/// rows do not dominate a pose term.
+fn pseudo_huber<const D: usize>(u: Tensor<D>) -> Tensor<D> {
+    (u.square() + 1.0).sqrt() - 1.0
+}
+
+/// Mean of per-object costs `c` `[S·G, N]` over the real moved objects, each row weighted by
+/// `a^(2p)` (`ᾱ_t^p` for DDPM): `Σ a^(2p)·m_i·c_i / Σ m_i`.
+fn moved_mean(cost: Tensor<2>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    let [rows, n] = cost.dims();
     let moved = noisy.weight.clone().narrow(2, 0, 1).reshape([rows, n]);
     let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1]).expand([rows, n]);
-    (rho * moved.clone() * row_weight).sum() / moved.sum().clamp_min(1.0)
+    (cost * moved.clone() * row_weight).sum() / moved.sum().clamp_min(1.0)
+}
+
+/// Tilt (radians) one unit of [`tilt_loss`]'s residual stands for: the judge's 5° settle turn.
+pub const TILT_SCALE_RAD: f32 = 5.0 * std::f32::consts::PI / 180.0;
+/// Default power `p` of [`tilt_loss`]'s row weight `ᾱ^p`: the support loss's shipped power,
+/// which keeps only the nearly clean rows (a tilt is only meaningful once a face is chosen).
+pub const DEFAULT_TILT_POWER: f64 = 8.0;
+
+/// The world's up direction in each object's own frame under poses `x` `[S·G, N, 9]`:
+/// `u = Rᵀ e_z = (R_31, R_32, R_33)`, the z components of the rotation columns `[S·G, N, 3]`.
+/// It says which face of the object points down, whatever its turn about the vertical.
+pub fn object_up(x: Tensor<3>) -> Tensor<3> {
+    let [c1, c2, c3] = rotation_columns(&x);
+    Tensor::cat(vec![c1.narrow(2, 2, 1), c2.narrow(2, 2, 1), c3.narrow(2, 2, 1)], 2)
+}
+
+/// Tilt loss of clean-pose estimates `x̂0` `[S·G, N, 9]`: how far each moved object's resting
+/// face is tilted from the data's, in units of [`TILT_SCALE_RAD`].
+///
+/// With `û_i`, `u_i` the up directions of [`object_up`] under `x̂0` and `x0`, the chord
+/// `c_i = |û_i − u_i| = 2 sin(θ_i / 2)` of the tilt angle `θ_i` and `c_s = 2 sin(θ_s / 2)` for
+/// `θ_s` = [`TILT_SCALE_RAD`]: `L = Σ a^(2p)·m_i·ρ(c_i / c_s) / Σ m_i`. A turn about the
+/// vertical costs nothing (`u` is unchanged), so a symmetric object keeps its free yaw.
+pub fn tilt_loss(estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    let [rows, n, _] = estimate.dims();
+    let unit = 2.0 * (TILT_SCALE_RAD / 2.0).sin();
+    let chord_sq = (object_up(estimate) - object_up(noisy.x0.clone()).detach()).square().sum_dim(2).reshape([rows, n]);
+    // ρ(c / c_s) = √(1 + c² / c_s²) − 1, written with c² so it stays smooth at c = 0.
+    moved_mean((chord_sq / (unit * unit) + 1.0).sqrt() - 1.0, noisy, power)
 }
 
 #[cfg(test)]
@@ -535,16 +588,21 @@ pub(crate) mod tests {
         let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rand_chacha::ChaCha8Rng::seed_from_u64(2), &device);
         let plain = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights::default());
         assert!(plain.overlap.is_none() && plain.support.is_none());
-        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.5, support: 0.25, support_power: 1.0 });
+        let weighted = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.5, support: 0.25, support_power: 1.0, ..PoseLossWeights::default() });
         let (d0, d1, t1) = (scalar(plain.denoise), scalar(weighted.denoise), scalar(weighted.total));
         let overlap = scalar(weighted.overlap.expect("an overlap term"));
         let support = scalar(weighted.support.expect("a support term"));
         assert_eq!(d0, d1);
         assert!(support > 0.0, "an untrained network's estimates float or sink");
         assert!((t1 - (d1 + 0.5 * overlap + 0.25 * support)).abs() < 1e-5);
-        let only_support = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.0, support: 0.25, support_power: 1.0 });
+        let only_support = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { overlap: 0.0, support: 0.25, support_power: 1.0, ..PoseLossWeights::default() });
         assert!(only_support.overlap.is_none());
         assert!((scalar(only_support.total) - (d1 + 0.25 * support)).abs() < 1e-5);
+        let with_tilt = batch_loss(&model, &batch, &nb, Objective::Ddpm, PoseLossWeights { tilt: 2.0, ..PoseLossWeights::default() });
+        assert!(with_tilt.overlap.is_none() && with_tilt.support.is_none());
+        let tilt = scalar(with_tilt.tilt.expect("a tilt term"));
+        assert!(tilt > 0.0, "an untrained network's estimates tilt");
+        assert!((scalar(with_tilt.total) - (d1 + 2.0 * tilt)).abs() < 1e-5);
     }
 
     /// One scene of 10 cm cubes (8 corners each) over boards at z = 0 and 0.3 m (a padding
@@ -618,6 +676,47 @@ pub(crate) mod tests {
         // Sinking 2 cm costs the same; the fixed object's own distance is not charged.
         let sink = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.03], [0.02, 0.0, 0.16]]; 2]), &nb, 1.0));
         assert!((sink - want).abs() < 1e-4 * want, "{sink} vs {want}");
+    }
+
+    #[test]
+    fn tilt_loss_charges_the_tilt_of_the_resting_face_not_the_turn_about_the_vertical() {
+        let device = Device::flex();
+        // One row per test pose of object 0 (moved) beside a fixed object 1; signal scales 1 and 0.5.
+        let pose = |r: Rotation3<f32>| {
+            let m = r.matrix();
+            [0.1, 0.2, 0.3, m[(0, 0)], m[(1, 0)], m[(2, 0)], m[(0, 1)], m[(1, 1)], m[(2, 1)]]
+        };
+        let rows = |r: Rotation3<f32>| {
+            let data: Vec<f32> = (0..2).flat_map(|_| [pose(r), pose(Rotation3::identity())].concat()).collect();
+            Tensor::<3>::from_data(TensorData::new(data, [2, 2, 9]), &device)
+        };
+        let x0 = rows(Rotation3::from_euler_angles(0.0, 0.0, 0.3));
+        let weight = Tensor::<3>::from_data(TensorData::new([vec![1.0f32; 9], vec![0.0; 9], vec![1.0; 9], vec![0.0; 9]].concat(), [2, 2, 9]), &device);
+        let nb = NoisyBatch {
+            x_t: x0.clone(),
+            tau: Tensor::zeros([2], &device),
+            target: Tensor::zeros([2, 2, 9], &device),
+            weight,
+            weight_sum: 2.0,
+            x0: x0.clone(),
+            signal: Tensor::from_data(TensorData::new(vec![1.0f32, 0.5], [2]), &device),
+            noise: Tensor::zeros([2], &device),
+        };
+        assert!(scalar(tilt_loss(x0, &nb, 1.0)).abs() < 1e-7, "the data costs nothing");
+        // Any turn about the vertical keeps the resting face.
+        let yawed = scalar(tilt_loss(rows(Rotation3::from_euler_angles(0.0, 0.0, 2.0)), &nb, 1.0));
+        assert!(yawed.abs() < 1e-6, "{yawed}");
+        // A 10° tilt (after the data's yaw) is twice the scale's chord: (1² + 0.5²)·ρ(c/c_s) over two moved slots.
+        let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
+        let ratio = (10.0f32.to_radians() / 2.0).sin() / (TILT_SCALE_RAD / 2.0).sin();
+        let tilted = Rotation3::from_euler_angles(10.0f32.to_radians(), 0.0, 0.0) * Rotation3::from_euler_angles(0.0, 0.0, 0.3);
+        let got = scalar(tilt_loss(rows(tilted), &nb, 1.0));
+        let want = 1.25 * rho(ratio) / 2.0;
+        assert!((got - want).abs() < 1e-4 * want, "{got} vs {want}");
+        // Power 8 weighs the rows by (1², 0.5²)⁸.
+        let sharp = scalar(tilt_loss(rows(tilted), &nb, 8.0));
+        let want8 = (1.0 + 0.25f32.powi(8)) * rho(ratio) / 2.0;
+        assert!((sharp - want8).abs() < 1e-4 * want8, "{sharp} vs {want8}");
     }
 
     #[test]

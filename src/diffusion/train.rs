@@ -11,7 +11,7 @@
 //! ChaCha streams derived from `(seed, epoch)` and `(seed, step)`, so a run (and a run resumed
 //! from an epoch checkpoint) is reproducible — except when a time budget stops it.
 
-use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene};
+use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene, DEFAULT_TILT_POWER};
 use super::CosineSchedule;
 use crate::model::io::load_weights_into;
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
@@ -129,6 +129,11 @@ pub struct TrainConfig {
     /// Power `p` of the support loss's row weight `ᾱ^p` (1 weighs rows as the overlap loss
     /// does; larger keeps only the nearly clean rows).
     pub support_power: f64,
+    /// Weight `ν` of the tilt loss of the clean-pose estimates (`objective::tilt_loss`):
+    /// objects' resting faces tilted off the data's; 0 = off.
+    pub tilt_weight: f64,
+    /// Power `p` of the tilt loss's row weight `ᾱ^p` (`objective::DEFAULT_TILT_POWER`).
+    pub tilt_power: f64,
     /// Resume from `out_dir/checkpoint` when present.
     pub resume: bool,
     /// Show a progress bar on stderr.
@@ -154,6 +159,8 @@ impl Default for TrainConfig {
             overlap_weight: 0.0,
             support_weight: 0.0,
             support_power: 1.0,
+            tilt_weight: 0.0,
+            tilt_power: DEFAULT_TILT_POWER,
             resume: true,
             progress: true,
         }
@@ -182,8 +189,10 @@ impl TrainConfig {
         if !(self.support_weight >= 0.0 && self.support_weight.is_finite()) {
             return Err(TrainError::Config("`support_weight` must be >= 0".into()));
         }
-        if !(self.support_power >= 0.0 && self.support_power.is_finite()) {
-            return Err(TrainError::Config("`support_power` must be >= 0".into()));
+        for (value, field) in [(self.support_power, "support_power"), (self.tilt_weight, "tilt_weight"), (self.tilt_power, "tilt_power")] {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(TrainError::Config(format!("`{field}` must be >= 0")));
+            }
         }
         if self.weight_decay < 0.0 {
             return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
@@ -198,7 +207,13 @@ impl TrainConfig {
 
     /// The weights of the pose terms added to the denoising loss.
     pub fn pose_loss_weights(&self) -> PoseLossWeights {
-        PoseLossWeights { overlap: self.overlap_weight, support: self.support_weight, support_power: self.support_power }
+        PoseLossWeights {
+            overlap: self.overlap_weight,
+            support: self.support_weight,
+            support_power: self.support_power,
+            tilt: self.tilt_weight,
+            tilt_power: self.tilt_power,
+        }
     }
 
     /// Learning rate at step `step` and progress `p` (see the module docs).
@@ -237,6 +252,9 @@ pub struct EpochRecord {
     /// Mean support loss over the epoch (unweighted; 0 when the run has none).
     #[serde(default)]
     pub support_loss: f64,
+    /// Mean tilt loss over the epoch (unweighted; 0 when the run has none).
+    #[serde(default)]
+    pub tilt_loss: f64,
 }
 
 /// What a training run produced.
@@ -424,9 +442,12 @@ fn load_checkpoint(dir: &Path, config: &TrainConfig, device: &Device, optim: Mod
 }
 
 fn write_csvs(out_dir: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), TrainError> {
-    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss,support_loss\n");
+    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss,support_loss,tilt_loss\n");
     for r in history {
-        csv.push_str(&format!("{},{},{:.6},{:.6},{:.3e},{:.1},{:.6},{:.6}\n", r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss, r.support_loss));
+        csv.push_str(&format!(
+            "{},{},{:.6},{:.6},{:.3e},{:.1},{:.6},{:.6},{:.6}\n",
+            r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss, r.support_loss, r.tilt_loss
+        ));
     }
     write_atomic(&out_dir.join(LOSS_CSV_FILE), csv.as_bytes())?;
     let mut steps = String::from("step,train_loss\n");
@@ -499,7 +520,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let epoch = state.epochs_done;
         let mut order: Vec<usize> = (0..train_scenes.len()).collect();
         order.shuffle(&mut stream(config.seed, epoch as u64, 0));
-        let (mut epoch_loss, mut epoch_overlap, mut epoch_support, mut epoch_batches, mut window) = (0.0f64, 0.0f64, 0.0f64, 0usize, Vec::with_capacity(LOG_EVERY));
+        // Epoch sums of the overlap, support and tilt terms, in that order.
+        let (mut epoch_loss, mut epoch_terms, mut epoch_batches, mut window) = (0.0f64, [0.0f64; 3], 0usize, Vec::with_capacity(LOG_EVERY));
         for chunk in order.chunks(config.batch_size) {
             let refs: Vec<&TrainingScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
             let mut rng = stream(config.seed, state.step as u64, 1);
@@ -513,8 +535,9 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             // The curves record the denoising loss, comparable across pose-term weights; without
             // a pose term it is the total already read.
             let read = |term: &Option<Tensor<1>>| term.as_ref().map_or(0.0, |t| t.clone().inner().into_scalar::<f32>() as f64);
-            let (overlap_value, support_value) = (read(&losses.overlap), read(&losses.support));
-            let loss_value = if losses.overlap.is_none() && losses.support.is_none() { total_value } else { losses.denoise.clone().inner().into_scalar::<f32>() };
+            let terms = [&losses.overlap, &losses.support, &losses.tilt];
+            let term_values = terms.map(read);
+            let loss_value = if terms.iter().all(|t| t.is_none()) { total_value } else { losses.denoise.clone().inner().into_scalar::<f32>() };
             let mut grads = GradientsParams::from_grads(losses.total.backward(), &model);
             clip_global_norm(&model, &mut grads, config.grad_clip);
             let progress_steps = (state.step as f64) / schedule_steps.max(1) as f64;
@@ -528,8 +551,9 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
 
             state.step += 1;
             epoch_loss += loss_value as f64;
-            epoch_overlap += overlap_value;
-            epoch_support += support_value;
+            for (sum, value) in epoch_terms.iter_mut().zip(term_values) {
+                *sum += value;
+            }
             epoch_batches += 1;
             window.push(loss_value as f64);
             if window.len() == LOG_EVERY {
@@ -546,9 +570,13 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
                 bar.set_length(estimate.min(total_steps) as u64);
             }
             bar.set_position(state.step as u64);
-            let overlap_msg = if config.overlap_weight > 0.0 { format!(" overlap {overlap_value:.4}") } else { String::new() };
-            let support_msg = if config.support_weight > 0.0 { format!(" support {support_value:.4}") } else { String::new() };
-            bar.set_message(format!("epoch {} loss {:.4}{overlap_msg}{support_msg} lr {:.1e}", epoch + 1, loss_value, last_lr));
+            let term_msg: String = ["overlap", "support", "tilt"]
+                .iter()
+                .zip(terms.iter().zip(term_values))
+                .filter(|(_, (term, _))| term.is_some())
+                .map(|(name, (_, value))| format!(" {name} {value:.4}"))
+                .collect();
+            bar.set_message(format!("epoch {} loss {:.4}{term_msg} lr {:.1e}", epoch + 1, loss_value, last_lr));
             if state.step >= total_steps || budget_s.is_some_and(|b| elapsed(&session_start) >= b) {
                 stop = true;
                 break;
@@ -561,8 +589,18 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let val_loss = evaluate(&ema, &val_scenes, config)?;
         state.epochs_done += 1;
         state.elapsed_s = elapsed(&session_start);
-        let (overlap_loss, support_loss) = (epoch_overlap / epoch_batches.max(1) as f64, epoch_support / epoch_batches.max(1) as f64);
-        state.history.push(EpochRecord { epoch: state.epochs_done, step: state.step, train_loss: final_train, val_loss, lr: last_lr, elapsed_s: state.elapsed_s, overlap_loss, support_loss });
+        let [overlap_loss, support_loss, tilt_loss] = epoch_terms.map(|sum| sum / epoch_batches.max(1) as f64);
+        state.history.push(EpochRecord {
+            epoch: state.epochs_done,
+            step: state.step,
+            train_loss: final_train,
+            val_loss,
+            lr: last_lr,
+            elapsed_s: state.elapsed_s,
+            overlap_loss,
+            support_loss,
+            tilt_loss,
+        });
         bar.println(format!("epoch {:>3}: train {:.4}  val(EMA) {:.4}  step {}  {:.0}s", state.epochs_done, final_train, val_loss, state.step, state.elapsed_s));
         write_csvs(out_dir, &state.history, &state.step_log)?;
         // A plot that cannot be drawn is not worth stopping training for.
@@ -730,6 +768,9 @@ mod tests {
         for (weight, power, field) in [(-0.1, 1.0, "support_weight"), (f64::NAN, 1.0, "support_weight"), (0.1, -1.0, "support_power"), (0.1, f64::INFINITY, "support_power")] {
             let bad = TrainConfig { support_weight: weight, support_power: power, ..tiny_config(Objective::Ddpm) };
             assert!(matches!(bad.validate(), Err(TrainError::Config(m)) if m.contains(field)), "{weight} {power}");
+            let bad_tilt = TrainConfig { tilt_weight: weight, tilt_power: power, ..tiny_config(Objective::Ddpm) };
+            let tilt_field = field.replace("support", "tilt");
+            assert!(matches!(bad_tilt.validate(), Err(TrainError::Config(m)) if m.contains(&tilt_field)), "tilt {weight} {power}");
         }
         assert!(matches!(train(&tiny_config(Objective::Ddpm), &[], &[ex], dir.path()), Err(TrainError::NoData(_))));
         let lr = tiny_config(Objective::Ddpm);

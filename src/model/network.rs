@@ -272,7 +272,7 @@ impl SupportInputs {
 
 /// Rotation columns `c1, c2, c3 = c1 × c2` of noisy poses `x_t` `[SG, N, 9]` by Gram-Schmidt,
 /// each `[SG, N, 3]`.
-fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
+pub(crate) fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
     let a1 = x_t.clone().narrow(2, 3, 3);
     let a2 = x_t.clone().narrow(2, 6, 3);
     let c1 = a1.clone() / a1.square().sum_dim(2).sqrt().clamp_min(GRAM_SCHMIDT_EPS);
