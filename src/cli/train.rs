@@ -57,6 +57,10 @@ pub struct TrainArgs {
     /// 0 (the default) trains without it.
     #[arg(long)]
     pub overlap_weight: Option<f64>,
+    /// Power p of the overlap loss's weight per noise level, ᾱ^p: 1 (the default) is the
+    /// shipped prior's; larger leaves out all but the nearly clean levels.
+    #[arg(long)]
+    pub overlap_power: Option<f64>,
     /// Weight of the support loss (objects' box bottoms farther from a board or object top
     /// than in the data, on the network's clean-pose estimates; docs/architecture.md) added to
     /// the denoising loss; 0 (the default) trains without it.
@@ -111,6 +115,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;
+    }
+    if let Some(p) = args.overlap_power {
+        config.overlap_power = p;
     }
     if let Some(w) = args.support_weight {
         config.support_weight = w;

@@ -184,6 +184,8 @@ pub fn scene_batch(scenes: &[&TrainingScene], config: &ModelConfig, device: &Dev
 pub struct PoseLossWeights {
     /// `λ` of [`overlap_loss`].
     pub overlap: f64,
+    /// Power `p` of [`overlap_loss`]'s row weight `ᾱ^p`.
+    pub overlap_power: f64,
     /// `μ` of [`support_loss`].
     pub support: f64,
     /// Power `p` of [`support_loss`]'s row weight `ᾱ^p`.
@@ -196,7 +198,7 @@ pub struct PoseLossWeights {
 
 impl Default for PoseLossWeights {
     fn default() -> PoseLossWeights {
-        PoseLossWeights { overlap: 0.0, support: 0.0, support_power: 1.0, tilt: 0.0, tilt_power: DEFAULT_TILT_POWER }
+        PoseLossWeights { overlap: 0.0, overlap_power: 1.0, support: 0.0, support_power: 1.0, tilt: 0.0, tilt_power: DEFAULT_TILT_POWER }
     }
 }
 
@@ -234,7 +236,7 @@ pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, obj
         let support_inputs = &encoding.support;
         let estimate = BoxGeometry::of(support_inputs, x_hat);
         let data = BoxGeometry::of(support_inputs, noisy.x0.clone());
-        overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy));
+        overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy, weights.overlap_power));
         support = (weights.support > 0.0).then(|| support_of(support_inputs, &estimate, &data, noisy, weights.support_power));
     }
     let mut total = denoise.clone();
@@ -274,12 +276,12 @@ pub fn clean_estimate(noisy: &NoisyBatch, pred: Tensor<3>, objective: Objective)
 /// Overlap of a pair: `d_ij = max(0, −max_a q_a)` with `q` the box gaps of [`box_pairs`] (the
 /// depth along the axis that would separate them). With `ρ(u) = √(1 + u²) − 1` (quadratic
 /// near 0, linear far out, so the blurred estimates of noisy rows do not dominate), `s` =
-/// [`OVERLAP_SCALE_M`] and row weight `w = a²` (`ᾱ_t` for DDPM, so pure-noise rows count for
-/// nothing): `L = Σ w·ρ(max(0, d_ij(x̂0) − d_ij(x0)) / s) / #pairs`, the pairs being real,
+/// [`OVERLAP_SCALE_M`] and row weight `w = a^(2p)` (`ᾱ_t^p` for DDPM, so pure-noise rows count
+/// for nothing; `power` p = 1 is the shipped prior's, larger keeps only the nearly clean rows): `L = Σ w·ρ(max(0, d_ij(x̂0) − d_ij(x0)) / s) / #pairs`, the pairs being real,
 /// distinct slots with at least one moved object. Only overlap beyond the data's is charged,
 /// because the boxes of turned or round objects overlap where the objects do not.
-pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch) -> Tensor<1> {
-    overlap_of(&BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy)
+pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    overlap_of(&BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy, power)
 }
 
 /// The boxes of one set of poses `[S·G, N, 9]` and their pairwise gaps, shared by
@@ -304,7 +306,7 @@ impl BoxGeometry {
 }
 
 /// [`overlap_loss`] of boxed estimates and data.
-fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch) -> Tensor<1> {
+fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
     let [rows, n, _] = estimate.centre.dims();
     let depth = |g: &BoxGeometry| g.gap.clone().max_dim(3).neg().clamp_min(0.0).reshape([rows, n, n]);
     let (overlap, mask) = (depth(estimate), estimate.mask.clone().reshape([rows, n, n]));
@@ -314,7 +316,7 @@ fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch) ->
     let either = (still.clone().reshape([rows, n, 1]).expand([rows, n, n]) * still.reshape([rows, 1, n]).expand([rows, n, n])).neg().add_scalar(1.0);
     let pairs = mask * either;
     let excess = (overlap - overlap0.detach()).clamp_min(0.0) / OVERLAP_SCALE_M;
-    let row_weight = noisy.signal.clone().square().reshape([rows, 1, 1]).expand([rows, n, n]);
+    let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1, 1]).expand([rows, n, n]);
     (pseudo_huber(excess) * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
 }
 
@@ -537,9 +539,9 @@ pub(crate) mod tests {
         let batch = scene_batch(&[&ex], &cfg, &device).unwrap();
         let support = model.encode(&batch).support;
         let nb = noisy_batch(&[&ex], Objective::Ddpm, &sched, 4, &mut rng, &device);
-        assert!(scalar(overlap_loss(&support, nb.x0.clone(), &nb)).abs() < 1e-6);
+        assert!(scalar(overlap_loss(&support, nb.x0.clone(), &nb, 1.0)).abs() < 1e-6);
         let x0: Vec<f32> = nb.x0.clone().into_data().iter::<f32>().collect();
-        let cost = |x: Vec<f32>| scalar(overlap_loss(&support, Tensor::from_data(TensorData::new(x, [4, 3, 9]), &device), &nb));
+        let cost = |x: Vec<f32>| scalar(overlap_loss(&support, Tensor::from_data(TensorData::new(x, [4, 3, 9]), &device), &nb, 1.0));
         // Object 0 estimated part or all of the way onto object 1: more overlap, more cost.
         let onto = |share: f32| {
             let mut x = x0.clone();
@@ -565,16 +567,21 @@ pub(crate) mod tests {
         let gap: Vec<f32> = gap.into_data().iter::<f32>().collect();
         let signal: Vec<f32> = nb.signal.clone().into_data().iter::<f32>().collect();
         let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
-        let mut want = 0.0;
+        let (mut want, mut want_squared) = (0.0, 0.0);
         for row in 0..4 {
             // Pairs (0, 1) and (1, 0) overlap by the same depth; objects 0 and 2 do not touch.
             let at = |i: usize, j: usize| ((row * 3 + i) * 3 + j) * 3;
             let d = -(0..3).map(|a| gap[at(0, 1) + a]).fold(f32::MIN, f32::max);
             assert!(d > 0.0 && (0..3).any(|a| gap[at(0, 2) + a] > 0.0));
             want += 2.0 * signal[row] * signal[row] * rho(d / OVERLAP_SCALE_M);
+            want_squared += 2.0 * signal[row].powi(4) * rho(d / OVERLAP_SCALE_M);
         }
         let want = want / (4.0 * 6.0); // 6 ordered pairs per row, every one with a moved object
         assert!((full - want).abs() < 1e-3 * want, "{full} vs {want}");
+        // Power 2 weighs the rows by a⁴.
+        let squared = scalar(overlap_loss(&support, Tensor::from_data(TensorData::new(onto(1.0), [4, 3, 9]), &device), &nb, 2.0));
+        let want_squared = want_squared / (4.0 * 6.0);
+        assert!((squared - want_squared).abs() < 1e-3 * want_squared, "{squared} vs {want_squared}");
     }
 
     #[test]

@@ -123,6 +123,9 @@ pub struct TrainConfig {
     /// Weight `λ` of the overlap loss of the clean-pose estimates (`objective::overlap_loss`)
     /// added to the denoising loss; 0 trains on denoising alone.
     pub overlap_weight: f64,
+    /// Power `p` of the overlap loss's row weight `ᾱ^p` (1, the default, is the weight the
+    /// shipped prior was trained with).
+    pub overlap_power: f64,
     /// Weight `μ` of the support loss of the clean-pose estimates (`objective::support_loss`):
     /// objects farther from a board or object top than in the data; 0 = off.
     pub support_weight: f64,
@@ -157,6 +160,7 @@ impl Default for TrainConfig {
             ema_decay: 0.999,
             seed: 0,
             overlap_weight: 0.0,
+            overlap_power: 1.0,
             support_weight: 0.0,
             support_power: 1.0,
             tilt_weight: 0.0,
@@ -189,7 +193,7 @@ impl TrainConfig {
         if !(self.support_weight >= 0.0 && self.support_weight.is_finite()) {
             return Err(TrainError::Config("`support_weight` must be >= 0".into()));
         }
-        for (value, field) in [(self.support_power, "support_power"), (self.tilt_weight, "tilt_weight"), (self.tilt_power, "tilt_power")] {
+        for (value, field) in [(self.overlap_power, "overlap_power"), (self.support_power, "support_power"), (self.tilt_weight, "tilt_weight"), (self.tilt_power, "tilt_power")] {
             if !(value >= 0.0 && value.is_finite()) {
                 return Err(TrainError::Config(format!("`{field}` must be >= 0")));
             }
@@ -209,6 +213,7 @@ impl TrainConfig {
     pub fn pose_loss_weights(&self) -> PoseLossWeights {
         PoseLossWeights {
             overlap: self.overlap_weight,
+            overlap_power: self.overlap_power,
             support: self.support_weight,
             support_power: self.support_power,
             tilt: self.tilt_weight,
@@ -772,6 +777,8 @@ mod tests {
             let tilt_field = field.replace("support", "tilt");
             assert!(matches!(bad_tilt.validate(), Err(TrainError::Config(m)) if m.contains(&tilt_field)), "tilt {weight} {power}");
         }
+        let bad_overlap = TrainConfig { overlap_power: -2.0, ..tiny_config(Objective::Ddpm) };
+        assert!(matches!(bad_overlap.validate(), Err(TrainError::Config(m)) if m.contains("overlap_power")));
         assert!(matches!(train(&tiny_config(Objective::Ddpm), &[], &[ex], dir.path()), Err(TrainError::NoData(_))));
         let lr = tiny_config(Objective::Ddpm);
         assert!((lr.learning_rate(0, 0.0) - lr.lr / 20.0).abs() < 1e-12);
