@@ -5,8 +5,11 @@
 //!
 //! Shelf penetrations are also tallied by the shelf part (or object) hit deepest, and samples
 //! that are collision-free and supported but fail the settle are counted, with the object that
-//! moved most in each (by label), which limit it broke (shift, turn or both) and how far the
-//! largest turn went (a few degrees: a face off level; tens: a fall).
+//! moved most in each (by label) and which limit it broke (shift, turn or both). The settle
+//! stops at the first limit broken, so its largest turn says little; instead the tilt of each
+//! object's nearest resting face off level (the angle between its facet normal, under the
+//! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
+//! every object and for the settle culprits.
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
@@ -16,6 +19,13 @@ use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
 use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
+
+/// Angle (degrees) between straight down and the nearest of the object's stable facet normals
+/// under its placed pose: 0 when it rests flat on a facet the catalogue knows.
+fn resting_face_tilt_deg(placed: &rearrange::sim::place::Placed) -> f32 {
+    let down = nalgebra::Vector3::new(0.0f32, 0.0, -1.0);
+    placed.catalog().stable_poses.iter().map(|f| (placed.pose.rotation * f.normal).angle(&down).to_degrees()).fold(f32::INFINITY, f32::min)
+}
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -45,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut unsettled = 0usize;
     let mut culprits: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let (mut too_far, mut too_turned) = (0usize, 0usize);
-    let mut turns: Vec<f32> = Vec::new();
+    let (mut tilts, mut culprit_tilts): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
@@ -65,6 +75,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
+            let placed = g.judge.moved(&ts);
+            let tilt_of = |k: usize| resting_face_tilt_deg(&placed[k]);
+            tilts.extend((0..placed.len()).map(tilt_of));
             samples += 1;
             valid += v.physically_valid as usize;
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
@@ -73,7 +86,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 *culprits.entry(v.settle_culprit().map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
                 too_far += (v.settle.max_shift_m > rearrange::sim::place::SETTLE_MAX_SHIFT) as usize;
                 too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;
-                turns.push(v.settle.max_turn_deg);
+                if let Some(k) = v.settle_culprit().and_then(|c| g.judge.segments.iter().position(|&s| s == c.segment)) {
+                    culprit_tilts.push(tilt_of(k));
+                }
             }
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;
             any_object += v.objects.iter().any(|o| o.object_penetration_m > 0.005) as usize;
@@ -100,7 +115,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     gaps.sort_by(|a, b| a.total_cmp(b));
-    turns.sort_by(|a, b| a.total_cmp(b));
+    tilts.sort_by(|a, b| a.total_cmp(b));
+    culprit_tilts.sort_by(|a, b| a.total_cmp(b));
     let quantile = |v: &[f32], f: f64| v.get(((v.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
     let q = |f: f64| quantile(&gaps, f);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
@@ -117,7 +133,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("shelf-penetrating objects by deepest part: {partners:?}");
     println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
     println!("  of those, shifting > limit {:.1}%, turning > limit {:.1}%; moved most: {culprits:?}", pct(too_far, unsettled), pct(too_turned, unsettled));
-    let t = |f: f64| quantile(&turns, f);
-    println!("  their largest turn, degrees: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", t(0.1), t(0.25), t(0.5), t(0.75), t(0.9));
+    let tilt_line = |v: &[f32]| {
+        let over = |deg: f32| pct(v.iter().filter(|&&t| t > deg).count(), v.len());
+        let t = |f: f64| quantile(v, f);
+        format!("p50 {:.1} p75 {:.1} p90 {:.1} p99 {:.1}; over 2° {:.1}%, over 5° {:.1}% (n {})", t(0.5), t(0.75), t(0.9), t(0.99), over(2.0), over(5.0), v.len())
+    };
+    println!("resting-face tilt, degrees, all objects: {}", tilt_line(&tilts));
+    println!("  settle culprits: {}", tilt_line(&culprit_tilts));
     Ok(())
 }
