@@ -56,6 +56,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut culprits: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let (mut too_far, mut too_turned) = (0usize, 0usize);
     let (mut tilts, mut culprit_tilts): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
+    // Per label: objects, objects tilted > 5°, and of those how many are still judged clean.
+    let mut tilted: std::collections::BTreeMap<String, [usize; 3]> = std::collections::BTreeMap::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
@@ -78,6 +80,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let placed = g.judge.moved(&ts);
             let tilt_of = |k: usize| resting_face_tilt_deg(&placed[k]);
             tilts.extend((0..placed.len()).map(tilt_of));
+            for (k, o) in v.objects.iter().enumerate() {
+                let entry = tilted.entry(o.label.clone()).or_default();
+                entry[0] += 1;
+                if tilt_of(k) > 5.0 {
+                    entry[1] += 1;
+                    entry[2] += (o.collision_free && o.supported) as usize;
+                }
+            }
             samples += 1;
             valid += v.physically_valid as usize;
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
@@ -140,5 +150,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     println!("resting-face tilt, degrees, all objects: {}", tilt_line(&tilts));
     println!("  settle culprits: {}", tilt_line(&culprit_tilts));
+    let by_label: Vec<String> = tilted.iter().map(|(l, [n, t, c])| format!("{l} {:.0}% ({c} of {t} clean)", pct(*t, *n))).collect();
+    println!("  tilted > 5° by label: {}", by_label.join(", "));
     Ok(())
 }
