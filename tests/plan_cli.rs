@@ -157,6 +157,7 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["config"]["sampler"]["spacing"], "quadratic", "unguided samples default to quadratic spacing");
     assert_eq!(doc["config"]["sampler"]["recurrence"], rearrange::plan::PRIOR_RECURRENCE, "unguided samples default to self-recurrence");
+    assert_eq!(doc["config"]["sampler"]["eta"], rearrange::plan::PRIOR_ETA, "unguided samples default to the prior's DDIM η");
     assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
     let samples = doc["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 32);
@@ -185,4 +186,12 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     // 14's put 62%, session 8's 73%; lying objects and unseen backs make the rest hard).
     let near = gaps.iter().filter(|&&g| g < 0.01).count() as f32 / gaps.len() as f32;
     assert!(near > 0.7, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
+}
+
+#[test]
+fn sample_rejects_an_eta_outside_zero_to_one() {
+    let out = rearrange(&["sample", "--scene", "scenes/shelf.ply", "--samples", "2", "--steps", "2", "--eta", "1.5"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("1.5") && err.lines().count() == 1, "one clear line naming the value: {err}");
 }

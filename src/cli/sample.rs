@@ -27,6 +27,10 @@ pub struct SampleArgs {
     /// `plan::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
     #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE)]
     pub recurrence: usize,
+    /// DDIM η in [0, 1]: 0 deterministic, 1 fresh noise every step (default `plan::PRIOR_ETA`;
+    /// flow samplers ignore it).
+    #[arg(long, default_value_t = crate::plan::PRIOR_ETA)]
+    pub eta: f64,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -51,6 +55,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
     };
     let mut config: PlanConfig = plan_args.config()?;
     config.sampler.recurrence = args.recurrence;
+    config.sampler.eta = args.eta;
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

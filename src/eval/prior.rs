@@ -158,15 +158,24 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
 /// [`STEP_COUNTS`] without self-recurrence, DDPM's full-T ancestral sampler, and both again
-/// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence
-/// ([`crate::plan::PRIOR_RECURRENCE`]; groups `ddpm-recurrence`, `flow-recurrence`).
+/// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence and DDIM η
+/// ([`crate::plan::PRIOR_RECURRENCE`], [`crate::plan::PRIOR_ETA`]; groups `ddpm-recurrence`,
+/// `flow-recurrence`).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
+    // The `-kK` rows sample as `rearrange sample` does: its recurrence and DDIM η.
     let cfg = |model: &Path, kind: SamplerKind, steps: usize, recurrence: usize| PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
-        sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING), recurrence, ..SamplerConfig::default() },
+        sampler: SamplerConfig {
+            kind,
+            steps,
+            spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING),
+            recurrence,
+            eta: if recurrence > 1 { crate::plan::PRIOR_ETA } else { 0.0 },
+            ..SamplerConfig::default()
+        },
         // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
         guidance: crate::plan::GuidanceMode::None,
         ..PlanConfig::default()
@@ -261,6 +270,7 @@ mod tests {
         for (name, group, cfg) in &rows {
             let repeated = group.ends_with("-recurrence");
             assert_eq!(cfg.sampler.recurrence, if repeated { k } else { 1 }, "{name}");
+            assert_eq!(cfg.sampler.eta, if repeated { crate::plan::PRIOR_ETA } else { 0.0 }, "{name}");
             assert_eq!(name.ends_with(&format!("-k{k}")), repeated, "{name}");
             if repeated {
                 let nfe = super::super::harness::nfe_estimate(cfg, Some(100));

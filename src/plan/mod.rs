@@ -67,7 +67,15 @@ pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
 /// p90 +66 mm at k = 1 to −8 / +9 mm at k = 12 (docs/results.md, session 9). It costs `k` network calls per step, so
 /// it is for sampling the prior, not for plans: guided planning with k = 4 lowered goal
 /// success from 98.5% to 95.5% and precision from 96.1% to 92.4% (200 scenes, seed 0).
-pub const PRIOR_RECURRENCE: usize = 12;
+/// Session 16 raised it from 12 to 24, with [`PRIOR_ETA`]: on 100 held-out scenes
+/// (session 15's prior) k = 12 / 24 / 48 gave 22.2% / 26.8% / 27.2% valid at η = 0, and
+/// k = 12 / 24 gave 24.3% / 29.8% at η = 1 (docs/results.md, session 16).
+pub const PRIOR_RECURRENCE: usize = 24;
+/// DDIM η of unguided prior samples (`rearrange sample`, the prior suite's `-kK` rows): 1,
+/// fresh noise at every step (`diffusion::sampler` module docs), which with self-recurrence
+/// lifted valid raw samples from 26.8% to 29.8% at k = 24 (100 held-out scenes, session 16).
+/// Flow samplers have no η and ignore it.
+pub const PRIOR_ETA: f64 = 1.0;
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
