@@ -652,23 +652,29 @@ pub(crate) mod tests {
         }
     }
 
-    #[test]
-    fn support_loss_charges_only_distance_beyond_the_data() {
-        let support = cube_support(2);
-        let device = Device::flex();
-        let x0 = upright(&vec![vec![[0.0, 0.0, 0.05], [0.02, 0.0, 0.16]]; 2]);
-        // Object 0 moved, object 1 fixed on top of it; two rows with signal scales 1 and 0.5.
+    /// A noisy batch of two rows of the clean poses `x0` `[2, 2, 9]` (object 0 moved, object 1
+    /// fixed) with signal scales 1 and 0.5: what the per-object pose losses read.
+    fn two_rows_first_moved(x0: Tensor<3>) -> NoisyBatch {
+        let device = x0.device();
         let weight = Tensor::<3>::from_data(TensorData::new([vec![1.0f32; 9], vec![0.0; 9], vec![1.0; 9], vec![0.0; 9]].concat(), [2, 2, 9]), &device);
-        let nb = NoisyBatch {
+        NoisyBatch {
             x_t: x0.clone(),
             tau: Tensor::zeros([2], &device),
             target: Tensor::zeros([2, 2, 9], &device),
             weight,
             weight_sum: 2.0,
-            x0: x0.clone(),
+            x0,
             signal: Tensor::from_data(TensorData::new(vec![1.0f32, 0.5], [2]), &device),
             noise: Tensor::zeros([2], &device),
-        };
+        }
+    }
+
+    #[test]
+    fn support_loss_charges_only_distance_beyond_the_data() {
+        let support = cube_support(2);
+        let x0 = upright(&vec![vec![[0.0, 0.0, 0.05], [0.02, 0.0, 0.16]]; 2]);
+        // Object 0 moved, object 1 fixed on top of it.
+        let nb = two_rows_first_moved(x0.clone());
         assert!(scalar(support_loss(&support, x0, &nb, 1.0)).abs() < 1e-7, "the data costs nothing");
         let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
         // Object 0 floats 2 cm: (1² + 0.5²)·ρ(2) over its 2 moved slots.
@@ -698,17 +704,7 @@ pub(crate) mod tests {
             Tensor::<3>::from_data(TensorData::new(data, [2, 2, 9]), &device)
         };
         let x0 = rows(Rotation3::from_euler_angles(0.0, 0.0, 0.3));
-        let weight = Tensor::<3>::from_data(TensorData::new([vec![1.0f32; 9], vec![0.0; 9], vec![1.0; 9], vec![0.0; 9]].concat(), [2, 2, 9]), &device);
-        let nb = NoisyBatch {
-            x_t: x0.clone(),
-            tau: Tensor::zeros([2], &device),
-            target: Tensor::zeros([2, 2, 9], &device),
-            weight,
-            weight_sum: 2.0,
-            x0: x0.clone(),
-            signal: Tensor::from_data(TensorData::new(vec![1.0f32, 0.5], [2]), &device),
-            noise: Tensor::zeros([2], &device),
-        };
+        let nb = two_rows_first_moved(x0.clone());
         assert!(scalar(tilt_loss(x0, &nb, 1.0)).abs() < 1e-7, "the data costs nothing");
         // Any turn about the vertical keeps the resting face.
         let yawed = scalar(tilt_loss(rows(Rotation3::from_euler_angles(0.0, 0.0, 2.0)), &nb, 1.0));
