@@ -78,12 +78,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
             let placed = g.judge.moved(&ts);
-            let tilt_of = |k: usize| resting_face_tilt_deg(&placed[k]);
-            tilts.extend((0..placed.len()).map(tilt_of));
-            for (k, o) in v.objects.iter().enumerate() {
+            let sample_tilts: Vec<f32> = placed.iter().map(resting_face_tilt_deg).collect();
+            tilts.extend_from_slice(&sample_tilts);
+            for (o, &tilt) in v.objects.iter().zip(&sample_tilts) {
                 let entry = tilted.entry(o.label.clone()).or_default();
                 entry[0] += 1;
-                if tilt_of(k) > 5.0 {
+                if tilt > 5.0 {
                     entry[1] += 1;
                     entry[2] += (o.collision_free && o.supported) as usize;
                 }
@@ -93,11 +93,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
             if clean && !v.physically_valid {
                 unsettled += 1;
-                *culprits.entry(v.settle_culprit().map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
+                let culprit = v.settle_culprit();
+                *culprits.entry(culprit.map_or_else(|| "?".to_string(), |o| o.label.clone())).or_default() += 1;
                 too_far += (v.settle.max_shift_m > rearrange::sim::place::SETTLE_MAX_SHIFT) as usize;
                 too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;
-                if let Some(k) = v.settle_culprit().and_then(|c| g.judge.segments.iter().position(|&s| s == c.segment)) {
-                    culprit_tilts.push(tilt_of(k));
+                if let Some(k) = culprit.and_then(|c| g.judge.segments.iter().position(|&s| s == c.segment)) {
+                    culprit_tilts.push(sample_tilts[k]);
                 }
             }
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;

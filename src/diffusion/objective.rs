@@ -17,8 +17,8 @@
 //! data ([`support_loss`]): `L = L_denoise + λ·L_overlap + μ·L_support`. Half of the raw
 //! samples float an object more than a centimetre or sink one into a board.
 //! And ([`PoseLossWeights::tilt`] ν) for objects whose resting face is tilted off the data's
-//! ([`tilt_loss`]): `+ ν·L_tilt`. Most statically clean samples that fail the settle turn
-//! flat-faced objects by more than 5°.
+//! ([`tilt_loss`]): `+ ν·L_tilt`. A seventh of the objects of raw samples rest more than 5°
+//! off every stable facet (docs/results.md, session 16).
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
@@ -277,7 +277,8 @@ pub fn clean_estimate(noisy: &NoisyBatch, pred: Tensor<3>, objective: Objective)
 /// depth along the axis that would separate them). With `ρ(u) = √(1 + u²) − 1` (quadratic
 /// near 0, linear far out, so the blurred estimates of noisy rows do not dominate), `s` =
 /// [`OVERLAP_SCALE_M`] and row weight `w = a^(2p)` (`ᾱ_t^p` for DDPM, so pure-noise rows count
-/// for nothing; `power` p = 1 is the shipped prior's, larger keeps only the nearly clean rows): `L = Σ w·ρ(max(0, d_ij(x̂0) − d_ij(x0)) / s) / #pairs`, the pairs being real,
+/// for nothing; `power` p = 1 is the shipped prior's, larger keeps only the nearly clean
+/// rows): `L = Σ w·ρ(max(0, d_ij(x̂0) − d_ij(x0)) / s) / #pairs`, the pairs being real,
 /// distinct slots with at least one moved object. Only overlap beyond the data's is charged,
 /// because the boxes of turned or round objects overlap where the objects do not.
 pub fn overlap_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
@@ -316,7 +317,7 @@ fn overlap_of(estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch, po
     let either = (still.clone().reshape([rows, n, 1]).expand([rows, n, n]) * still.reshape([rows, 1, n]).expand([rows, n, n])).neg().add_scalar(1.0);
     let pairs = mask * either;
     let excess = (overlap - overlap0.detach()).clamp_min(0.0) / OVERLAP_SCALE_M;
-    let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1, 1]).expand([rows, n, n]);
+    let row_weight = level_weight(noisy, power).reshape([rows, 1, 1]).expand([rows, n, n]);
     (pseudo_huber(excess) * pairs.clone() * row_weight).sum() / pairs.sum().clamp_min(1.0)
 }
 
@@ -381,17 +382,22 @@ fn pseudo_huber<const D: usize>(u: Tensor<D>) -> Tensor<D> {
     (u.square() + 1.0).sqrt() - 1.0
 }
 
+/// Weight of each row's noise level in a pose term, `a^(2p)` (`ᾱ_t^p` for DDPM), `[S·G]`.
+fn level_weight(noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    noisy.signal.clone().square().powf_scalar(power)
+}
+
 /// Mean of per-object costs `c` `[S·G, N]` over the real moved objects, each row weighted by
 /// `a^(2p)` (`ᾱ_t^p` for DDPM): `Σ a^(2p)·m_i·c_i / Σ m_i`.
 fn moved_mean(cost: Tensor<2>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
     let [rows, n] = cost.dims();
     let moved = noisy.weight.clone().narrow(2, 0, 1).reshape([rows, n]);
-    let row_weight = noisy.signal.clone().square().powf_scalar(power).reshape([rows, 1]).expand([rows, n]);
+    let row_weight = level_weight(noisy, power).reshape([rows, 1]).expand([rows, n]);
     (cost * moved.clone() * row_weight).sum() / moved.sum().clamp_min(1.0)
 }
 
 /// Tilt (radians) one unit of [`tilt_loss`]'s residual stands for: the judge's 5° settle turn.
-pub const TILT_SCALE_RAD: f32 = 5.0 * std::f32::consts::PI / 180.0;
+pub const TILT_SCALE_RAD: f32 = crate::sim::place::SETTLE_MAX_TURN;
 /// Default power `p` of [`tilt_loss`]'s row weight `ᾱ^p`: the support loss's shipped power,
 /// which keeps only the nearly clean rows (a tilt is only meaningful once a face is chosen).
 pub const DEFAULT_TILT_POWER: f64 = 8.0;

@@ -187,13 +187,15 @@ impl TrainConfig {
         if !(0.0..=1.0).contains(&self.min_lr_ratio) {
             return Err(TrainError::Config("`min_lr_ratio` must be in [0, 1]".into()));
         }
-        if !(self.overlap_weight >= 0.0 && self.overlap_weight.is_finite()) {
-            return Err(TrainError::Config("`overlap_weight` must be >= 0".into()));
-        }
-        if !(self.support_weight >= 0.0 && self.support_weight.is_finite()) {
-            return Err(TrainError::Config("`support_weight` must be >= 0".into()));
-        }
-        for (value, field) in [(self.overlap_power, "overlap_power"), (self.support_power, "support_power"), (self.tilt_weight, "tilt_weight"), (self.tilt_power, "tilt_power")] {
+        let pose_terms = [
+            (self.overlap_weight, "overlap_weight"),
+            (self.overlap_power, "overlap_power"),
+            (self.support_weight, "support_weight"),
+            (self.support_power, "support_power"),
+            (self.tilt_weight, "tilt_weight"),
+            (self.tilt_power, "tilt_power"),
+        ];
+        for (value, field) in pose_terms {
             if !(value >= 0.0 && value.is_finite()) {
                 return Err(TrainError::Config(format!("`{field}` must be >= 0")));
             }

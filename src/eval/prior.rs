@@ -163,8 +163,7 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 /// `flow-recurrence`).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
-    // The `-kK` rows sample as `rearrange sample` does: its recurrence and DDIM η.
-    let cfg = |model: &Path, kind: SamplerKind, steps: usize, recurrence: usize| PlanConfig {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta): (usize, f64)| PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
@@ -173,7 +172,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
             steps,
             spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING),
             recurrence,
-            eta: if recurrence > 1 { crate::plan::PRIOR_ETA } else { 0.0 },
+            eta,
             ..SamplerConfig::default()
         },
         // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
@@ -181,19 +180,21 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
         ..PlanConfig::default()
     };
     let k = crate::plan::PRIOR_RECURRENCE;
+    // Plain rows: one pass, deterministic DDIM; `-kK` rows: `rearrange sample`'s setting.
+    let (plain, repeated) = ((1, 0.0), (k, crate::plan::PRIOR_ETA));
     let mut out = Vec::new();
     for &s in &STEP_COUNTS {
-        out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, 1)));
+        out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, plain)));
     }
-    out.push(("ddpm-full".to_string(), "ddpm-full".to_string(), cfg(ddpm, SamplerKind::Ddpm, 0, 1)));
+    out.push(("ddpm-full".to_string(), "ddpm-full".to_string(), cfg(ddpm, SamplerKind::Ddpm, 0, plain)));
     for &s in &STEP_COUNTS {
-        out.push((format!("flow-{s}"), "flow".to_string(), cfg(flow, SamplerKind::FlowEuler, s, 1)));
+        out.push((format!("flow-{s}"), "flow".to_string(), cfg(flow, SamplerKind::FlowEuler, s, plain)));
     }
     for &s in &RECURRENCE_STEP_COUNTS {
-        out.push((format!("ddpm-ddim-{s}-k{k}"), "ddpm-recurrence".to_string(), cfg(ddpm, SamplerKind::Ddim, s, k)));
+        out.push((format!("ddpm-ddim-{s}-k{k}"), "ddpm-recurrence".to_string(), cfg(ddpm, SamplerKind::Ddim, s, repeated)));
     }
     for &s in &RECURRENCE_STEP_COUNTS {
-        out.push((format!("flow-{s}-k{k}"), "flow-recurrence".to_string(), cfg(flow, SamplerKind::FlowEuler, s, k)));
+        out.push((format!("flow-{s}-k{k}"), "flow-recurrence".to_string(), cfg(flow, SamplerKind::FlowEuler, s, repeated)));
     }
     out
 }
