@@ -62,7 +62,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let q = |f: f64| gaps[((gaps.len() - 1) as f64 * f) as usize];
     println!("gap at the true pose (mm): p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1} (n {})", q(0.1), q(0.25), q(0.5), q(0.75), q(0.9), gaps.len());
     println!("t\tsqrt(1-ab)\tdz_med_mm\tdz_p90_mm\ttilt_med_deg\ttilt_p90_deg\tnoise_z_med_mm");
-    for &t in &[1usize, 2, 3, 6, 12, 25, 50] {
+    // Levels as fractions of T, so models trained at different T are compared at the same
+    // noise: T = 100 gives t = 1, 2, 3, 6, 12, 25, 50; T = 1000 adds the finer 1, 2, 4, 10, 20.
+    let mut levels: Vec<usize> = [0.001, 0.002, 0.004, 0.01, 0.02, 0.03, 0.06, 0.12, 0.25, 0.5]
+        .iter()
+        .map(|u: &f64| (u * config.train_steps as f64).round() as usize)
+        .filter(|&t| t > 0)
+        .collect();
+    levels.dedup();
+    for &t in &levels {
         let ab = schedule.alpha_bar(t);
         let (a, b) = (ab.sqrt() as f32, (1.0 - ab).sqrt() as f32);
         let (mut dz, mut tilt, mut nz) = (Vec::new(), Vec::new(), Vec::new());

@@ -44,6 +44,14 @@ pub struct TrainArgs {
     /// Start afresh even when the output folder holds a checkpoint.
     #[arg(long)]
     pub no_resume: bool,
+    /// Start from these weights (a `model.bpk` of the same architecture) instead of a seeded
+    /// initialisation: a fine-tune. A resumed checkpoint takes precedence.
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// DDPM's number of noise levels T (default: the config's, 100). The network reads the
+    /// level as t/T, so a model trained at one T can be fine-tuned at a finer one.
+    #[arg(long)]
+    pub train_steps: Option<usize>,
     /// Give each object token its box gaps to the other objects
     /// (`ModelConfig::pair_features`; default: the config's default).
     #[arg(long)]
@@ -107,6 +115,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
         ObjectiveArg::Ddpm => Objective::Ddpm,
         ObjectiveArg::Flow => Objective::Flow,
     };
+    if let Some(t) = args.train_steps {
+        config.model.train_steps = t;
+    }
     if let Some(p) = args.pair_features {
         config.model.pair_features = p;
     }
@@ -157,6 +168,7 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     config.seed = args.seed;
     config.resume = !args.no_resume;
+    config.init_weights = args.init.clone();
     config.progress = true;
     eprintln!("training on {} scenes, validating on {}", train_set.len(), val_set.len());
     let report = train(&config, &train_set, &val_set, &args.out).map_err(|e| CliError::input(e.to_string()))?;

@@ -137,6 +137,9 @@ pub struct TrainConfig {
     pub tilt_weight: f64,
     /// Power `p` of the tilt loss's row weight `ᾱ^p` (`objective::DEFAULT_TILT_POWER`).
     pub tilt_power: f64,
+    /// Weights (`model.bpk` of the same architecture) a fresh run starts from instead of a
+    /// seeded initialisation: a fine-tune, e.g. at a finer DDPM T. Ignored when resuming.
+    pub init_weights: Option<PathBuf>,
     /// Resume from `out_dir/checkpoint` when present.
     pub resume: bool,
     /// Show a progress bar on stderr.
@@ -165,6 +168,7 @@ impl Default for TrainConfig {
             support_power: 1.0,
             tilt_weight: 0.0,
             tilt_power: DEFAULT_TILT_POWER,
+            init_weights: None,
             resume: true,
             progress: true,
         }
@@ -489,7 +493,10 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
     let (mut model, mut ema, mut optim, mut state) = match resumed {
         Some(r) => r,
         None => {
-            let model = PoseModel::seeded(&config.model, &device, config.seed);
+            let mut model = PoseModel::seeded(&config.model, &device, config.seed);
+            if let Some(path) = &config.init_weights {
+                model = load_weights_into(model, path)?;
+            }
             let ema = model.valid();
             let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
             let state = CheckpointState { config: config.clone(), epochs_done: 0, step: 0, elapsed_s: 0.0, history: Vec::new(), step_log: Vec::new() };
@@ -764,6 +771,33 @@ mod tests {
         let (wb, _) = crate::model::load_model(&rb.weights).unwrap();
         let scenes = prepare_examples(&[ex], &config.model).unwrap();
         assert_eq!(evaluate(&wa, &scenes, &config).unwrap(), evaluate(&wb, &scenes, &config).unwrap());
+    }
+
+    /// A fine-tune starts from the given weights (and at another T still loads them); weights
+    /// of another architecture are a model error, not a fresh start.
+    #[test]
+    fn a_run_starts_from_init_weights_and_rejects_other_architectures() {
+        let ex = synthetic_example(2, 3);
+        let data = vec![ex.clone(), synthetic_example(3, 4)];
+        let config = TrainConfig { epochs: 4, batch_size: 1, ..tiny_config(Objective::Ddpm) };
+        let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let ra = train(&config, &data, &[ex.clone()], a.path()).unwrap();
+        let finer = ModelConfig { train_steps: 1000, ..config.model.clone() };
+        let scenes = prepare_examples(&[ex.clone()], &finer).unwrap();
+        let fine_tune = TrainConfig { model: finer.clone(), init_weights: Some(ra.weights.clone()), max_steps: Some(1), lr: 1e-9, ..config.clone() };
+        let rb = train(&fine_tune, &data, &[ex.clone()], b.path()).unwrap();
+        let (wa, _) = crate::model::load_model(&ra.weights).unwrap();
+        let (wb, cb) = crate::model::load_model(&rb.weights).unwrap();
+        assert_eq!(cb.train_steps, 1000);
+        let at_finer = TrainConfig { model: finer.clone(), ..config.clone() };
+        let (la, lb) = (evaluate(&wa, &scenes, &at_finer).unwrap(), evaluate(&wb, &scenes, &at_finer).unwrap());
+        assert!((la - lb).abs() < 1e-3 * la.abs().max(1e-3), "one step at lr 1e-9 from the init: {la} vs {lb}");
+        let fresh = train(&TrainConfig { model: finer.clone(), max_steps: Some(1), lr: 1e-9, ..config.clone() }, &data, &[ex.clone()], c.path()).unwrap();
+        let (wc, _) = crate::model::load_model(&fresh.weights).unwrap();
+        assert!((evaluate(&wc, &scenes, &at_finer).unwrap() - la).abs() > 1e-3 * la.abs(), "a seeded start is not the init");
+        let other = ModelConfig { d_model: config.model.d_model * 2, ..config.model.clone() };
+        let mismatched = TrainConfig { model: other, init_weights: Some(ra.weights.clone()), max_steps: Some(1), resume: false, ..config.clone() };
+        assert!(matches!(train(&mismatched, &data, &[ex], c.path()), Err(TrainError::Model(_))));
     }
 
     #[test]
