@@ -11,7 +11,7 @@
 //! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
 //! every object and for the settle culprits.
 //!
-//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|full|flow] [RECURRENCE] [ETA]`
+//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
 //! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
 //! how many would be valid if only the contact were exact.)
@@ -39,6 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "full" => (SamplerKind::Ddpm, Spacing::Uniform),
         "flow" => (SamplerKind::FlowEuler, Spacing::Quadratic),
         "quadratic" => (SamplerKind::Ddim, Spacing::Quadratic),
+        "cubic" => (SamplerKind::Ddim, Spacing::Cubic),
         _ => (SamplerKind::Ddim, Spacing::Uniform),
     };
     let config = PlanConfig {

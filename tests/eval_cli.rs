@@ -34,6 +34,15 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
         assert!(!rows.is_empty() && rows.iter().all(|v| v.is_finite() && *v >= 0.0), "{curve}");
     }
     let weights = model.join("model.bpk");
+    // A fine-tune starts from those weights; weights of another architecture are one clear line.
+    let tuned = dir.join("tuned");
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&tuned), "--tiny", "--max-steps", "2", "--objective", "flow", "--init", s(&weights)]), "fine-tune");
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tuned.join("train_config.json")).unwrap()).unwrap();
+    assert_eq!(config["init_weights"], s(&weights));
+    let res = rearrange(&["train", "--data", s(&data), "--out", s(&dir.join("wrong")), "--max-steps", "1", "--init", s(&weights)]);
+    assert!(!res.status.success());
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(err.contains("model.bpk") && err.trim().lines().count() <= 3, "{err}");
     let res = rearrange(&[
         "eval", "--suite", "default", "--scenes", "2", "--samples", "4", "--steps", "2", "--model", s(&weights), "--flow-model", s(&weights), "--out", s(&out), "--no-progress",
         "--retries", "0",

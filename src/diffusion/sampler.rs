@@ -7,7 +7,7 @@
 //! `σ² = β_t (1-ᾱ_{t-1})/(1-ᾱ_t)`, `z_{t-1} = μ + σ ξ`.
 //!
 //! DDIM step `t -> s` over `S` steps at `τ_i = round(u_i T)`, `u_i = i / S` ([`Spacing::Uniform`])
-//! or `(i / S)²` ([`Spacing::Quadratic`]):
+//! or `(i / S)²` ([`Spacing::Quadratic`]) or `(i / S)³` ([`Spacing::Cubic`]):
 //! `σ = η √((1-ᾱ_s)/(1-ᾱ_t)) √(1 - ᾱ_t/ᾱ_s)`,
 //! `z_s = √ᾱ_s x̂0 + √(1-ᾱ_s-σ²) ε̂ + σ ξ` (η = 1 with `S = T` is DDPM; η = 0 deterministic).
 //!
@@ -84,6 +84,9 @@ pub enum Spacing {
     /// estimate at the last level above zero, and that estimate's error grows with the level
     /// (`examples/x0_error.rs`), so the last step should start close to the data.
     Quadratic,
+    /// Steps shrinking faster still: `u_i = (i / S)³`. At a fine T (1000) the last step starts
+    /// at t = 1 with 16 steps, where quadratic spacing starts it at t = 4.
+    Cubic,
 }
 
 impl Spacing {
@@ -97,6 +100,7 @@ impl Spacing {
                 match self {
                     Spacing::Uniform => f,
                     Spacing::Quadratic => f * f,
+                    Spacing::Cubic => f * f * f,
                 }
             })
             .collect()
@@ -468,7 +472,7 @@ mod tests {
             (SamplerKind::FlowHeun, 10, 0.0),
         ]
         .into_iter()
-        .flat_map(|(k, s, e)| [(k, s, e, Spacing::Uniform), (k, s, e, Spacing::Quadratic)])
+        .flat_map(|(k, s, e)| [Spacing::Uniform, Spacing::Quadratic, Spacing::Cubic].map(|spacing| (k, s, e, spacing)))
         {
             let p = prior(kind.objective());
             let cfg = SamplerConfig { kind, steps, eta, seed: 3, spacing, ..SamplerConfig::default() };
@@ -554,5 +558,8 @@ mod tests {
         // The last step starts at the first level, not at T / S.
         assert_eq!(ddim_timesteps(100, 16, Spacing::Quadratic).iter().rev().take(3).copied().collect::<Vec<_>>(), vec![0, 1, 2]);
         assert_eq!(Spacing::Quadratic.unit_levels(2), vec![1.0, 0.25, 0.0]);
+        assert_eq!(Spacing::Cubic.unit_levels(2), vec![1.0, 0.125, 0.0]);
+        assert_eq!(ddim_timesteps(1000, 16, Spacing::Cubic).iter().rev().take(4).copied().collect::<Vec<_>>(), vec![0, 1, 2, 7]);
+        assert_eq!(ddim_timesteps(1000, 16, Spacing::Quadratic).iter().rev().take(3).copied().collect::<Vec<_>>(), vec![0, 4, 16]);
     }
 }
