@@ -31,6 +31,10 @@ pub struct SampleArgs {
     /// flow samplers ignore it).
     #[arg(long, default_value_t = crate::plan::PRIOR_ETA)]
     pub eta: f64,
+    /// Return the mean of the last step's clean estimates over its self-recurrence repeats
+    /// (default `plan::PRIOR_LAST_STEP_MEAN`); false keeps the last repeat's.
+    #[arg(long, default_value_t = crate::plan::PRIOR_LAST_STEP_MEAN, action = clap::ArgAction::Set)]
+    pub last_step_mean: bool,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -56,6 +60,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
     let mut config: PlanConfig = plan_args.config()?;
     config.sampler.recurrence = args.recurrence;
     config.sampler.eta = args.eta;
+    config.sampler.last_step_mean = args.last_step_mean;
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

@@ -28,6 +28,9 @@
 //! 0.098 and 0.091). Guided
 //! sampling takes `k` from the guidance settings, unguided sampling from
 //! [`SamplerConfig::recurrence`] ([`recurrence_of`]).
+//! With [`SamplerConfig::last_step_mean`] the sample is the mean of the last step's `k`
+//! clean estimates, `x̂ = (1/k) Σ_r x̂0_r` (the last step lands on `s = 0`, so each repeat's
+//! result is its clean estimate), instead of the last one.
 //!
 //! Randomness: all noise comes from a ChaCha8 generator seeded with `seed`, drawn in a fixed
 //! order, so the same inputs and seed give the same samples.
@@ -124,6 +127,9 @@ pub struct SamplerConfig {
     /// Self-recurrence `k` per step of unguided sampling (module docs); 1 = none. Guided
     /// sampling uses [`crate::guidance::GuidanceConfig::recurrence`] instead.
     pub recurrence: usize,
+    /// Return the mean of the last step's clean estimates over its `k` self-recurrence repeats
+    /// instead of the last repeat's (module docs); off by default.
+    pub last_step_mean: bool,
 }
 
 /// Self-recurrence `k` that [`sample`] applies: the guidance's when guided, the sampler's
@@ -134,7 +140,7 @@ pub fn recurrence_of(sampler: &SamplerConfig, guidance: Option<&crate::guidance:
 
 impl Default for SamplerConfig {
     fn default() -> SamplerConfig {
-        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default(), recurrence: 1 }
+        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default(), recurrence: 1, last_step_mean: false }
     }
 }
 
@@ -304,6 +310,31 @@ pub fn ddpm_step(z_t: Tensor<3>, x0: Tensor<3>, ab_t: f64, ab_s: f64, noise: Opt
     z
 }
 
+/// Running mean of the last step's clean estimates (`SamplerConfig::last_step_mean`): at the
+/// last level the posterior is one narrow mode, so averaging the `k` estimates of the
+/// self-recurrence chain removes the part of each estimate's error that follows its noise draw.
+#[derive(Default)]
+struct RunningMean {
+    sum: Option<Tensor<3>>,
+    count: usize,
+}
+
+impl RunningMean {
+    fn add(&mut self, x: &Tensor<3>) {
+        self.sum = Some(match self.sum.take() {
+            Some(s) => s + x.clone(),
+            None => x.clone(),
+        });
+        self.count += 1;
+    }
+
+    /// The mean so far (`None` when nothing was added), and a reset.
+    fn take(&mut self) -> Option<Tensor<3>> {
+        let n = std::mem::take(&mut self.count);
+        self.sum.take().map(|s| s.div_scalar(n as f32))
+    }
+}
+
 fn level_tensor(value: f64, batch: usize, device: &Device) -> Tensor<1> {
     Tensor::full([batch], value as f32, device)
 }
@@ -360,6 +391,7 @@ pub fn sample(
     let mut trace = options.trace.then(|| Trace { shape, steps: Vec::new() });
     let batch = shape[0];
     let mut z = held(noise.next());
+    let mut last_mean = RunningMean::default();
     let mut record = |step: usize, repeat: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
         if let Some(tr) = trace.as_mut() {
             tr.steps.push(TraceStep { step, repeat, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
@@ -393,8 +425,11 @@ pub fn sample(
                     };
                     let z_s = held(z_s);
                     record(i, r, t as f64, &gp.x0, &gp.loss);
+                    if s == 0 && config.last_step_mean {
+                        last_mean.add(&z_s);
+                    }
                     if r + 1 == recurrence {
-                        z = z_s;
+                        z = last_mean.take().unwrap_or(z_s);
                     } else {
                         z = held(renoise_ddpm(z_s, ab_t, ab_s, noise.next()));
                     }
@@ -424,8 +459,11 @@ pub fn sample(
                     };
                     let x_s = held(x_s);
                     record(i, r, t, &gp.x0, &gp.loss);
+                    if s == 0.0 && config.last_step_mean {
+                        last_mean.add(&x_s);
+                    }
                     if r + 1 == recurrence {
-                        z = x_s;
+                        z = last_mean.take().unwrap_or(x_s);
                     } else {
                         z = held(renoise_flow(x_s, t, s, noise.next()));
                     }
@@ -482,6 +520,34 @@ mod tests {
             // Few-step discretisation shrinks the narrow modes a little (analytically 0.079..0.087
             // for these DDPM/DDIM settings), so the bound is loose.
             assert!((sx - 0.1).abs() < 0.03, "{kind:?} {spacing:?}: std {sx}");
+        }
+    }
+
+    /// With `last_step_mean` the sample is the mean of the last step's `k` clean estimates
+    /// (the trace's last-step entries), not the last one, and it still sits on the prior's modes.
+    #[test]
+    fn last_step_mean_averages_the_last_steps_estimates() {
+        let device = Device::flex();
+        for kind in [SamplerKind::Ddim, SamplerKind::FlowEuler] {
+            let p = prior(kind.objective());
+            let run = |mean: bool| {
+                let cfg = SamplerConfig { kind, steps: 10, seed: 5, recurrence: 4, eta: 1.0, last_step_mean: mean, ..SamplerConfig::default() };
+                let eta_ok = if kind == SamplerKind::Ddim { cfg } else { SamplerConfig { eta: 0.0, ..cfg } };
+                sample(&p, &eta_ok, [64, 2, 9], &device, SampleOptions { trace: true, ..SampleOptions::default() }).unwrap()
+            };
+            let (last, mean) = (run(false), run(true));
+            let trace = mean.trace.unwrap();
+            let final_step = trace.steps.iter().map(|s| s.step).max().unwrap();
+            let estimates: Vec<&Vec<f32>> = trace.steps.iter().filter(|s| s.step == final_step).map(|s| &s.x0_hat).collect();
+            assert_eq!(estimates.len(), 4);
+            let got = to_vec3(&mean.x0);
+            for (i, g) in got.iter().enumerate() {
+                let want = estimates.iter().map(|e| e[i]).sum::<f32>() / 4.0;
+                assert!((g - want).abs() < 1e-5, "{kind:?} entry {i}: {g} vs mean {want}");
+            }
+            assert_eq!(to_vec3(&last.x0), *estimates[3], "{kind:?}: without it the last estimate is the sample");
+            let (my, _) = moments(&mean.x0);
+            assert!((my - 0.5).abs() < 0.05, "{kind:?}: mean |y| {my}");
         }
     }
 

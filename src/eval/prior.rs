@@ -158,12 +158,13 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
 /// [`STEP_COUNTS`] without self-recurrence, DDPM's full-T ancestral sampler, and both again
-/// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence and DDIM η
-/// ([`crate::plan::PRIOR_RECURRENCE`], [`crate::plan::PRIOR_ETA`]; groups `ddpm-recurrence`,
+/// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence, DDIM η and
+/// last-step mean ([`crate::plan::PRIOR_RECURRENCE`], [`crate::plan::PRIOR_ETA`],
+/// [`crate::plan::PRIOR_LAST_STEP_MEAN`]; groups `ddpm-recurrence`,
 /// `flow-recurrence`).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
-    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta): (usize, f64)| PlanConfig {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean): (usize, f64, bool)| PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
@@ -173,6 +174,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
             spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING),
             recurrence,
             eta,
+            last_step_mean,
             ..SamplerConfig::default()
         },
         // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
@@ -181,7 +183,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
     };
     let k = crate::plan::PRIOR_RECURRENCE;
     // Plain rows: one pass, deterministic DDIM; `-kK` rows: `rearrange sample`'s setting.
-    let (plain, repeated) = ((1, 0.0), (k, crate::plan::PRIOR_ETA));
+    let (plain, repeated) = ((1, 0.0, false), (k, crate::plan::PRIOR_ETA, crate::plan::PRIOR_LAST_STEP_MEAN));
     let mut out = Vec::new();
     for &s in &STEP_COUNTS {
         out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, plain)));

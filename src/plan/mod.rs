@@ -76,6 +76,12 @@ pub const PRIOR_RECURRENCE: usize = 24;
 /// lifted valid raw samples from 26.8% to 29.8% at k = 24 (100 held-out scenes, session 16).
 /// Flow samplers have no η and ignore it.
 pub const PRIOR_ETA: f64 = 1.0;
+/// Whether an unguided prior sample is the mean of the last step's `k` clean estimates
+/// (`diffusion::sampler::SamplerConfig::last_step_mean`) rather than the last one: yes. At the
+/// last level the repeats wander about the network's estimate, and their mean lifted valid raw
+/// samples from 31.7% to 39.8% on 50 held-out scenes (session 15's prior, DDIM-16, quadratic,
+/// k = 24, η = 1; board sinking > 5 mm from 331 to 141 objects; docs/results.md, session 17).
+pub const PRIOR_LAST_STEP_MEAN: bool = true;
 /// Default number of candidates sampled per plan.
 pub const DEFAULT_SAMPLES: usize = 32;
 /// Most candidates `--settle` simulates before giving up.
