@@ -11,7 +11,7 @@
 //! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
 //! every object and for the settle culprits.
 //!
-//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean]`
+//! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
 //! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
 //! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
 //! how many would be valid if only the contact were exact.)
@@ -37,6 +37,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let eta: f64 = args.get(6).map(|s| s.parse()).transpose()?.unwrap_or(0.0);
     // `mean`: the sample is the mean of the last step's clean estimates (`last_step_mean`).
     let last_step_mean = args.get(7).map(String::as_str) == Some("mean");
+    // Highest unit level whose steps are repeated (`recurrence_max_level`, default 1).
+    let recurrence_max_level: f64 = args.get(8).map(|s| s.parse()).transpose()?.unwrap_or(1.0);
     let (kind, spacing) = match mode {
         "full" => (SamplerKind::Ddpm, Spacing::Uniform),
         "flow" => (SamplerKind::FlowEuler, Spacing::Quadratic),
@@ -47,7 +49,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = PlanConfig {
         model,
         samples: 32,
-        sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, ..SamplerConfig::default() },
+        sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, recurrence_max_level, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
         ..PlanConfig::default()
     };
@@ -134,7 +136,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let quantile = |v: &[f32], f: f64| v.get(((v.len().max(1) - 1) as f64 * f) as usize).copied().unwrap_or(f32::NAN);
     let q = |f: f64| quantile(&gaps, f);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
-    let last = if last_step_mean { ", last-step mean" } else { "" };
+    let last = format!("{}{}", if last_step_mean { ", last-step mean" } else { "" }, if recurrence_max_level < 1.0 { format!(", repeats up to level {recurrence_max_level}") } else { String::new() });
     println!("{mode} {steps} steps, k = {recurrence}, eta = {eta}{last}, {scenes} scenes, {samples} samples, {objects} objects");
     println!("objects: shelf pen > 5 mm {:.1}%, object pen > 5 mm {:.1}%, supported {:.1}%", pct(shelf_hit, objects), pct(object_hit, objects), pct(supported, objects));
     println!("support gap mm: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", q(0.1), q(0.25), q(0.5), q(0.75), q(0.9));

@@ -130,6 +130,9 @@ pub struct SamplerConfig {
     /// Return the mean of the last step's clean estimates over its `k` self-recurrence repeats
     /// instead of the last repeat's (module docs); off by default.
     pub last_step_mean: bool,
+    /// Highest unit noise level (t / T; flow's t) whose steps are repeated `k` times; steps
+    /// above it run once. 1 (the default) repeats every step.
+    pub recurrence_max_level: f64,
 }
 
 /// Self-recurrence `k` that [`sample`] applies: the guidance's when guided, the sampler's
@@ -140,7 +143,7 @@ pub fn recurrence_of(sampler: &SamplerConfig, guidance: Option<&crate::guidance:
 
 impl Default for SamplerConfig {
     fn default() -> SamplerConfig {
-        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default(), recurrence: 1, last_step_mean: false }
+        SamplerConfig { kind: SamplerKind::Ddim, steps: DEFAULT_STEPS, eta: 0.0, seed: 0, spacing: Spacing::default(), recurrence: 1, last_step_mean: false, recurrence_max_level: 1.0 }
     }
 }
 
@@ -169,6 +172,9 @@ pub enum SamplerError {
     /// Self-recurrence of zero repeats per step.
     #[error("the self-recurrence count must be at least 1")]
     ZeroRecurrence,
+    /// A highest repeated level outside [0, 1] or not finite.
+    #[error("the highest repeated noise level must be in [0, 1], got {0}")]
+    BadRecurrenceLevel(f64),
     /// Shapes that do not fit `[B, N, 9]`.
     #[error("shape error: {0}")]
     Shape(String),
@@ -376,6 +382,9 @@ pub fn sample(
     if !(0.0..=1.0).contains(&config.eta) {
         return Err(SamplerError::BadEta(config.eta));
     }
+    if !(0.0..=1.0).contains(&config.recurrence_max_level) {
+        return Err(SamplerError::BadRecurrenceLevel(config.recurrence_max_level));
+    }
     if let Some(g) = options.guidance {
         g.config.validate().map_err(SamplerError::BadGuidance)?;
     }
@@ -392,6 +401,8 @@ pub fn sample(
     let batch = shape[0];
     let mut z = held(noise.next());
     let mut last_mean = RunningMean::default();
+    // Steps above `recurrence_max_level` (unit level t / T, or flow's t) run once.
+    let repeats_at = |unit_level: f64| if unit_level <= config.recurrence_max_level + 1e-9 { recurrence } else { 1 };
     let mut record = |step: usize, repeat: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
         if let Some(tr) = trace.as_mut() {
             tr.steps.push(TraceStep { step, repeat, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
@@ -409,6 +420,7 @@ pub fn sample(
                 let (t, s) = (w[0], w[1]);
                 let (ab_t, ab_s) = (sched.alpha_bar(t), sched.alpha_bar(s));
                 let param = Param::Eps { alpha_bar: ab_t };
+                let recurrence = repeats_at(t as f64 / t_max as f64);
                 for r in 0..recurrence {
                     let mut gp = guided_prediction(denoiser, z.clone(), level_tensor(t as f64, batch, device), param, options.guidance, options.hold);
                     // x0 = (z - sqrt(1-ab) eps)/sqrt(ab) amplifies the network's error by
@@ -445,6 +457,7 @@ pub fn sample(
             for i in 0..n {
                 let (t, s) = (levels[i], levels[i + 1]);
                 let dt = t - s;
+                let recurrence = repeats_at(t);
                 for r in 0..recurrence {
                     let gp = guided_prediction(denoiser, z.clone(), level_tensor(t, batch, device), Param::Velocity { t }, options.guidance, options.hold);
                     let v1 = Param::Velocity { t }.pred_from_x0(z.clone(), gp.x0.clone());
@@ -548,6 +561,26 @@ mod tests {
             assert_eq!(to_vec3(&last.x0), *estimates[3], "{kind:?}: without it the last estimate is the sample");
             let (my, _) = moments(&mean.x0);
             assert!((my - 0.5).abs() < 0.05, "{kind:?}: mean |y| {my}");
+        }
+    }
+
+    /// Only the steps at or below `recurrence_max_level` are repeated; a level outside [0, 1]
+    /// is an error.
+    #[test]
+    fn recurrence_max_level_repeats_only_the_low_steps() {
+        let device = Device::flex();
+        for kind in [SamplerKind::Ddim, SamplerKind::FlowEuler] {
+            let p = prior(kind.objective());
+            // Uniform 10 steps: levels 1.0, 0.9, ..., 0.1; five are at or below 0.5.
+            let cfg = SamplerConfig { kind, steps: 10, seed: 5, recurrence: 4, recurrence_max_level: 0.5, ..SamplerConfig::default() };
+            let out = sample(&p, &cfg, [8, 2, 9], &device, SampleOptions { trace: true, ..SampleOptions::default() }).unwrap();
+            let trace = out.trace.unwrap();
+            assert_eq!(trace.steps.len(), 5 + 5 * 4, "{kind:?}");
+            assert!(trace.steps.iter().all(|s| s.repeat == 0 || s.level <= 0.5 * if kind == SamplerKind::Ddim { 100.0 } else { 1.0 } + 1e-9), "{kind:?}");
+            for bad in [1.5, -0.1, f64::NAN] {
+                let cfg = SamplerConfig { recurrence_max_level: bad, ..cfg.clone() };
+                assert!(matches!(sample(&p, &cfg, [1, 2, 9], &device, SampleOptions::default()), Err(SamplerError::BadRecurrenceLevel(_))), "{bad}");
+            }
         }
     }
 
