@@ -131,7 +131,8 @@ pub struct SamplerConfig {
     /// instead of the last repeat's (module docs); off by default.
     pub last_step_mean: bool,
     /// Highest unit noise level (t / T; flow's t) whose steps are repeated `k` times; steps
-    /// above it run once. 1 (the default) repeats every step.
+    /// above it run once. 1 (the default) repeats every step. (`eval::harness::nfe_estimate`
+    /// counts every step as repeated.)
     pub recurrence_max_level: f64,
 }
 

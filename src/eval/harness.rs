@@ -165,7 +165,9 @@ fn train_steps(model: &std::path::Path) -> Option<usize> {
     crate::model::io::load_config(model).ok().map(|c| c.train_steps)
 }
 
-/// Estimated network evaluations per candidate batch (see the module docs).
+/// Estimated network evaluations per candidate batch (see the module docs). It counts `k`
+/// repeats for every step, so with `SamplerConfig::recurrence_max_level` below 1 (no suite
+/// sets it) it is an upper bound.
 pub fn nfe_estimate(config: &PlanConfig, t_max: Option<usize>) -> Option<usize> {
     let s = config.sampler.steps.max(1);
     let base = match config.sampler.kind {
