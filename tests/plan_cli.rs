@@ -159,6 +159,7 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     assert_eq!(doc["config"]["sampler"]["recurrence"], rearrange::plan::PRIOR_RECURRENCE, "unguided samples default to self-recurrence");
     assert_eq!(doc["config"]["sampler"]["eta"], rearrange::plan::PRIOR_ETA, "unguided samples default to the prior's DDIM η");
     assert_eq!(doc["config"]["sampler"]["last_step_mean"], rearrange::plan::PRIOR_LAST_STEP_MEAN, "unguided samples default to the last-step mean");
+    assert_eq!(doc["config"]["sampler"]["recurrence_max_level"], rearrange::plan::PRIOR_RECURRENCE_MAX_LEVEL, "unguided samples repeat the low steps");
     assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
     let samples = doc["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 32);

@@ -31,6 +31,10 @@ pub struct SampleArgs {
     /// flow samplers ignore it).
     #[arg(long, default_value_t = crate::plan::PRIOR_ETA)]
     pub eta: f64,
+    /// Highest unit noise level (t / T) whose steps are repeated; steps above it run once
+    /// (default `plan::PRIOR_RECURRENCE_MAX_LEVEL`; 1 repeats every step).
+    #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE_MAX_LEVEL)]
+    pub recurrence_max_level: f64,
     /// Return the mean of the last step's clean estimates over its self-recurrence repeats
     /// (default `plan::PRIOR_LAST_STEP_MEAN`); false keeps the last repeat's.
     #[arg(long, default_value_t = crate::plan::PRIOR_LAST_STEP_MEAN, action = clap::ArgAction::Set)]
@@ -61,6 +65,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
     config.sampler.recurrence = args.recurrence;
     config.sampler.eta = args.eta;
     config.sampler.last_step_mean = args.last_step_mean;
+    config.sampler.recurrence_max_level = args.recurrence_max_level;
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

@@ -131,9 +131,33 @@ pub struct SamplerConfig {
     /// instead of the last repeat's (module docs); off by default.
     pub last_step_mean: bool,
     /// Highest unit noise level (t / T; flow's t) whose steps are repeated `k` times; steps
-    /// above it run once. 1 (the default) repeats every step. (`eval::harness::nfe_estimate`
-    /// counts every step as repeated.)
+    /// above it run once. 1 (the default) repeats every step.
     pub recurrence_max_level: f64,
+}
+
+/// Network calls of one [`sample`] run with `k` = `recurrence` (DDPM needs the model's T as
+/// `t_max`; DDIM without it assumes `steps` distinct levels): per step one call (Heun two,
+/// except on its last step), times `k` where the step starts at or below
+/// [`SamplerConfig::recurrence_max_level`].
+pub fn network_calls(config: &SamplerConfig, t_max: Option<usize>, recurrence: usize) -> Option<usize> {
+    let k = recurrence.max(1);
+    let repeats = |level: f64| if level <= config.recurrence_max_level + 1e-9 { k } else { 1 };
+    let s = config.steps.max(1);
+    let calls = match config.kind {
+        SamplerKind::Ddpm => {
+            let t = t_max?.max(1);
+            (1..=t).map(|i| repeats(i as f64 / t as f64)).sum()
+        }
+        SamplerKind::Ddim => match t_max {
+            Some(t) => ddim_timesteps(t, s, config.spacing).windows(2).map(|w| repeats(w[0] as f64 / t.max(1) as f64)).sum(),
+            None => config.spacing.unit_levels(s).windows(2).map(|w| repeats(w[0])).sum(),
+        },
+        SamplerKind::FlowEuler | SamplerKind::FlowHeun => {
+            let heun = config.kind == SamplerKind::FlowHeun;
+            config.spacing.unit_levels(s).windows(2).map(|w| repeats(w[0]) * if heun && w[1] > 0.0 { 2 } else { 1 }).sum()
+        }
+    };
+    Some(calls)
 }
 
 /// Self-recurrence `k` that [`sample`] applies: the guidance's when guided, the sampler's

@@ -165,20 +165,12 @@ fn train_steps(model: &std::path::Path) -> Option<usize> {
     crate::model::io::load_config(model).ok().map(|c| c.train_steps)
 }
 
-/// Estimated network evaluations per candidate batch (see the module docs). It counts `k`
-/// repeats for every step, so with `SamplerConfig::recurrence_max_level` below 1 (no suite
-/// sets it) it is an upper bound.
+/// Network evaluations per candidate batch (see the module docs):
+/// `diffusion::sampler::network_calls` at the recurrence the run applies.
 pub fn nfe_estimate(config: &PlanConfig, t_max: Option<usize>) -> Option<usize> {
-    let s = config.sampler.steps.max(1);
-    let base = match config.sampler.kind {
-        SamplerKind::Ddpm => t_max?,
-        SamplerKind::Ddim => t_max.map(|t| s.min(t.max(1))).unwrap_or(s),
-        SamplerKind::FlowEuler => s,
-        SamplerKind::FlowHeun => 2 * s - 1,
-    };
     let guidance = (config.guidance != GuidanceMode::None).then_some(&config.guidance_config);
-    let k = crate::diffusion::sampler::recurrence_of(&config.sampler, guidance).max(1);
-    Some(base * k)
+    let k = crate::diffusion::sampler::recurrence_of(&config.sampler, guidance);
+    crate::diffusion::sampler::network_calls(&config.sampler, t_max, k)
 }
 
 /// A planner configuration as a named entry.
@@ -658,6 +650,10 @@ mod tests {
         assert_eq!(nfe_estimate(&c, Some(100)), Some(100));
         c.sampler.kind = SamplerKind::FlowHeun;
         assert_eq!(nfe_estimate(&c, None), Some(15));
+        // Only the steps starting at or below the highest repeated level repeat: DDIM-8 at
+        // T = 100 starts at t = 100, 88, 75, 63, 50, 38, 25, 13, four of them at or below 0.5.
+        c.sampler = SamplerConfig { kind: SamplerKind::Ddim, steps: 8, recurrence: 3, recurrence_max_level: 0.5, ..SamplerConfig::default() };
+        assert_eq!(nfe_estimate(&c, Some(100)), Some(4 * 3 + 4));
         let p = |v: [f32; 3]| nalgebra::Point3::new(v[0], v[1], v[2]);
         assert_eq!(diversity(&[vec![p([0.0; 3])]]), None);
         let d = diversity(&[vec![p([0.0; 3])], vec![p([0.3, 0.4, 0.0])]]).unwrap();

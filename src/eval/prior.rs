@@ -159,12 +159,13 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
 /// [`STEP_COUNTS`] without self-recurrence, DDPM's full-T ancestral sampler, and both again
 /// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence, DDIM η and
-/// last-step mean ([`crate::plan::PRIOR_RECURRENCE`], [`crate::plan::PRIOR_ETA`],
-/// [`crate::plan::PRIOR_LAST_STEP_MEAN`]; groups `ddpm-recurrence`,
+/// last-step mean, repeating the steps up to its level ([`crate::plan::PRIOR_RECURRENCE`],
+/// [`crate::plan::PRIOR_ETA`], [`crate::plan::PRIOR_LAST_STEP_MEAN`],
+/// [`crate::plan::PRIOR_RECURRENCE_MAX_LEVEL`]; groups `ddpm-recurrence`,
 /// `flow-recurrence`).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
-    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean): (usize, f64, bool)| PlanConfig {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean, recurrence_max_level): (usize, f64, bool, f64)| PlanConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
@@ -175,6 +176,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
             recurrence,
             eta,
             last_step_mean,
+            recurrence_max_level,
             ..SamplerConfig::default()
         },
         // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
@@ -183,7 +185,7 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
     };
     let k = crate::plan::PRIOR_RECURRENCE;
     // Plain rows: one pass, deterministic DDIM; `-kK` rows: `rearrange sample`'s setting.
-    let (plain, repeated) = ((1, 0.0, false), (k, crate::plan::PRIOR_ETA, crate::plan::PRIOR_LAST_STEP_MEAN));
+    let (plain, repeated) = ((1, 0.0, false, 1.0), (k, crate::plan::PRIOR_ETA, crate::plan::PRIOR_LAST_STEP_MEAN, crate::plan::PRIOR_RECURRENCE_MAX_LEVEL));
     let mut out = Vec::new();
     for &s in &STEP_COUNTS {
         out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, plain)));
@@ -264,7 +266,7 @@ mod tests {
     use super::*;
 
     /// The suite's plain rows sample without recurrence; its `-kK` rows use `rearrange
-    /// sample`'s, and their NFE estimate counts every repeat.
+    /// sample`'s, and their NFE estimate counts the repeats of the steps at or below its level.
     #[test]
     fn recurrence_rows_use_the_sample_commands_recurrence() {
         let settings = EvalSettings::default();
@@ -275,9 +277,11 @@ mod tests {
             assert_eq!(cfg.sampler.recurrence, if repeated { k } else { 1 }, "{name}");
             assert_eq!(cfg.sampler.eta, if repeated { crate::plan::PRIOR_ETA } else { 0.0 }, "{name}");
             assert_eq!(name.ends_with(&format!("-k{k}")), repeated, "{name}");
+            assert_eq!(cfg.sampler.recurrence_max_level, if repeated { crate::plan::PRIOR_RECURRENCE_MAX_LEVEL } else { 1.0 }, "{name}");
             if repeated {
-                let nfe = super::super::harness::nfe_estimate(cfg, Some(100));
-                assert_eq!(nfe, Some(cfg.sampler.steps * k), "{name}");
+                let nfe = super::super::harness::nfe_estimate(cfg, Some(100)).unwrap();
+                let s = cfg.sampler.steps;
+                assert!(nfe > s && nfe < s * k, "{name}: {nfe} calls, some steps repeated and some not");
             }
         }
         assert_eq!(rows.iter().filter(|(_, g, _)| g.ends_with("-recurrence")).count(), 2 * RECURRENCE_STEP_COUNTS.len());

@@ -69,8 +69,16 @@ pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
 /// success from 98.5% to 95.5% and precision from 96.1% to 92.4% (200 scenes, seed 0).
 /// Session 16 raised it from 12 to 24, with [`PRIOR_ETA`]: on 100 held-out scenes
 /// (session 15's prior) k = 12 / 24 / 48 gave 22.2% / 26.8% / 27.2% valid at η = 0, and
-/// k = 12 / 24 gave 24.3% / 29.8% at η = 1 (docs/results.md, session 16).
-pub const PRIOR_RECURRENCE: usize = 24;
+/// k = 12 / 24 gave 24.3% / 29.8% at η = 1 (docs/results.md, session 16). Session 17 raised
+/// it to 48 on the steps at or below [`PRIOR_RECURRENCE_MAX_LEVEL`] only, at about the
+/// network calls of k = 24 everywhere.
+pub const PRIOR_RECURRENCE: usize = 48;
+/// Highest unit noise level (t / T) whose steps unguided prior samples repeat
+/// (`diffusion::sampler::SamplerConfig::recurrence_max_level`): 0.25. With [`PRIOR_RECURRENCE`]
+/// = 48 the 16 quadratic steps make 392 network calls (k = 24 everywhere: 384), and valid raw
+/// samples rose from 36.6% to 40.0% on the 200 held-out scenes (k = 48 everywhere, 768 calls:
+/// 40.8%; docs/results.md, session 17).
+pub const PRIOR_RECURRENCE_MAX_LEVEL: f64 = 0.25;
 /// DDIM η of unguided prior samples (`rearrange sample`, the prior suite's `-kK` rows): 1,
 /// fresh noise at every step (`diffusion::sampler` module docs), which with self-recurrence
 /// lifted valid raw samples from 26.8% to 29.8% at k = 24 (100 held-out scenes, session 16).
