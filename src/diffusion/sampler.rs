@@ -140,8 +140,7 @@ pub struct SamplerConfig {
 /// except on its last step), times `k` where the step starts at or below
 /// [`SamplerConfig::recurrence_max_level`].
 pub fn network_calls(config: &SamplerConfig, t_max: Option<usize>, recurrence: usize) -> Option<usize> {
-    let k = recurrence.max(1);
-    let repeats = |level: f64| if level <= config.recurrence_max_level + 1e-9 { k } else { 1 };
+    let repeats = |level: f64| config.repeats_at(recurrence.max(1), level);
     let s = config.steps.max(1);
     let calls = match config.kind {
         SamplerKind::Ddpm => {
@@ -164,6 +163,18 @@ pub fn network_calls(config: &SamplerConfig, t_max: Option<usize>, recurrence: u
 /// otherwise; the one definition the samplers and the evaluation-count estimates share.
 pub fn recurrence_of(sampler: &SamplerConfig, guidance: Option<&crate::guidance::GuidanceConfig>) -> usize {
     guidance.map(|g| g.recurrence).unwrap_or(sampler.recurrence)
+}
+
+impl SamplerConfig {
+    /// Repeats of a step starting at unit level `unit_level` (t / T; flow's t) under
+    /// self-recurrence `k`: `k` at or below [`SamplerConfig::recurrence_max_level`], else 1.
+    pub fn repeats_at(&self, k: usize, unit_level: f64) -> usize {
+        if unit_level <= self.recurrence_max_level + 1e-9 {
+            k
+        } else {
+            1
+        }
+    }
 }
 
 impl Default for SamplerConfig {
@@ -426,8 +437,6 @@ pub fn sample(
     let batch = shape[0];
     let mut z = held(noise.next());
     let mut last_mean = RunningMean::default();
-    // Steps above `recurrence_max_level` (unit level t / T, or flow's t) run once.
-    let repeats_at = |unit_level: f64| if unit_level <= config.recurrence_max_level + 1e-9 { recurrence } else { 1 };
     let mut record = |step: usize, repeat: usize, level: f64, x0: &Tensor<3>, loss: &Option<Tensor<1>>| {
         if let Some(tr) = trace.as_mut() {
             tr.steps.push(TraceStep { step, repeat, level, x0_hat: to_vec3(x0), loss: loss.as_ref().map(to_vec1) });
@@ -445,7 +454,7 @@ pub fn sample(
                 let (t, s) = (w[0], w[1]);
                 let (ab_t, ab_s) = (sched.alpha_bar(t), sched.alpha_bar(s));
                 let param = Param::Eps { alpha_bar: ab_t };
-                let recurrence = repeats_at(t as f64 / t_max as f64);
+                let recurrence = config.repeats_at(recurrence, t as f64 / t_max as f64);
                 for r in 0..recurrence {
                     let mut gp = guided_prediction(denoiser, z.clone(), level_tensor(t as f64, batch, device), param, options.guidance, options.hold);
                     // x0 = (z - sqrt(1-ab) eps)/sqrt(ab) amplifies the network's error by
@@ -482,7 +491,7 @@ pub fn sample(
             for i in 0..n {
                 let (t, s) = (levels[i], levels[i + 1]);
                 let dt = t - s;
-                let recurrence = repeats_at(t);
+                let recurrence = config.repeats_at(recurrence, t);
                 for r in 0..recurrence {
                     let gp = guided_prediction(denoiser, z.clone(), level_tensor(t, batch, device), Param::Velocity { t }, options.guidance, options.hold);
                     let v1 = Param::Velocity { t }.pred_from_x0(z.clone(), gp.x0.clone());
