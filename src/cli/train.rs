@@ -60,6 +60,10 @@ pub struct TrainArgs {
     /// version-3 datasets (`ModelConfig::completed_extents`; default: the config's default).
     #[arg(long)]
     pub completed_extents: Option<bool>,
+    /// Read each object's cloud and pose in its footprint frame (`ModelConfig::footprint_frames`;
+    /// default: the config's default, off).
+    #[arg(long)]
+    pub footprint_frames: Option<bool>,
     /// Weight of the overlap loss (objects' boxes overlapping more than in the data, on the
     /// network's clean-pose estimates; docs/architecture.md) added to the denoising loss;
     /// 0 (the default) trains without it.
@@ -123,6 +127,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(c) = args.completed_extents {
         config.model.completed_extents = c;
+    }
+    if let Some(f) = args.footprint_frames {
+        config.model.footprint_frames = f;
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;

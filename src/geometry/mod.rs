@@ -4,6 +4,7 @@
 pub mod pose;
 pub mod bounds;
 pub mod support;
+pub mod footprint;
 
 pub use bounds::Aabb;
 pub use support::Board;

@@ -54,6 +54,15 @@ pub struct ModelConfig {
     /// this field existed load with `false`.
     #[serde(default)]
     pub completed_extents: bool,
+    /// Read each object's cloud and pose in its footprint frame
+    /// ([`crate::geometry::footprint::footprint_yaw`]): the shape encoder sees the cloud
+    /// turned by `−ψ` about z, and the pose token and output use the rotation `R·R_z(ψ)`
+    /// instead of `R` (a fixed orthogonal mix of the two rotation columns, undone on the
+    /// output; see [`super::network`]). A box then leaves one face for another by a quarter
+    /// turn, whatever yaw it was observed at. Files written before this field existed load
+    /// with `false`.
+    #[serde(default)]
+    pub footprint_frames: bool,
 }
 
 impl Default for ModelConfig {
@@ -75,6 +84,7 @@ impl Default for ModelConfig {
             support_features: true,
             pair_features: false,
             completed_extents: false,
+            footprint_frames: false,
         }
     }
 }

@@ -18,6 +18,15 @@
 //! its box and every other object's box under the same noisy poses (see [`pair_features`]):
 //! objects must not overlap, and an overlap is again a quantity to drive to zero rather than
 //! something to infer from two tokens' raw poses.
+//!
+//! With [`ModelConfig::footprint_frames`] the shape encoder and the pose MLP read each object in
+//! its footprint frame (turned by `−ψ` about z, `ψ` the yaw of its footprint rectangle,
+//! [`crate::geometry::footprint`]): the pose enters as [`to_footprint_frame`]`(x_t)` and the
+//! output leaves through [`from_footprint_frame`]. The board-gap and pair-gap features are
+//! computed in the same frames (turned clouds, framed poses), so nothing the network reads
+//! depends on the yaw a box happened to be observed at, and it never has to compose a rotation
+//! with that yaw: turning a box from one face onto another is the same quarter turn whatever
+//! the yaw was.
 
 use super::scene::SceneBatch;
 use super::ModelConfig;
@@ -238,8 +247,16 @@ pub struct SceneEncoding {
     pub env_values: Vec<Tensor<4>>,
     /// Padding bias per slot `[S, N]` (`None` when no slot is padding).
     pub pad_bias: Option<Tensor<2>>,
-    /// Inputs of [`support_features`] and [`pair_features`].
+    /// The batch's geometry in the observed frames (what the training losses on clean-pose
+    /// estimates read), and the inputs of [`support_features`] and [`pair_features`] unless
+    /// `frame_support` is set.
     pub support: SupportInputs,
+    /// With [`ModelConfig::footprint_frames`]: `support` with the clouds turned into the
+    /// footprint frames, which the features read with framed poses.
+    pub frame_support: Option<SupportInputs>,
+    /// `(cos ψ, sin ψ)` of each slot's footprint frame, `[S, N, 2]`, with
+    /// [`ModelConfig::footprint_frames`] (see [`to_footprint_frame`]).
+    pub footprint_cos_sin: Option<Tensor<3>>,
 }
 
 /// Per-scene geometric inputs of the board-gap and pair-gap features.
@@ -427,6 +444,8 @@ impl SceneEncoding {
             env_values: self.env_values.into_iter().map(|t| t.detach()).collect(),
             pad_bias: self.pad_bias.map(|t| t.detach()),
             support: self.support.detach(),
+            frame_support: self.frame_support.map(|f| f.detach()),
+            footprint_cos_sin: self.footprint_cos_sin.map(|t| t.detach()),
         }
     }
 }
@@ -498,7 +517,11 @@ impl PoseModel {
     pub fn encode(&self, batch: &SceneBatch) -> SceneEncoding {
         let (s, n) = (batch.scenes, batch.objects);
         // Objects: PointNet over real clouds, then scatter into padded slots (pad row = 0).
-        let feats = self.shape_encoder.forward(batch.object_points.clone()); // [R, 1, F]
+        let shape_points = match &batch.footprint_turns {
+            Some(turns) => batch.object_points.clone().matmul(turns.clone()),
+            None => batch.object_points.clone(),
+        };
+        let feats = self.shape_encoder.forward(shape_points); // [R, 1, F]
         let [r, _, f] = feats.dims();
         let feats = feats.reshape([r, f]);
         let zero = Tensor::<2>::zeros([1, f], &feats.device());
@@ -507,7 +530,7 @@ impl PoseModel {
         let extent_points = batch.completed_points.as_ref().unwrap_or(&batch.object_points);
         let [_, p, _] = extent_points.dims();
         let zero_cloud = Tensor::<3>::zeros([1, p, 3], &extent_points.device());
-        let slot_points = Tensor::cat(vec![extent_points.clone(), zero_cloud], 0)
+        let slot_points = Tensor::cat(vec![extent_points.clone(), zero_cloud.clone()], 0)
             .select(0, batch.slot_index.clone())
             .reshape([s, n, p, 3]);
         let support = SupportInputs {
@@ -517,6 +540,12 @@ impl PoseModel {
             half_extent: batch.half_extent.clone(),
             slot_valid: batch.slot_valid.clone(),
         };
+        let frame_support = batch.footprint_turns.as_ref().map(|turns| SupportInputs {
+            slot_points: Tensor::cat(vec![extent_points.clone().matmul(turns.clone()), zero_cloud.clone()], 0)
+                .select(0, batch.slot_index.clone())
+                .reshape([s, n, p, 3]),
+            ..support.clone()
+        });
         let object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
         // Environment: mini-PointNet per patch + centre embedding.
         let local = self.patch_encoder.forward(batch.env_offsets.clone()); // [S, M, 1, F]
@@ -524,7 +553,7 @@ impl PoseModel {
         let local = local.reshape([s, m, pf]);
         let env = self.env_norm.forward(self.patch_proj.forward(local) + self.centre_mlp.forward(batch.env_centres.clone()));
         let (env_keys, env_values) = self.blocks.iter().map(|b| b.cross_attn.context_kv(env.clone())).unzip();
-        SceneEncoding { object_tokens, env_keys, env_values, pad_bias: batch.pad_bias.clone(), support }
+        SceneEncoding { object_tokens, env_keys, env_values, pad_bias: batch.pad_bias.clone(), support, frame_support, footprint_cos_sin: batch.footprint_cos_sin.clone() }
     }
 
     /// Sinusoidal embedding of unit times `τ` `[B]` -> `[B, 2F]`:
@@ -555,22 +584,59 @@ impl PoseModel {
         };
         let tokens = per_scene(enc.object_tokens.clone());
         let time = self.time_mlp.forward(self.time_embedding(tau)).reshape([sg, 1, d]).expand([sg, n, d]);
-        let mut h = tokens + self.pose_mlp.forward(x_t.clone()) + time;
+        let frames = enc.footprint_cos_sin.clone().map(|cs| per_scene(cs));
+        let pose_in = match &frames {
+            Some(cs) => to_footprint_frame(x_t.clone(), cs.clone()),
+            None => x_t.clone(),
+        };
+        let mut h = tokens + self.pose_mlp.forward(pose_in.clone()) + time;
         // Both geometric features turn the clouds by the same noisy rotations: one Gram-Schmidt.
-        let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some()).then(|| rotation_columns(&x_t));
+        let feature_support = enc.frame_support.as_ref().unwrap_or(&enc.support);
+        let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some()).then(|| rotation_columns(&pose_in));
         if let (Some(mlp), Some(cols)) = (&self.support_mlp, &columns) {
-            h = h + mlp.forward(support_features_of(&enc.support, x_t.clone(), cols));
+            h = h + mlp.forward(support_features_of(feature_support, pose_in.clone(), cols));
         }
         if let (Some(mlp), Some(cols)) = (&self.pair_mlp, columns) {
-            let (pairs, mask) = pair_features_of(&enc.support, x_t, cols);
+            let (pairs, mask) = pair_features_of(feature_support, pose_in, cols);
             h = h + (mlp.forward(pairs) * mask).sum_dim(2).reshape([sg, n, d]);
         }
         let bias = enc.pad_bias.clone().map(|b| repeat_scenes(b, g));
         for (i, block) in self.blocks.iter().enumerate() {
             h = block.forward(h, bias.clone(), enc.env_keys[i].clone(), enc.env_values[i].clone());
         }
-        self.head.forward(self.out_norm.forward(h))
+        let out = self.head.forward(self.out_norm.forward(h));
+        match frames {
+            Some(cs) => from_footprint_frame(out, cs),
+            None => out,
+        }
     }
+}
+
+/// Poses `x` `[B, N, 9]` in each object's footprint frame, given `(cos ψ, sin ψ)` `[B, N, 2]`.
+///
+/// The frame turns the observed cloud by `R_z(ψ)`, so a rotation `R` of the observed cloud is
+/// `R' = R·R_z(ψ)` of the frame: its columns are `r1' = c·r1 + s·r2` and `r2' = −s·r1 + c·r2`
+/// (`c = cos ψ`, `s = sin ψ`). The translation is unchanged (the turn is about the centroid).
+/// The map is linear and orthogonal on the 9-vector, so Gaussian noise stays Gaussian and a
+/// noise or velocity prediction in the frame maps back by the transpose
+/// ([`from_footprint_frame`]).
+pub fn to_footprint_frame(x: Tensor<3>, cos_sin: Tensor<3>) -> Tensor<3> {
+    let (t, a1, a2, c, s) = rotation_parts(x, cos_sin);
+    Tensor::cat(vec![t, a1.clone() * c.clone() + a2.clone() * s.clone(), a2 * c - a1 * s], 2)
+}
+
+/// The inverse of [`to_footprint_frame`]: `r1 = c·r1' − s·r2'`, `r2 = s·r1' + c·r2'`.
+pub fn from_footprint_frame(x: Tensor<3>, cos_sin: Tensor<3>) -> Tensor<3> {
+    let (t, a1, a2, c, s) = rotation_parts(x, cos_sin);
+    Tensor::cat(vec![t, a1.clone() * c.clone() - a2.clone() * s.clone(), a1 * s + a2 * c], 2)
+}
+
+/// Translation, the two rotation columns and `cos ψ`, `sin ψ` broadcast to `[B, N, 3]`.
+fn rotation_parts(x: Tensor<3>, cos_sin: Tensor<3>) -> (Tensor<3>, Tensor<3>, Tensor<3>, Tensor<3>, Tensor<3>) {
+    let [b, n, _] = x.dims();
+    let c = cos_sin.clone().narrow(2, 0, 1).expand([b, n, 3]);
+    let s = cos_sin.narrow(2, 1, 1).expand([b, n, 3]);
+    (x.clone().narrow(2, 0, 3), x.clone().narrow(2, 3, 3), x.narrow(2, 6, 3), c, s)
 }
 
 #[cfg(test)]
@@ -611,6 +677,70 @@ mod tests {
         let out_alone: Vec<f32> = model.denoise(&model.encode(&alone), x_alone, tau.slice([0..1])).into_data().iter::<f32>().collect();
         for i in 0..18 {
             assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "pairs {}: slot {i}: {} vs {}", cfg.pair_features, out_both[i], out_alone[i]);
+        }
+    }
+
+    /// A box-shaped cloud (0.2 × 0.08 × 0.1 m, long side along its x) turned by `yaw` about z.
+    fn box_cloud(yaw: f32, seed: u64) -> Vec<Point> {
+        use rand::Rng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let turn = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw);
+        let centre = Point::new(0.2, 0.1, 0.06);
+        (0..200).map(|_| centre + turn * nalgebra::Vector3::new(rng.random_range(-0.1..0.1), rng.random_range(-0.04..0.04), rng.random_range(-0.05..0.05))).collect()
+    }
+
+    #[test]
+    fn footprint_frames_make_predictions_independent_of_the_observed_yaw() {
+        // The same box observed at yaw 10° and at 35° (its cloud turned by α = 25° about its
+        // centroid). The pose that sends the turned cloud where pose `x` sends the first one is
+        // `R·R_z(−α)`, i.e. `to_footprint_frame(x, −α)`; noise transforms the same way. With
+        // footprint frames the network's predictions for the two observations agree under that
+        // map; without, they do not.
+        let alpha = 25.0f32.to_radians();
+        for (frames, completed_extents) in [(true, false), (true, true), (false, false)] {
+            let cfg = ModelConfig { footprint_frames: frames, pair_features: true, completed_extents, ..ModelConfig::tiny() };
+            let device = Device::flex();
+            device.seed(3);
+            let model = PoseModel::new(&cfg, &device);
+            let (env, others) = synthetic_clouds(2, 7);
+            let a = box_cloud(10f32.to_radians(), 1);
+            let centroid = a.iter().fold(nalgebra::Vector3::zeros(), |acc, p| acc + p.coords) / a.len() as f32;
+            let turn = nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), alpha);
+            let turned: Vec<Point> = a.iter().map(|p| Point::from(centroid + turn * (p.coords - centroid))).collect();
+            let run = |cloud: &[Point], x: Tensor<3>| -> Tensor<3> {
+                let scene = PreparedScene::new(&env, &[cloud, &others[1]], &cfg, 1).unwrap();
+                let batch = SceneBatch::new(&[&scene], &[&[true, false]], &cfg, &device).unwrap();
+                model.denoise(&model.encode(&batch), x, Tensor::from_floats([0.3], &device))
+            };
+            let x = Tensor::<3>::from_data(TensorData::new((0..18).map(|i| (i as f32 * 0.7).sin()).collect::<Vec<f32>>(), [1, 2, 9]), &device);
+            let back = Tensor::<3>::from_data(TensorData::new(vec![alpha.cos(), -alpha.sin(), 1.0, 0.0], [1, 2, 2]), &device);
+            let expected: Vec<f32> = to_footprint_frame(run(&a, x.clone()), back.clone()).into_data().iter::<f32>().collect();
+            let got: Vec<f32> = run(&turned, to_footprint_frame(x, back)).into_data().iter::<f32>().collect();
+            let gap = expected.iter().zip(&got).map(|(e, g)| (e - g).abs()).fold(0.0f32, f32::max);
+            if frames {
+                assert!(gap < 1e-4, "with footprint frames the predictions agree: gap {gap}");
+            } else {
+                assert!(gap > 1e-2, "without them the network sees a different cloud: gap {gap}");
+            }
+        }
+    }
+
+    #[test]
+    fn footprint_frame_maps_are_inverse_and_turn_the_rotation() {
+        let device = Device::flex();
+        let psi = 0.6f32;
+        let cs = Tensor::<3>::from_data(TensorData::new(vec![psi.cos(), psi.sin()], [1, 1, 2]), &device);
+        let rot = nalgebra::Rotation3::from_euler_angles(0.3f32, -0.2, 1.1);
+        let pose = crate::geometry::Pose9::from_rt(&rot, &nalgebra::Vector3::new(0.1, 0.2, 0.3));
+        let x = Tensor::<3>::from_data(TensorData::new(pose.0.to_vec(), [1, 1, 9]), &device);
+        let framed: Vec<f32> = to_footprint_frame(x.clone(), cs.clone()).into_data().iter::<f32>().collect();
+        let want = crate::geometry::Pose9::from_rt(&(rot * nalgebra::Rotation3::from_axis_angle(&nalgebra::Vector3::z_axis(), psi)), &nalgebra::Vector3::new(0.1, 0.2, 0.3));
+        for (g, w) in framed.iter().zip(want.0) {
+            assert!((g - w).abs() < 1e-6, "R' = R·R_z(ψ): {framed:?} vs {:?}", want.0);
+        }
+        let round: Vec<f32> = from_footprint_frame(to_footprint_frame(x, cs.clone()), cs).into_data().iter::<f32>().collect();
+        for (g, w) in round.iter().zip(pose.0) {
+            assert!((g - w).abs() < 1e-6);
         }
     }
 

@@ -4,7 +4,10 @@
 //! * Objects: each observed cloud is centred on its centroid `c` (the DESIGN.md transform
 //!   contract), farthest-point subsampled to `points_per_object` points and scaled by
 //!   [`LOCAL_SCALE`] (metres -> decimetres). No rotation normalisation: the observed
-//!   orientation is what decides which rotations make the object stand.
+//!   orientation is what decides which rotations make the object stand. With
+//!   [`ModelConfig::footprint_frames`] each object also gets the yaw of its footprint
+//!   ([`PreparedScene::footprint_yaws`]), which the network turns the cloud and pose by; the
+//!   prepared clouds and poses stay in the observed frame.
 //! * Environment: a seeded random subset of `env_points` points, `env_patches` FPS centres,
 //!   and for each centre its `patch_size` nearest neighbours as offsets `(p - centre)·LOCAL_SCALE`;
 //!   centres themselves are given in normalised coordinates (see [`PoseNormalizer`]).
@@ -16,6 +19,7 @@
 
 use super::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
 use super::{ModelConfig, ModelError, PoseNormalizer};
+use crate::geometry::footprint::footprint_yaw;
 use crate::geometry::{Point, Pose9};
 use crate::physics::env::EnvModel;
 use burn::prelude::*;
@@ -71,6 +75,9 @@ pub struct PreparedScene {
     /// (farthest-point subsampled, or cycled when fewer), `[N * COMPLETED_POINTS * 3]`; the
     /// seen cloud stands in for an object whose completed shape is not known. Empty otherwise.
     pub completed_points: Vec<f32>,
+    /// Yaw `ψ` (radians) of each object's footprint frame, from its subsampled seen cloud
+    /// ([`footprint_yaw`]), with [`ModelConfig::footprint_frames`]; 0 for every object otherwise.
+    pub footprint_yaws: Vec<f32>,
 }
 
 impl PreparedScene {
@@ -115,6 +122,7 @@ impl PreparedScene {
         let mut centroids = Vec::with_capacity(objects.len());
         let mut observed_poses = Vec::with_capacity(objects.len());
         let mut completed_points = Vec::new();
+        let mut footprint_yaws = Vec::with_capacity(objects.len());
         for (k, cloud) in objects.iter().enumerate() {
             if cloud.is_empty() {
                 return Err(ModelError::InvalidInput(format!("object {k} has an empty cloud")));
@@ -131,7 +139,14 @@ impl PreparedScene {
                     [d.x * LOCAL_SCALE, d.y * LOCAL_SCALE, d.z * LOCAL_SCALE]
                 })
                 .collect();
-            for i in farthest_point_indices(&centred, config.points_per_object) {
+            let subset = farthest_point_indices(&centred, config.points_per_object);
+            if config.footprint_frames {
+                let seen: Vec<[f32; 3]> = subset.iter().map(|&i| centred[i]).collect();
+                footprint_yaws.push(footprint_yaw(&seen));
+            } else {
+                footprint_yaws.push(0.0);
+            }
+            for i in subset {
                 object_points.extend_from_slice(&centred[i]);
             }
             if config.completed_extents {
@@ -152,7 +167,7 @@ impl PreparedScene {
             (true, true) => support_tops(env),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points })
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws })
     }
 
     /// Number of objects.
@@ -201,6 +216,13 @@ pub struct SceneBatch {
     /// Completed object shapes stacked like `object_points`, `[R, COMPLETED_POINTS, 3]`, with
     /// [`ModelConfig::completed_extents`].
     pub completed_points: Option<Tensor<3>>,
+    /// With [`ModelConfig::footprint_frames`]: per real object, the matrix `R_z(ψ)` that turns
+    /// its centred cloud's rows into its footprint frame (`q = R_z(−ψ) p`, i.e. `qᵀ = pᵀ R_z(ψ)`),
+    /// `[R, 3, 3]`.
+    pub footprint_turns: Option<Tensor<3>>,
+    /// With [`ModelConfig::footprint_frames`]: `(cos ψ, sin ψ)` per slot, `(1, 0)` for padding,
+    /// `[S, N, 2]`.
+    pub footprint_cos_sin: Option<Tensor<3>>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -226,6 +248,8 @@ impl SceneBatch {
         let mut tops = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut valid = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut half = Vec::with_capacity(s_count * 3);
+        let mut turns = Vec::new();
+        let mut cos_sin = Vec::new();
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
         for (scene, mv) in scenes.iter().zip(moved) {
@@ -251,7 +275,17 @@ impl SceneBatch {
                 valid[si * MAX_SUPPORTS + b] = 1.0;
             }
             half.extend_from_slice(&scene.normalizer.half_extent);
+            if config.footprint_frames && scene.footprint_yaws.len() != n {
+                return Err(ModelError::InvalidInput("prepared scene lacks the footprint frames the model reads".into()));
+            }
             for i in 0..n_max {
+                if config.footprint_frames {
+                    let (s, c) = scene.footprint_yaws.get(i).copied().unwrap_or(0.0).sin_cos();
+                    cos_sin.extend_from_slice(&[c, s]);
+                    if i < n {
+                        turns.extend_from_slice(&[c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0]);
+                    }
+                }
                 if i < n {
                     slot.push(row);
                     row += 1;
@@ -278,6 +312,8 @@ impl SceneBatch {
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
             completed_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
+            footprint_turns: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(turns, [total, 3, 3]), device)),
+            footprint_cos_sin: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(cos_sin, [s_count, n_max, 2]), device)),
             scenes: s_count,
             objects: n_max,
         })
