@@ -149,3 +149,18 @@ impl ModelConfig {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn files_written_before_a_switch_existed_load_with_it_off() {
+        // Session 3's model.json predates the pair, completed-extent and footprint switches.
+        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pose-ddpm/model.json")).unwrap();
+        assert!(!text.contains("footprint_frames") && !text.contains("pair_features"));
+        let config: ModelConfig = serde_json::from_str(&text).unwrap();
+        assert!(config.support_features && !config.pair_features && !config.completed_extents && !config.footprint_frames);
+        assert!(serde_json::from_str::<ModelConfig>(r#"{"footprint_frame": true}"#).is_err(), "a misspelt switch is an error, not ignored");
+    }
+}
