@@ -67,6 +67,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         all_obs.extend_from_slice(obs);
         all_fp.extend_from_slice(fp);
         let turned = obs.len();
+        if turned == 0 {
+            println!("| {label} | {moved} | 0 | – | – | – | – | – | – |");
+            continue;
+        }
         println!(
             "| {label} | {moved} | {turned} | {:.1} | {:.1} | {:.1} | {:.1} | {w2:.0}% | {w5:.0}% |",
             quantile(obs, 0.5),
