@@ -23,6 +23,11 @@ fn axis_angle_deg(u: &nalgebra::Vector3<f32>) -> f32 {
     m.min(1.0).acos().to_degrees()
 }
 
+/// Percentage of the angles `v` at most `d` degrees.
+fn within(v: &[f32], d: f32) -> f32 {
+    100.0 * v.iter().filter(|&&a| a <= d).count() as f32 / v.len().max(1) as f32
+}
+
 fn quantile(v: &mut [f32], q: f64) -> f32 {
     if v.is_empty() {
         return f32::NAN;
@@ -62,7 +67,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("|---|---|---|---|---|---|---|---|---|");
     let (mut all_obs, mut all_fp) = (Vec::new(), Vec::new());
     for (label, (obs, fp, moved)) in &mut by_label {
-        let within = |v: &[f32], d: f32| 100.0 * v.iter().filter(|&&a| a <= d).count() as f32 / v.len().max(1) as f32;
         let (w2, w5) = (within(fp, 2.0), within(fp, 5.0));
         all_obs.extend_from_slice(obs);
         all_fp.extend_from_slice(fp);
@@ -79,7 +83,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             quantile(fp, 0.9)
         );
     }
-    let within = |v: &[f32], d: f32| 100.0 * v.iter().filter(|&&a| a <= d).count() as f32 / v.len().max(1) as f32;
     let (w2o, w2f) = (within(&all_obs, 2.0), within(&all_fp, 2.0));
     println!(
         "all turned: {} objects; observed p50 {:.1} p90 {:.1} (within 2°: {w2o:.0}%); footprint p50 {:.1} p90 {:.1} (within 2°: {w2f:.0}%, within 5°: {:.0}%)",
