@@ -165,11 +165,15 @@ pub fn recurrence_of(sampler: &SamplerConfig, guidance: Option<&crate::guidance:
     guidance.map(|g| g.recurrence).unwrap_or(sampler.recurrence)
 }
 
+/// Slack on [`SamplerConfig::recurrence_max_level`], so a step starting exactly at the level
+/// (up to the rounding of `t / T`) is repeated.
+pub const RECURRENCE_LEVEL_SLACK: f64 = 1e-9;
+
 impl SamplerConfig {
     /// Repeats of a step starting at unit level `unit_level` (t / T; flow's t) under
     /// self-recurrence `k`: `k` at or below [`SamplerConfig::recurrence_max_level`], else 1.
     pub fn repeats_at(&self, k: usize, unit_level: f64) -> usize {
-        if unit_level <= self.recurrence_max_level + 1e-9 {
+        if unit_level <= self.recurrence_max_level + RECURRENCE_LEVEL_SLACK {
             k
         } else {
             1

@@ -70,19 +70,16 @@ fn smallest_area_angle(xy: &[[f32; 2]], from: f32, span: f32, n: usize) -> f32 {
     best.1
 }
 
-/// Normal of `points[i]`: the least-variance direction of its nearest neighbours (unit; its
-/// sign is arbitrary).
-fn normal_at(points: &[[f32; 3]], i: usize, order: &mut Vec<(f32, usize)>) -> nalgebra::Vector3<f32> {
-    let p = points[i];
-    order.clear();
-    order.extend(points.iter().enumerate().map(|(j, q)| ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2), j)));
-    let k = FOOTPRINT_NORMAL_NEIGHBOURS.min(order.len());
-    if k < order.len() {
-        order.select_nth_unstable_by(k - 1, |a, b| a.0.total_cmp(&b.0));
-    }
-    let near: Vec<nalgebra::Vector3<f32>> = order[..k].iter().map(|&(_, j)| nalgebra::Vector3::from(points[j])).collect();
-    let mean = near.iter().fold(nalgebra::Vector3::zeros(), |a, v| a + v) / k as f32;
-    let cov = near.iter().fold(nalgebra::Matrix3::zeros(), |a, v| a + (v - mean) * (v - mean).transpose());
+/// Normal of `points[i]`: the least-variance direction of its nearest neighbours
+/// ([`crate::model::pointcloud::nearest_indices`]; unit, its sign arbitrary).
+fn normal_at(points: &[[f32; 3]], i: usize) -> nalgebra::Vector3<f32> {
+    let near = crate::model::pointcloud::nearest_indices(points, &points[i], FOOTPRINT_NORMAL_NEIGHBOURS.min(points.len()));
+    let k = near.len() as f32;
+    let mean = near.iter().fold(nalgebra::Vector3::zeros(), |a, &j| a + nalgebra::Vector3::from(points[j])) / k;
+    let cov = near.iter().fold(nalgebra::Matrix3::zeros(), |a, &j| {
+        let d = nalgebra::Vector3::from(points[j]) - mean;
+        a + d * d.transpose()
+    });
     let eig = nalgebra::SymmetricEigen::new(cov);
     let least = (0..3).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
     eig.eigenvectors.column(least).into_owned()
@@ -92,10 +89,9 @@ fn normal_at(points: &[[f32; 3]], i: usize, order: &mut Vec<(f32, usize)>) -> na
 /// A second vote keeps only the normals within [`FOOTPRINT_REFINE_RAD`] of the first one's
 /// side directions, so normals across an edge (at 45° to both faces) do not pull it.
 fn normal_vote_yaw(points: &[[f32; 3]]) -> Option<f32> {
-    let mut order = Vec::with_capacity(points.len());
     let mut votes: Vec<(f32, f32)> = Vec::new(); // (4φ, w)
     for i in 0..points.len() {
-        let n = normal_at(points, i, &mut order);
+        let n = normal_at(points, i);
         let w = 1.0 - n.z * n.z;
         if w >= FOOTPRINT_VERTICAL_WEIGHT {
             votes.push((4.0 * n.y.atan2(n.x), w));
