@@ -51,6 +51,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         samples: 32,
         sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, recurrence_max_level, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
+        // EXPERT_MODEL=path [EXPERT_BELOW=unit level, default 0.05]: a second model for the low levels.
+        expert: std::env::var_os("EXPERT_MODEL").map(|m| rearrange::plan::PoseExpert {
+            model: m.into(),
+            below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(0.05),
+            // EXPERT_PART=translation|rotation|all (default all).
+            part: match std::env::var("EXPERT_PART").as_deref() {
+                Ok("translation") => rearrange::diffusion::PosePart::Translation,
+                Ok("rotation") => rearrange::diffusion::PosePart::Rotation,
+                _ => rearrange::diffusion::PosePart::All,
+            },
+        }),
         ..PlanConfig::default()
     };
     let (mut objects, mut shelf_hit, mut object_hit, mut supported) = (0usize, 0usize, 0usize, 0usize);
@@ -137,7 +148,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let q = |f: f64| quantile(&gaps, f);
     let pct = |a: usize, b: usize| 100.0 * a as f64 / b.max(1) as f64;
     let last = format!("{}{}", if last_step_mean { ", last-step mean" } else { "" }, if recurrence_max_level < 1.0 { format!(", repeats up to level {recurrence_max_level}") } else { String::new() });
-    println!("{mode} {steps} steps, k = {recurrence}, eta = {eta}{last}, {scenes} scenes, {samples} samples, {objects} objects");
+    let expert = config.expert.as_ref().map_or_else(String::new, |e| format!(", expert {} ({:?}) at levels <= {}", e.model.display(), e.part, e.below));
+    println!("{mode} {steps} steps, k = {recurrence}, eta = {eta}{last}{expert}, {scenes} scenes, {samples} samples, {objects} objects");
     println!("objects: shelf pen > 5 mm {:.1}%, object pen > 5 mm {:.1}%, supported {:.1}%", pct(shelf_hit, objects), pct(object_hit, objects), pct(supported, objects));
     println!("support gap mm: p10 {:.1} p25 {:.1} p50 {:.1} p75 {:.1} p90 {:.1}", q(0.1), q(0.25), q(0.5), q(0.75), q(0.9));
     println!(

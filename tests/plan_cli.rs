@@ -161,6 +161,9 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     assert_eq!(doc["config"]["sampler"]["last_step_mean"], rearrange::plan::PRIOR_LAST_STEP_MEAN, "unguided samples default to the last-step mean");
     assert_eq!(doc["config"]["sampler"]["recurrence_max_level"], rearrange::plan::PRIOR_RECURRENCE_MAX_LEVEL, "unguided samples repeat the low steps");
     assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
+    assert!(doc["config"]["expert"]["model"].as_str().unwrap().contains("pose-ddpm-footprint"), "the footprint model is the default expert");
+    assert_eq!(doc["config"]["expert"]["part"], "rotation");
+    assert_eq!(doc["config"]["expert"]["below"], rearrange::plan::PRIOR_EXPERT_BELOW);
     let samples = doc["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 32);
     let truth = Truth::read_json(root().join("scenes/shelf.truth.json")).unwrap();
@@ -196,4 +199,31 @@ fn sample_rejects_an_eta_outside_zero_to_one() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("1.5") && err.lines().count() == 1, "one clear line naming the value: {err}");
+}
+
+#[test]
+fn an_expert_is_recorded_and_the_same_model_as_its_own_expert_changes_nothing() {
+    let base = ["sample", "--scene", "scenes/shelf.ply", "--samples", "2", "--steps", "4", "--recurrence", "2", "--seed", "3"];
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let out = rearrange(&[&base[..], extra].concat());
+        assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let plain = json(&["--no-expert"]);
+    let split = json(&["--expert-model", "models/pose-ddpm-prior/model.bpk", "--expert-below", "0.3", "--expert-part", "translation"]);
+    assert!(plain["config"]["expert"].is_null());
+    assert_eq!(split["config"]["expert"]["below"], 0.3);
+    assert_eq!(split["config"]["expert"]["part"], "translation");
+    assert_eq!(plain["samples"], split["samples"], "a model mixed with itself samples the same");
+    // Another model as the expert does change the samples.
+    let other = json(&["--expert-model", "models/pose-ddpm/model.bpk", "--expert-below", "0.3"]);
+    assert_ne!(plain["samples"], other["samples"]);
+}
+
+#[test]
+fn an_expert_of_another_objective_is_one_clear_error() {
+    let out = rearrange(&["sample", "--scene", "scenes/shelf.ply", "--samples", "2", "--steps", "2", "--expert-model", "models/pose-flow/model.bpk"]);
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("objective") && err.contains("pose-flow") && err.lines().count() == 1, "{err}");
 }

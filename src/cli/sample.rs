@@ -1,7 +1,7 @@
 //! `rearrange sample --scene S --samples 32 --out FILE.json`: unguided samples of the prior.
 
 use super::CliError;
-use crate::plan::{sample_prior, PlanConfig, DEFAULT_PRIOR_MODEL};
+use crate::plan::{sample_prior, PoseExpert, PlanConfig, DEFAULT_PRIOR_MODEL};
 use crate::scene::{read_ply, write_atomically};
 use std::path::PathBuf;
 
@@ -45,6 +45,21 @@ pub struct SampleArgs {
     /// Model weights (default: the prior's DDPM model, `plan::DEFAULT_PRIOR_MODEL`).
     #[arg(long, default_value = DEFAULT_PRIOR_MODEL)]
     pub model: PathBuf,
+    /// A second model that predicts `--expert-part` of the pose at the unit noise levels
+    /// up to `--expert-below` (same objective and T as `--model`; `plan::PoseExpert`). The
+    /// default is the footprint-frame model for the rotation at every level
+    /// (`plan::DEFAULT_PRIOR_EXPERT`).
+    #[arg(long, default_value = crate::plan::DEFAULT_PRIOR_EXPERT)]
+    pub expert_model: PathBuf,
+    /// Highest unit noise level (t / T) at which `--expert-model` predicts.
+    #[arg(long, default_value_t = crate::plan::PRIOR_EXPERT_BELOW)]
+    pub expert_below: f64,
+    /// Which part of the pose `--expert-model` predicts (the rest comes from `--model`).
+    #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_EXPERT_PART)]
+    pub expert_part: crate::diffusion::PosePart,
+    /// Sample `--model` alone, without an expert.
+    #[arg(long, conflicts_with_all = ["expert_model", "expert_below", "expert_part"])]
+    pub no_expert: bool,
     /// Output JSON (`{"samples": [{"objects": [...]}]}`); stdout when absent.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -66,6 +81,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
     config.sampler.eta = args.eta;
     config.sampler.last_step_mean = args.last_step_mean;
     config.sampler.recurrence_max_level = args.recurrence_max_level;
+    config.expert = (!args.no_expert).then(|| PoseExpert { model: args.expert_model.clone(), below: args.expert_below, part: args.expert_part });
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

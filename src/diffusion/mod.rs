@@ -6,6 +6,6 @@ pub mod sampler;
 pub mod schedule;
 pub mod train;
 
-pub use denoiser::{Denoiser, Objective};
+pub use denoiser::{Denoiser, ExpertMix, ExpertMixError, Objective, PosePart};
 pub use schedule::CosineSchedule;
 pub use train::{train, TrainConfig, TrainError, TrainReport};

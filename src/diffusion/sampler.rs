@@ -379,6 +379,20 @@ impl RunningMean {
         let n = std::mem::take(&mut self.count);
         self.sum.take().map(|s| s.div_scalar(n as f32))
     }
+
+    /// The chain's state after one repeat that produced `x_s`: on the step's last repeat the
+    /// mean of the collected results (with `collect` on the last step), else `x_s`; on any
+    /// other repeat `renoise(x_s)`, the start of the next repeat.
+    fn advance(&mut self, x_s: Tensor<3>, collect: bool, last_repeat: bool, renoise: impl FnOnce(Tensor<3>) -> Tensor<3>) -> Tensor<3> {
+        if collect {
+            self.add(&x_s);
+        }
+        if last_repeat {
+            self.take().unwrap_or(x_s)
+        } else {
+            renoise(x_s)
+        }
+    }
 }
 
 fn level_tensor(value: f64, batch: usize, device: &Device) -> Tensor<1> {
@@ -475,14 +489,7 @@ pub fn sample(
                     };
                     let z_s = held(z_s);
                     record(i, r, t as f64, &gp.x0, &gp.loss);
-                    if s == 0 && config.last_step_mean {
-                        last_mean.add(&z_s);
-                    }
-                    if r + 1 == recurrence {
-                        z = last_mean.take().unwrap_or(z_s);
-                    } else {
-                        z = held(renoise_ddpm(z_s, ab_t, ab_s, noise.next()));
-                    }
+                    z = last_mean.advance(z_s, s == 0 && config.last_step_mean, r + 1 == recurrence, |x| held(renoise_ddpm(x, ab_t, ab_s, noise.next())));
                 }
             }
         }
@@ -510,14 +517,7 @@ pub fn sample(
                     };
                     let x_s = held(x_s);
                     record(i, r, t, &gp.x0, &gp.loss);
-                    if s == 0.0 && config.last_step_mean {
-                        last_mean.add(&x_s);
-                    }
-                    if r + 1 == recurrence {
-                        z = last_mean.take().unwrap_or(x_s);
-                    } else {
-                        z = held(renoise_flow(x_s, t, s, noise.next()));
-                    }
+                    z = last_mean.advance(x_s, s == 0.0 && config.last_step_mean, r + 1 == recurrence, |x| held(renoise_flow(x, t, s, noise.next())));
                 }
             }
         }

@@ -71,9 +71,9 @@ fn smallest_area_angle(xy: &[[f32; 2]], from: f32, span: f32, n: usize) -> f32 {
 }
 
 /// Normal of `points[i]`: the least-variance direction of its nearest neighbours
-/// ([`crate::model::pointcloud::nearest_indices`]; unit, its sign arbitrary).
+/// ([`super::pointcloud::nearest_indices`]; unit, its sign arbitrary).
 fn normal_at(points: &[[f32; 3]], i: usize) -> nalgebra::Vector3<f32> {
-    let near = crate::model::pointcloud::nearest_indices(points, &points[i], FOOTPRINT_NORMAL_NEIGHBOURS.min(points.len()));
+    let near = super::pointcloud::nearest_indices(points, &points[i], FOOTPRINT_NORMAL_NEIGHBOURS.min(points.len()));
     let k = near.len() as f32;
     let mean = near.iter().fold(nalgebra::Vector3::zeros(), |a, &j| a + nalgebra::Vector3::from(points[j])) / k;
     let cov = near.iter().fold(nalgebra::Matrix3::zeros(), |a, &j| {

@@ -1,10 +1,12 @@
 //! Project pose math (nalgebra, f32): 9-D pose vectors, rigid transforms, axis-aligned
-//! bounds. Conversions to parry/rapier's glam types live at the physics boundary.
+//! bounds, support boards, footprint yaws and point-cloud sampling (farthest-point, random
+//! subsets, k-nearest neighbours). Conversions to parry/rapier's glam types live at the physics boundary.
 
 pub mod pose;
 pub mod bounds;
 pub mod support;
 pub mod footprint;
+pub mod pointcloud;
 
 pub use bounds::Aabb;
 pub use support::Board;

@@ -9,7 +9,6 @@ pub mod io;
 pub mod minilm;
 pub mod network;
 pub mod normalize;
-pub mod pointcloud;
 pub mod scene;
 pub mod sentence;
 

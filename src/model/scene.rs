@@ -17,7 +17,7 @@
 //!   estimated by [`EnvModel::from_points`] from the environment cloud alone (no camera, so
 //!   training scenes and user scenes are treated alike), at most [`MAX_SUPPORTS`], ascending.
 
-use super::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
+use crate::geometry::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
 use super::{ModelConfig, ModelError, PoseNormalizer};
 use crate::geometry::footprint::footprint_yaw;
 use crate::geometry::{Point, Pose9};

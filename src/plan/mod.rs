@@ -10,6 +10,7 @@ pub mod output;
 
 pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
 
+use crate::diffusion::{Denoiser, ExpertMix, PosePart};
 use crate::diffusion::sampler::{sample, Hold, SampleOptions, SamplerConfig, SamplerKind, Spacing, Trace};
 use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
@@ -104,6 +105,20 @@ pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// since session 15, a separate name because the two roles were served by different models
 /// before and are measured apart.
 pub const DEFAULT_PRIOR_MODEL: &str = DEFAULT_MODEL;
+/// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
+/// (`ModelConfig::footprint_frames`, models/README.md, session 18) predicts the rotation
+/// ([`PRIOR_EXPERT_PART`]) at every level ([`PRIOR_EXPERT_BELOW`]), and
+/// [`DEFAULT_PRIOR_MODEL`] the translation. The footprint model leaves 2.1% of the objects
+/// tilted more than 5° against 8.7%, but sinks more of them; the mix takes each network's
+/// better half (docs/results.md, session 19).
+pub const DEFAULT_PRIOR_EXPERT: &str = "models/pose-ddpm-footprint/model.bpk";
+/// Part of the pose [`DEFAULT_PRIOR_EXPERT`] predicts: the rotation.
+pub const PRIOR_EXPERT_PART: PosePart = PosePart::Rotation;
+/// Highest unit level at which [`DEFAULT_PRIOR_EXPERT`] predicts: 1, every level. On 50
+/// held-out scenes the translation from [`DEFAULT_PRIOR_MODEL`] below t / T = 0.15 only
+/// gave the same valid fraction as at every level (51.7% against 51.6%), and the whole pose
+/// from it below 0.15 gave 42.9% (docs/results.md, session 19).
+pub const PRIOR_EXPERT_BELOW: f64 = 1.0;
 
 /// Which loss steers sampling.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -154,6 +169,23 @@ pub struct PlanConfig {
     /// Folder of the sentence encoder for `--guidance sbert`.
     #[serde(default = "default_sentence_encoder_dir")]
     pub sentence_encoder: PathBuf,
+    /// A second model that predicts part of the pose on some noise levels ([`ExpertMix`]);
+    /// `None` samples `model` alone.
+    #[serde(default)]
+    pub expert: Option<PoseExpert>,
+}
+
+/// A second model that predicts `part` of the pose at the unit levels `t / T` up to `below`
+/// ([`ExpertMix`]); the main model predicts the rest.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct PoseExpert {
+    /// Weights (`.bpk`, with its `.json` beside it); same objective and T as the main model.
+    pub model: PathBuf,
+    /// Highest unit level the expert predicts at.
+    pub below: f64,
+    /// Which part of the pose it predicts there (the main model predicts the rest).
+    #[serde(default)]
+    pub part: PosePart,
 }
 
 fn default_retry_rounds() -> usize {
@@ -184,6 +216,7 @@ impl Default for PlanConfig {
             trace: false,
             textmap: default_textmap_dir(),
             sentence_encoder: default_sentence_encoder_dir(),
+            expert: None,
         }
     }
 }
@@ -335,6 +368,8 @@ pub struct PreparedPlan {
     pub prepared: PreparedScene,
     /// The model bound to the scene.
     pub denoiser: SceneDenoiser,
+    /// [`PlanConfig::expert`] bound to the scene, with its settings.
+    pub expert: Option<(SceneDenoiser, PoseExpert)>,
     /// Device the model runs on (autodiff when guided).
     pub device: Device,
 }
@@ -363,7 +398,29 @@ impl PreparedPlan {
         }
         let prepared = network_scene(scene, &scene_model, &model_config, config.seed)?;
         let denoiser = SceneDenoiser::new(&model, &model_config, &prepared, &moved)?;
-        Ok(PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, device })
+        let expert = match &config.expert {
+            Some(expert) => {
+                let (expert_model, expert_config) = load_model_on(&expert.model, &device)?;
+                let expert_scene = network_scene(scene, &scene_model, &expert_config, config.seed)?;
+                Some((SceneDenoiser::new(&expert_model, &expert_config, &expert_scene, &moved)?, expert.clone()))
+            }
+            None => None,
+        };
+        let plan = PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, expert, device };
+        plan.denoiser()?;
+        Ok(plan)
+    }
+
+    /// What the sampler calls: the model, or the model mixed with its expert.
+    fn denoiser(&self) -> Result<Box<dyn Denoiser + '_>, PlanError> {
+        Ok(match &self.expert {
+            Some((bound, expert)) => Box::new(
+                ExpertMix::new(&self.denoiser, bound, expert.below)
+                    .map_err(|e| PlanError::Config(format!("expert model {}: {e}", expert.model.display())))?
+                    .with_part(expert.part),
+            ),
+            None => Box::new(&self.denoiser),
+        })
     }
 
     /// Draws `config.samples` candidates (clean normalised poses `[B·N·9]`) with the sampler
@@ -379,7 +436,8 @@ impl PreparedPlan {
             guidance: loss.map(|loss| Guidance { config: &config.guidance_config, loss }),
             trace: config.trace,
         };
-        let out = sample(&self.denoiser, &sampler, [b, n, 9], &self.device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
+        let denoiser = self.denoiser()?;
+        let out = sample(denoiser.as_ref(), &sampler, [b, n, 9], &self.device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
         let x0: Vec<f32> = out.x0.try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))?;
         Ok((x0, out.trace))
     }
