@@ -42,7 +42,8 @@ pub struct SampleArgs {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model weights (default: the prior's DDPM model, `plan::DEFAULT_PRIOR_MODEL`).
+    /// Model weights (default: the prior's DDPM model, `plan::DEFAULT_PRIOR_MODEL`); with an
+    /// expert it predicts what `--expert-part` leaves (by default the translation).
     #[arg(long, default_value = DEFAULT_PRIOR_MODEL)]
     pub model: PathBuf,
     /// A second model that predicts `--expert-part` of the pose at the unit noise levels

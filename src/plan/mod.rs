@@ -407,12 +407,12 @@ impl PreparedPlan {
             None => None,
         };
         let plan = PreparedPlan { labels, segment_ids, moved, scene_model, local_points, prepared, denoiser, expert, device };
-        plan.denoiser()?;
+        plan.sampling_denoiser()?;
         Ok(plan)
     }
 
     /// What the sampler calls: the model, or the model mixed with its expert.
-    fn denoiser(&self) -> Result<Box<dyn Denoiser + '_>, PlanError> {
+    fn sampling_denoiser(&self) -> Result<Box<dyn Denoiser + '_>, PlanError> {
         Ok(match &self.expert {
             Some((bound, expert)) => Box::new(
                 ExpertMix::new(&self.denoiser, bound, expert.below)
@@ -436,7 +436,7 @@ impl PreparedPlan {
             guidance: loss.map(|loss| Guidance { config: &config.guidance_config, loss }),
             trace: config.trace,
         };
-        let denoiser = self.denoiser()?;
+        let denoiser = self.sampling_denoiser()?;
         let out = sample(denoiser.as_ref(), &sampler, [b, n, 9], &self.device, options).map_err(|e| PlanError::Sampler(e.to_string()))?;
         let x0: Vec<f32> = out.x0.try_into_vec_as::<f32>().map_err(|e| PlanError::Sampler(format!("{e:?}")))?;
         Ok((x0, out.trace))
