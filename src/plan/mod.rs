@@ -106,11 +106,12 @@ pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// before and are measured apart.
 pub const DEFAULT_PRIOR_MODEL: &str = DEFAULT_MODEL;
 /// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
-/// (`ModelConfig::footprint_frames`, models/README.md, session 18) predicts the rotation
+/// (`ModelConfig::footprint_frames`, models/README.md, session 19) predicts the rotation
 /// ([`PRIOR_EXPERT_PART`]) at every level ([`PRIOR_EXPERT_BELOW`]), and
-/// [`DEFAULT_PRIOR_MODEL`] the translation. The footprint model leaves 2.1% of the objects
-/// tilted more than 5° against 8.7%, but sinks more of them; the mix takes each network's
-/// better half (docs/results.md, session 19).
+/// [`DEFAULT_PRIOR_MODEL`] the translation. Alone, a footprint model leaves 2.1% of the objects
+/// tilted more than 5° against 8.7% but sinks more of them; the mix takes each network's
+/// better half: 52.9% of raw samples valid on 200 held-out scenes against 40.0%
+/// (docs/results.md, session 19).
 pub const DEFAULT_PRIOR_EXPERT: &str = "models/pose-ddpm-footprint/model.bpk";
 /// Part of the pose [`DEFAULT_PRIOR_EXPERT`] predicts: the rotation.
 pub const PRIOR_EXPERT_PART: PosePart = PosePart::Rotation;
