@@ -51,16 +51,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         samples: 32,
         sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, recurrence_max_level, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
-        // EXPERT_MODEL=path [EXPERT_BELOW=unit level, default 0.05]: a second model for the low levels.
+        // EXPERT_MODEL=path [EXPERT_BELOW=unit level, default 0.05] [EXPERT_PART=all|translation|rotation,
+        // default all]: a second model mixed in (`plan::PoseExpert`).
         expert: std::env::var_os("EXPERT_MODEL").map(|m| rearrange::plan::PoseExpert {
             model: m.into(),
             below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(0.05),
-            // EXPERT_PART=translation|rotation|all (default all).
-            part: match std::env::var("EXPERT_PART").as_deref() {
-                Ok("translation") => rearrange::diffusion::PosePart::Translation,
-                Ok("rotation") => rearrange::diffusion::PosePart::Rotation,
-                _ => rearrange::diffusion::PosePart::All,
-            },
+            part: std::env::var("EXPERT_PART").ok().and_then(|p| clap::ValueEnum::from_str(&p, false).ok()).unwrap_or_default(),
         }),
         ..PlanConfig::default()
     };
