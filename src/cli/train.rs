@@ -64,6 +64,10 @@ pub struct TrainArgs {
     /// default: the config's default, off).
     #[arg(long)]
     pub footprint_frames: Option<bool>,
+    /// Give each object token its box gaps to the shelf's back and side walls
+    /// (`ModelConfig::wall_features`; default: the config's default, off).
+    #[arg(long)]
+    pub wall_features: Option<bool>,
     /// Weight of the overlap loss (objects' boxes overlapping more than in the data, on the
     /// network's clean-pose estimates; docs/architecture.md) added to the denoising loss;
     /// 0 (the default) trains without it.
@@ -130,6 +134,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(f) = args.footprint_frames {
         config.model.footprint_frames = f;
+    }
+    if let Some(w) = args.wall_features {
+        config.model.wall_features = w;
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;

@@ -630,6 +630,8 @@ pub(crate) mod tests {
             valid: Tensor::from_data(TensorData::new(vec![1.0f32, 1.0, 0.0], [1, 3]), &device),
             half_extent: Tensor::from_data(TensorData::new(vec![1.0f32; 3], [1, 3]), &device),
             slot_valid: Tensor::ones([1, objects], &device),
+            walls: Tensor::zeros([1, 3], &device),
+            wall_valid: Tensor::zeros([1, 3], &device),
         }
     }
 

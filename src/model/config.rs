@@ -63,6 +63,12 @@ pub struct ModelConfig {
     /// with `false`.
     #[serde(default)]
     pub footprint_frames: bool,
+    /// Feed each object token its box's gaps to the shelf's back and side walls under the
+    /// noisy pose (see [`super::network::wall_features`]), the walls found in the environment
+    /// cloud ([`super::scene::wall_faces`]). Files written before this field existed load
+    /// with `false`.
+    #[serde(default)]
+    pub wall_features: bool,
 }
 
 impl Default for ModelConfig {
@@ -85,6 +91,7 @@ impl Default for ModelConfig {
             pair_features: false,
             completed_extents: false,
             footprint_frames: false,
+            wall_features: false,
         }
     }
 }
@@ -160,7 +167,7 @@ mod tests {
         let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pose-ddpm/model.json")).unwrap();
         assert!(!text.contains("footprint_frames") && !text.contains("pair_features"));
         let config: ModelConfig = serde_json::from_str(&text).unwrap();
-        assert!(config.support_features && !config.pair_features && !config.completed_extents && !config.footprint_frames);
+        assert!(config.support_features && !config.pair_features && !config.completed_extents && !config.footprint_frames && !config.wall_features);
         assert!(serde_json::from_str::<ModelConfig>(r#"{"footprint_frame": true}"#).is_err(), "a misspelt switch is an error, not ignored");
     }
 }

@@ -19,6 +19,10 @@
 //! objects must not overlap, and an overlap is again a quantity to drive to zero rather than
 //! something to infer from two tokens' raw poses.
 //!
+//! With [`ModelConfig::wall_features`] it also gets `MLP_w(w(x_t))`, the gaps of its box to the
+//! shelf's back and side walls (see [`wall_features`]): most objects the prior sinks into the
+//! shelf go into a wall, not a board (docs/results.md, session 19).
+//!
 //! With [`ModelConfig::footprint_frames`] the shape encoder and the pose MLP read each object in
 //! its footprint frame (turned by `−ψ` about z, `ψ` the yaw of its footprint rectangle,
 //! [`crate::geometry::footprint`]): the pose enters as [`to_footprint_frame`]`(x_t)` and the
@@ -54,6 +58,8 @@ pub const PAIR_OFFSET_SCALE_M: f32 = 0.1;
 pub const PAIR_BOX_POINTS: usize = 64;
 /// Inputs per object pair of [`pair_features`]: gaps at each scale plus the offset, per axis.
 pub const PAIR_FEATURES: usize = 3 * (PAIR_GAP_SCALES_M.len() + 1);
+/// Inputs per object of [`wall_features`]: each wall's gap at each scale plus its validity.
+pub const WALL_FEATURES: usize = 3 * (SUPPORT_GAP_SCALES_M.len() + 1);
 /// Floor on rotation-column norms in the feature's Gram-Schmidt (noisy columns can vanish).
 const GRAM_SCHMIDT_EPS: f32 = 1e-6;
 
@@ -273,6 +279,11 @@ pub struct SupportInputs {
     pub half_extent: Tensor<2>,
     /// 1 for a real object slot, 0 for padding, `[S, N]`.
     pub slot_valid: Tensor<2>,
+    /// Wall inner faces relative to the environment centre (metres), `[S, 3]` in
+    /// [`super::scene::WALL_SLOTS`] order (back: x, left and right: y).
+    pub walls: Tensor<2>,
+    /// 1 for a wall found, 0 otherwise, `[S, 3]`.
+    pub wall_valid: Tensor<2>,
 }
 
 impl SupportInputs {
@@ -283,6 +294,8 @@ impl SupportInputs {
             valid: self.valid.detach(),
             half_extent: self.half_extent.detach(),
             slot_valid: self.slot_valid.detach(),
+            walls: self.walls.detach(),
+            wall_valid: self.wall_valid.detach(),
         }
     }
 }
@@ -318,13 +331,12 @@ pub(crate) fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
 /// the seen part of each object, or its completed shape with
 /// [`ModelConfig::completed_extents`].
 pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
-    let columns = rotation_columns(&x_t);
-    pair_features_of(inputs, x_t, columns)
+    let (centre, extent) = pose_boxes(inputs, x_t);
+    pair_features_of(inputs, centre, extent)
 }
 
-/// [`pair_features`] with the rotation columns of `x_t` already computed.
-fn pair_features_of(inputs: &SupportInputs, x_t: Tensor<3>, columns: [Tensor<3>; 3]) -> (Tensor<4>, Tensor<4>) {
-    let (centre, extent) = turned_boxes(inputs, x_t, columns);
+/// [`pair_features`] given the boxes.
+fn pair_features_of(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
     let (offset, gap, mask) = box_pairs(inputs, centre, extent);
     let mut parts: Vec<Tensor<4>> = PAIR_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh()).collect();
     parts.push((offset / PAIR_OFFSET_SCALE_M).tanh());
@@ -425,6 +437,39 @@ fn support_features_of(support: &SupportInputs, x_t: Tensor<3>, [c1, c2, c3]: &[
     Tensor::cat(parts, 2)
 }
 
+/// Wall-gap features of noisy poses `x_t` `[S·G, N, 9]`, `[S·G, N, 3W]` (`W` = 3 walls).
+///
+/// With the object's world-aligned box `(o, e)` under the pose ([`pose_boxes`], metres from
+/// the environment centre), its gap to each wall's inner face `w` is, positive inside the shelf:
+/// back `g = w − (o_x + e_x)`, left `g = w − (o_y + e_y)`, right `g = (o_y − e_y) − w`,
+/// encoded like the board gaps: `[tanh(g / s) · v for s in SUPPORT_GAP_SCALES_M] ++ [v]`,
+/// `v` the wall's validity. A wall is a plane to keep out of by a few millimetres, which the
+/// translation alone, normalised by the environment's bounds, gives only to a few per cent.
+pub fn wall_features(inputs: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
+    let (centre, extent) = pose_boxes(inputs, x_t);
+    wall_features_of(inputs, centre, extent)
+}
+
+/// [`wall_features`] given the boxes.
+fn wall_features_of(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -> Tensor<3> {
+    let [sg, n, _] = centre.dims();
+    let g = sg / inputs.slot_points.dims()[0].max(1);
+    let w = super::scene::WALL_SLOTS.len();
+    let axis = |t: &Tensor<3>, a: usize| t.clone().narrow(2, a, 1); // [SG, N, 1]
+    let far_x = axis(&centre, 0) + axis(&extent, 0);
+    let far_y = axis(&centre, 1) + axis(&extent, 1);
+    let near_y = axis(&centre, 1) - axis(&extent, 1);
+    let faces = repeat_scenes(inputs.walls.clone(), g).reshape([sg, 1, w]).expand([sg, n, w]);
+    let valid = repeat_scenes(inputs.wall_valid.clone(), g).reshape([sg, 1, w]).expand([sg, n, w]);
+    // Signs so that every gap is positive inside: [back, left, right].
+    let reach = Tensor::cat(vec![far_x, far_y, near_y.neg()], 2);
+    let sign = Tensor::<1>::from_data(TensorData::new(vec![1.0f32, 1.0, -1.0], [w]), &centre.device()).reshape([1, 1, w]).expand([sg, n, w]);
+    let gap = faces * sign - reach;
+    let mut parts: Vec<Tensor<3>> = SUPPORT_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh() * valid.clone()).collect();
+    parts.push(valid);
+    Tensor::cat(parts, 2)
+}
+
 impl SceneEncoding {
     /// Number of scenes S.
     pub fn scenes(&self) -> usize {
@@ -464,6 +509,7 @@ pub struct PoseModel {
     time_mlp: Mlp,
     support_mlp: Option<Mlp>,
     pair_mlp: Option<Mlp>,
+    wall_mlp: Option<Mlp>,
     blocks: Vec<Block>,
     out_norm: LayerNorm,
     head: Linear,
@@ -490,6 +536,7 @@ impl PoseModel {
                 .support_features
                 .then(|| Mlp::new((SUPPORT_GAP_SCALES_M.len() + 1) * super::scene::MAX_SUPPORTS, d, d, device)),
             pair_mlp: config.pair_features.then(|| Mlp::new(PAIR_FEATURES, d, d, device)),
+            wall_mlp: config.wall_features.then(|| Mlp::new(WALL_FEATURES, d, d, device)),
             blocks: (0..config.layers).map(|_| Block::new(config, device)).collect(),
             out_norm: LayerNormConfig::new(d).init(device),
             head: LinearConfig::new(d, 9).init(device),
@@ -539,6 +586,8 @@ impl PoseModel {
             valid: batch.support_valid.clone(),
             half_extent: batch.half_extent.clone(),
             slot_valid: batch.slot_valid.clone(),
+            walls: batch.wall_faces.clone(),
+            wall_valid: batch.wall_valid.clone(),
         };
         let frame_support = batch.footprint_turns.as_ref().map(|turns| SupportInputs {
             slot_points: Tensor::cat(vec![extent_points.clone().matmul(turns.clone()), zero_cloud.clone()], 0)
@@ -592,12 +641,20 @@ impl PoseModel {
         let mut h = tokens + self.pose_mlp.forward(pose_in.clone()) + time;
         // Both geometric features turn the clouds by the same noisy rotations: one Gram-Schmidt.
         let feature_support = enc.frame_support.as_ref().unwrap_or(&enc.support);
-        let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some()).then(|| rotation_columns(&pose_in));
+        let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some() || self.wall_mlp.is_some()).then(|| rotation_columns(&pose_in));
         if let (Some(mlp), Some(cols)) = (&self.support_mlp, &columns) {
             h = h + mlp.forward(support_features_of(feature_support, pose_in.clone(), cols));
         }
-        if let (Some(mlp), Some(cols)) = (&self.pair_mlp, columns) {
-            let (pairs, mask) = pair_features_of(feature_support, pose_in, cols);
+        // The pair and wall gaps read the same turned boxes.
+        let boxes = match (&columns, self.pair_mlp.is_some() || self.wall_mlp.is_some()) {
+            (Some(cols), true) => Some(turned_boxes(feature_support, pose_in, cols.clone())),
+            _ => None,
+        };
+        if let (Some(mlp), Some((centre, extent))) = (&self.wall_mlp, &boxes) {
+            h = h + mlp.forward(wall_features_of(feature_support, centre.clone(), extent.clone()));
+        }
+        if let (Some(mlp), Some((centre, extent))) = (&self.pair_mlp, boxes) {
+            let (pairs, mask) = pair_features_of(feature_support, centre, extent);
             h = h + (mlp.forward(pairs) * mask).sum_dim(2).reshape([sg, n, d]);
         }
         let bias = enc.pad_bias.clone().map(|b| repeat_scenes(b, g));
@@ -914,6 +971,45 @@ mod tests {
         }
         let overlapping: Vec<(usize, usize, usize)> = overlaps.iter().filter(|o| o.3).map(|o| (o.0, o.1, o.2)).collect();
         assert_eq!(overlapping, vec![(0, 0, 1), (0, 1, 0)], "only the two nested boxes overlap");
+    }
+
+    /// Each object's wall gaps are those of its turned box to the walls' inner faces, signed
+    /// positive inside; a missing wall reads zero with a zero flag.
+    #[test]
+    fn wall_features_are_the_gaps_of_turned_boxes_to_the_walls() {
+        use crate::geometry::Pose9;
+        use nalgebra::{Rotation3, Vector3};
+        let cfg = ModelConfig { wall_features: true, ..ModelConfig::tiny() };
+        let device = Device::flex();
+        let base = scene(2, 5, &cfg);
+        let (cx, cy) = (base.normalizer.center[0], base.normalizer.center[1]);
+        // Back wall 2 cm behind the first object's box, left wall cutting into the second's, no right wall.
+        let sc = PreparedScene { wall_faces: [Some(cx + 0.3), Some(cy + 0.25), None], ..base };
+        let batch = SceneBatch::new(&[&sc], &[&[true, true]], &cfg, &device).unwrap();
+        let enc = PoseModel::seeded(&cfg, &device, 1).encode(&batch);
+        let poses = [
+            Pose9::from_rt(&Rotation3::identity(), &Vector3::new(0.2, -0.1, 0.1)),
+            Pose9::from_rt(&Rotation3::from_euler_angles(0.3, 0.1, 0.8), &Vector3::new(0.1, 0.22, 0.1)),
+        ];
+        let x: Vec<f32> = poses.iter().flat_map(|pose| sc.normalizer.to_normalized(pose)).collect();
+        let x_t = Tensor::<3>::from_data(TensorData::new(x, [1, 2, 9]), &device);
+        let f: Vec<f32> = wall_features(&enc.support, x_t).into_data().iter::<f32>().collect();
+        assert_eq!(f.len(), 2 * WALL_FEATURES);
+        let p = cfg.points_per_object;
+        for (n, pose) in poses.iter().enumerate() {
+            let pts = &sc.object_points[n * p * 3..(n * p + p.min(PAIR_BOX_POINTS)) * 3];
+            let turned: Vec<Vector3<f32>> = pts.chunks(3).map(|q| pose.rotation() * Vector3::new(q[0], q[1], q[2]) / crate::model::scene::LOCAL_SCALE).collect();
+            let hi = turned.iter().fold(Vector3::repeat(f32::MIN), |a, v| a.sup(v)) + pose.translation();
+            let gaps = [cx + 0.3 - hi.x, cy + 0.25 - hi.y];
+            let row = &f[n * WALL_FEATURES..(n + 1) * WALL_FEATURES];
+            for (w, gap) in gaps.iter().enumerate() {
+                let want = [(gap / SUPPORT_GAP_SCALES_M[0]).tanh(), (gap / SUPPORT_GAP_SCALES_M[1]).tanh()];
+                assert!((row[w] - want[0]).abs() < 1e-3 && (row[3 + w] - want[1]).abs() < 1e-3, "object {n} wall {w}: {row:?}, gap {gap}");
+                assert_eq!(row[6 + w], 1.0);
+            }
+            assert_eq!((row[2], row[5], row[8]), (0.0, 0.0, 0.0), "no right wall: {row:?}");
+        }
+        assert!(f[1] < 0.0 || f[WALL_FEATURES + 1] < 0.0, "a box reaching through the left wall has a negative gap: {f:?}");
     }
 
     #[test]

@@ -21,7 +21,7 @@ use crate::geometry::pointcloud::{farthest_point_indices, nearest_indices, rando
 use super::{ModelConfig, ModelError, PoseNormalizer};
 use crate::geometry::footprint::footprint_yaw;
 use crate::geometry::{Point, Pose9};
-use crate::physics::env::EnvModel;
+use crate::physics::env::{EnvModel, WallSide};
 use burn::prelude::*;
 use nalgebra::Rotation3;
 use rand::SeedableRng;
@@ -43,6 +43,18 @@ pub const COMPLETED_POINTS: usize = crate::physics::proxy::PROXY_POINTS_MAX;
 pub fn support_tops(env: &[Point]) -> Vec<f32> {
     let Ok(model) = EnvModel::from_points(env) else { return Vec::new() };
     sorted_tops(model.board_tops().into_iter())
+}
+
+/// Walls given to the network per scene, in this order: back (its inner face's x), left
+/// (max y side, inner face's y), right (min y side, inner face's y).
+pub const WALL_SLOTS: [WallSide; 3] = [WallSide::Back, WallSide::Left, WallSide::Right];
+
+/// Inner faces (world x for the back wall, y for the side walls) of the walls that
+/// [`EnvModel::from_points`] finds in `env`, in [`WALL_SLOTS`] order; `None` for a wall it
+/// does not find (an open back, say) or when it finds no shelf at all.
+pub fn wall_faces(env: &[Point]) -> [Option<f32>; 3] {
+    let Ok(model) = EnvModel::from_points(env) else { return [None; 3] };
+    WALL_SLOTS.map(|side| model.walls.iter().find(|w| w.side == side).map(|w| w.inner).filter(|v| v.is_finite()))
 }
 
 /// Finite tops, ascending, the lowest [`MAX_SUPPORTS`] kept.
@@ -78,6 +90,9 @@ pub struct PreparedScene {
     /// Yaw `ψ` (radians) of each object's footprint frame, from its subsampled seen cloud
     /// ([`footprint_yaw`]), with [`ModelConfig::footprint_frames`]; 0 for every object otherwise.
     pub footprint_yaws: Vec<f32>,
+    /// With [`ModelConfig::wall_features`]: the walls' inner faces ([`wall_faces`], world
+    /// metres, [`WALL_SLOTS`] order); all `None` otherwise.
+    pub wall_faces: [Option<f32>; 3],
 }
 
 impl PreparedScene {
@@ -167,7 +182,8 @@ impl PreparedScene {
             (true, true) => support_tops(env),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws })
+        let wall_faces = if config.wall_features { wall_faces(env) } else { [None; 3] };
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces })
     }
 
     /// Number of objects.
@@ -208,6 +224,11 @@ pub struct SceneBatch {
     pub support_tops: Tensor<2>,
     /// 1 for a real board slot, 0 for padding, `[S, MAX_SUPPORTS]`.
     pub support_valid: Tensor<2>,
+    /// Wall inner faces relative to the environment centre (metres; x − c_x for the back wall,
+    /// y − c_y for the side walls), `[S, 3]` in [`WALL_SLOTS`] order (0 where there is none).
+    pub wall_faces: Tensor<2>,
+    /// 1 for a wall found, 0 otherwise, `[S, 3]`.
+    pub wall_valid: Tensor<2>,
     /// Half-extents `h` of each scene's normaliser per axis (metres), `[S, 3]`: world
     /// `p - c = h ⊙ p_n`.
     pub half_extent: Tensor<2>,
@@ -248,6 +269,8 @@ impl SceneBatch {
         let mut tops = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut valid = vec![0.0f32; s_count * MAX_SUPPORTS];
         let mut half = Vec::with_capacity(s_count * 3);
+        let mut walls = Vec::with_capacity(s_count * WALL_SLOTS.len());
+        let mut wall_valid = Vec::with_capacity(s_count * WALL_SLOTS.len());
         let mut turns = Vec::new();
         let mut cos_sin = Vec::new();
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
@@ -275,6 +298,11 @@ impl SceneBatch {
                 valid[si * MAX_SUPPORTS + b] = 1.0;
             }
             half.extend_from_slice(&scene.normalizer.half_extent);
+            for (side, face) in WALL_SLOTS.iter().zip(scene.wall_faces) {
+                let axis = if *side == WallSide::Back { 0 } else { 1 };
+                walls.push(face.map_or(0.0, |v| v - scene.normalizer.center[axis]));
+                wall_valid.push(if face.is_some() { 1.0f32 } else { 0.0 });
+            }
             if config.footprint_frames && scene.footprint_yaws.len() != n {
                 return Err(ModelError::InvalidInput("prepared scene lacks the footprint frames the model reads".into()));
             }
@@ -309,6 +337,8 @@ impl SceneBatch {
             env_centres: Tensor::from_data(TensorData::new(centres, [s_count, m, 3]), device),
             support_tops: Tensor::from_data(TensorData::new(tops, [s_count, MAX_SUPPORTS]), device),
             support_valid: Tensor::from_data(TensorData::new(valid, [s_count, MAX_SUPPORTS]), device),
+            wall_faces: Tensor::from_data(TensorData::new(walls, [s_count, WALL_SLOTS.len()]), device),
+            wall_valid: Tensor::from_data(TensorData::new(wall_valid, [s_count, WALL_SLOTS.len()]), device),
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
             completed_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
@@ -344,6 +374,24 @@ pub(crate) mod tests {
             })
             .collect();
         (env, objects)
+    }
+
+    #[test]
+    fn wall_faces_are_the_detected_inner_faces_in_slot_order() {
+        let faces = wall_faces(&crate::physics::env::tests::synthetic_shelf());
+        for (face, want) in faces.iter().zip([0.80, 0.40, -0.40]) {
+            let face = face.expect("the synthetic shelf has all three walls");
+            assert!((face - want).abs() < 0.011, "face {face}, want {want}");
+        }
+        let (open, _) = synthetic_clouds(1, 0);
+        assert_eq!(wall_faces(&open), [None; 3], "two bare boards have no walls");
+        // Only a model that reads the walls prepares them.
+        let (env, objs) = (crate::physics::env::tests::synthetic_shelf(), synthetic_clouds(1, 0).1);
+        let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
+        let cfg = ModelConfig::tiny();
+        assert_eq!(PreparedScene::new(&env, &refs, &cfg, 0).unwrap().wall_faces, [None; 3]);
+        let walls = PreparedScene::new(&env, &refs, &ModelConfig { wall_features: true, ..cfg }, 0).unwrap();
+        assert_eq!(walls.wall_faces, faces);
     }
 
     #[test]
