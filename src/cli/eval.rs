@@ -65,6 +65,13 @@ pub struct EvalArgs {
     /// models/pose-ddpm-prior since session 15).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Expert of the prior suite's `-expert` rows, which sample like `rearrange sample`
+    /// (the rotation from this model at every level; `plan::DEFAULT_PRIOR_EXPERT`).
+    #[arg(long, default_value = crate::plan::DEFAULT_PRIOR_EXPERT)]
+    pub prior_expert: PathBuf,
+    /// Leave the prior suite's `-expert` rows out.
+    #[arg(long)]
+    pub no_prior_expert: bool,
     /// Flow-matching model weights.
     #[arg(long, default_value = DEFAULT_FLOW_MODEL)]
     pub flow_model: PathBuf,
@@ -104,6 +111,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         seed: args.seed,
         retries: args.retries,
         spacing: args.spacing,
+        prior_expert: (!args.no_prior_expert).then(|| args.prior_expert.clone()),
         progress: !args.no_progress,
     };
     let out = &args.out;

@@ -105,6 +105,11 @@ pub struct EvalSettings {
     /// ([`crate::plan::PLAN_SPACING`]) in planning suites, `rearrange sample`'s
     /// ([`crate::plan::PRIOR_SPACING`]) in the prior suite.
     pub spacing: Option<crate::diffusion::sampler::Spacing>,
+    /// The prior suite's expert ([`crate::plan::PoseExpert`] weights): its `-expert` rows
+    /// sample like `rearrange sample`, the DDPM model mixed with this one
+    /// ([`crate::plan::PRIOR_EXPERT_PART`] at levels up to [`crate::plan::PRIOR_EXPERT_BELOW`]);
+    /// `None` leaves them out.
+    pub prior_expert: Option<PathBuf>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -122,6 +127,7 @@ impl Default for EvalSettings {
             seed: 0,
             retries: crate::plan::DEFAULT_RETRY_ROUNDS,
             spacing: None,
+            prior_expert: Some(PathBuf::from(crate::plan::DEFAULT_PRIOR_EXPERT)),
             progress: true,
         }
     }

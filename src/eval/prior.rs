@@ -59,7 +59,8 @@ pub struct PriorSummary {
     pub median_support_gap_mm: Option<f64>,
     /// Mean sampling time per scene (ms; model loading and encoding included).
     pub ms_per_scene: f64,
-    /// Mean sampling time per network evaluation (ms; `steps × recurrence` of them, or T).
+    /// Mean sampling time per network evaluation (ms; `steps × recurrence` of them, or T;
+    /// with an expert, each evaluation runs both networks).
     pub ms_per_step: Option<f64>,
 }
 
@@ -153,6 +154,9 @@ fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -
     ys
 }
 
+/// Plot group of the prior comparison's rows sampled with [`EvalSettings::prior_expert`].
+pub const EXPERT_GROUP: &str = "ddpm-expert";
+
 /// Step counts of the prior comparison's self-recurrence rows (at [`crate::plan::PRIOR_RECURRENCE`]).
 pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 
@@ -162,7 +166,8 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 /// last-step mean, repeating the steps up to its level ([`crate::plan::PRIOR_RECURRENCE`],
 /// [`crate::plan::PRIOR_ETA`], [`crate::plan::PRIOR_LAST_STEP_MEAN`],
 /// [`crate::plan::PRIOR_RECURRENCE_MAX_LEVEL`]; groups `ddpm-recurrence`,
-/// `flow-recurrence`).
+/// `flow-recurrence`), and with an expert ([`EvalSettings::prior_expert`]) the DDPM rows once
+/// more with it, which is `rearrange sample` itself (group [`EXPERT_GROUP`]).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
     let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean, recurrence_max_level): (usize, f64, bool, f64)| PlanConfig {
@@ -200,17 +205,24 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
     for &s in &RECURRENCE_STEP_COUNTS {
         out.push((format!("flow-{s}-k{k}"), "flow-recurrence".to_string(), cfg(flow, SamplerKind::FlowEuler, s, repeated)));
     }
+    if let Some(expert) = &settings.prior_expert {
+        let expert = crate::plan::PoseExpert { model: expert.clone(), below: crate::plan::PRIOR_EXPERT_BELOW, part: crate::plan::PRIOR_EXPERT_PART };
+        for &s in &RECURRENCE_STEP_COUNTS {
+            let config = PlanConfig { expert: Some(expert.clone()), ..cfg(ddpm, SamplerKind::Ddim, s, repeated) };
+            out.push((format!("ddpm-ddim-{s}-k{k}-expert"), EXPERT_GROUP.to_string(), config));
+        }
+    }
     out
 }
 
 /// Runs the prior comparison on the settings' held-out scenes with `samples` samples per
-/// scene; settings whose model file is missing are skipped.
+/// scene; settings whose model (or expert) file is missing are skipped.
 pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
     let (seed_base, scenes, samples, progress) = (eval.seed_base, eval.scenes, eval.samples, eval.progress);
     if scenes == 0 || samples == 0 {
         return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
     }
-    let settings: Vec<(String, String, PlanConfig)> = prior_settings(eval).into_iter().filter(|(_, _, c)| c.model.exists()).collect();
+    let settings: Vec<(String, String, PlanConfig)> = prior_settings(eval).into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
     let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();
     let pb = bar(((settings.len() + 1) * gens.len()) as u64, "prior", progress);
     let mut out = Vec::new();
@@ -273,10 +285,11 @@ mod tests {
         let rows = prior_settings(&settings);
         let k = crate::plan::PRIOR_RECURRENCE;
         for (name, group, cfg) in &rows {
-            let repeated = group.ends_with("-recurrence");
+            let repeated = group.ends_with("-recurrence") || group == EXPERT_GROUP;
+            assert_eq!(cfg.expert.is_some(), group == EXPERT_GROUP, "{name}");
             assert_eq!(cfg.sampler.recurrence, if repeated { k } else { 1 }, "{name}");
             assert_eq!(cfg.sampler.eta, if repeated { crate::plan::PRIOR_ETA } else { 0.0 }, "{name}");
-            assert_eq!(name.ends_with(&format!("-k{k}")), repeated, "{name}");
+            assert_eq!(name.trim_end_matches("-expert").ends_with(&format!("-k{k}")), repeated, "{name}");
             assert_eq!(cfg.sampler.recurrence_max_level, if repeated { crate::plan::PRIOR_RECURRENCE_MAX_LEVEL } else { 1.0 }, "{name}");
             if repeated {
                 let nfe = super::super::harness::nfe_estimate(cfg, Some(100)).unwrap();
@@ -285,5 +298,15 @@ mod tests {
             }
         }
         assert_eq!(rows.iter().filter(|(_, g, _)| g.ends_with("-recurrence")).count(), 2 * RECURRENCE_STEP_COUNTS.len());
+        // The expert rows are `rearrange sample`'s mix, and leave with the expert.
+        let expert_rows: Vec<_> = rows.iter().filter(|(_, g, _)| g == EXPERT_GROUP).collect();
+        assert_eq!(expert_rows.len(), RECURRENCE_STEP_COUNTS.len());
+        for (name, _, cfg) in expert_rows {
+            let e = cfg.expert.as_ref().unwrap();
+            assert_eq!((e.model.as_path(), e.part, e.below), (std::path::Path::new(crate::plan::DEFAULT_PRIOR_EXPERT), crate::plan::PRIOR_EXPERT_PART, crate::plan::PRIOR_EXPERT_BELOW), "{name}");
+        }
+        let without = prior_settings(&EvalSettings { prior_expert: None, ..settings });
+        assert_eq!(without.len(), rows.len() - RECURRENCE_STEP_COUNTS.len());
+        assert!(without.iter().all(|(_, _, c)| c.expert.is_none()));
     }
 }

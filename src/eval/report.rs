@@ -115,6 +115,13 @@ pub fn prior_markdown(rows: &[PriorSummary]) -> String {
             r.errors
         ));
     }
+    if rows.iter().any(|r| r.group == super::prior::EXPERT_GROUP) {
+        s.push_str(&format!(
+            "\n`-expert` rows sample like `rearrange sample`: the expert predicts the {} part of the pose at unit levels up to {}, the DDPM model the rest; each of their network calls runs both networks.\n",
+            format!("{:?}", crate::plan::PRIOR_EXPERT_PART).to_lowercase(),
+            crate::plan::PRIOR_EXPERT_BELOW
+        ));
+    }
     s
 }
 
@@ -236,7 +243,7 @@ pub fn suite_plots(dir: &Path, r: &SuiteReport) -> Result<Vec<String>, EvalError
 pub fn prior_plots(dir: &Path, rows: &[PriorSummary]) -> Result<Vec<String>, EvalError> {
     let mut out = Vec::new();
     let mut series = Vec::new();
-    for g in ["ddpm", "flow", "ddpm-recurrence", "flow-recurrence"] {
+    for g in ["ddpm", "flow", "ddpm-recurrence", "flow-recurrence", super::prior::EXPERT_GROUP] {
         let pts: Vec<(f64, f64)> = rows.iter().filter(|r| r.group == g).map(|r| (r.steps as f64, r.valid)).collect();
         if let Some(r) = rows.iter().find(|r| r.group == g) {
             let name = if r.recurrence > 1 { format!("{} k={} valid", g.trim_end_matches("-recurrence"), r.recurrence) } else { format!("{g} valid") };
