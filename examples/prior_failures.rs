@@ -51,12 +51,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         samples: 32,
         sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, recurrence_max_level, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
-        // EXPERT_MODEL=path [EXPERT_BELOW=unit level, default 0.05] [EXPERT_PART=all|translation|rotation,
-        // default all]: a second model mixed in (`plan::PoseExpert`).
+        // EXPERT_MODEL=path [EXPERT_BELOW=unit level] [EXPERT_PART=all|translation|rotation]: a
+        // second model mixed in (`plan::PoseExpert`); the defaults are `rearrange sample`'s
+        // (`plan::PRIOR_EXPERT_BELOW`, `plan::PRIOR_EXPERT_PART`; until session 20, 0.05 and all).
         expert: std::env::var_os("EXPERT_MODEL").map(|m| rearrange::plan::PoseExpert {
             model: m.into(),
-            below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(0.05),
-            part: std::env::var("EXPERT_PART").ok().and_then(|p| clap::ValueEnum::from_str(&p, false).ok()).unwrap_or_default(),
+            below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(rearrange::plan::PRIOR_EXPERT_BELOW),
+            part: std::env::var("EXPERT_PART").ok().and_then(|p| clap::ValueEnum::from_str(&p, false).ok()).unwrap_or(rearrange::plan::PRIOR_EXPERT_PART),
         }),
         ..PlanConfig::default()
     };

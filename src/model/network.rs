@@ -639,7 +639,7 @@ impl PoseModel {
             None => x_t.clone(),
         };
         let mut h = tokens + self.pose_mlp.forward(pose_in.clone()) + time;
-        // Both geometric features turn the clouds by the same noisy rotations: one Gram-Schmidt.
+        // The geometric features all turn the clouds by the same noisy rotations: one Gram-Schmidt.
         let feature_support = enc.frame_support.as_ref().unwrap_or(&enc.support);
         let columns = (self.support_mlp.is_some() || self.pair_mlp.is_some() || self.wall_mlp.is_some()).then(|| rotation_columns(&pose_in));
         if let (Some(mlp), Some(cols)) = (&self.support_mlp, &columns) {
