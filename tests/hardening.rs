@@ -53,9 +53,9 @@ fn bad_scene_files_are_one_line_errors() {
 #[test]
 fn bad_weights_are_one_line_errors_naming_the_file() {
     let dir = tempfile::tempdir().unwrap();
-    let real = root().join("models/pose-ddpm/model.bpk");
+    let real = root().join("models/pose-ddpm-prior/model.bpk");
     let bytes = std::fs::read(&real).unwrap();
-    let config = std::fs::read(root().join("models/pose-ddpm/model.json")).unwrap();
+    let config = std::fs::read(root().join("models/pose-ddpm-prior/model.json")).unwrap();
     // Truncated weights.
     let truncated = dir.path().join("truncated.bpk");
     std::fs::write(&truncated, &bytes[..bytes.len() / 3]).unwrap();

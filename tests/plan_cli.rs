@@ -160,7 +160,7 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     assert_eq!(doc["config"]["sampler"]["eta"], rearrange::plan::PRIOR_ETA, "unguided samples default to the prior's DDIM η");
     assert_eq!(doc["config"]["sampler"]["last_step_mean"], rearrange::plan::PRIOR_LAST_STEP_MEAN, "unguided samples default to the last-step mean");
     assert_eq!(doc["config"]["sampler"]["recurrence_max_level"], rearrange::plan::PRIOR_RECURRENCE_MAX_LEVEL, "unguided samples repeat the low steps");
-    assert!(doc["config"]["model"].as_str().unwrap().contains("pose-ddpm-prior"));
+    assert_eq!(doc["config"]["model"].as_str().unwrap(), rearrange::plan::DEFAULT_PRIOR_MODEL);
     assert!(doc["config"]["expert"]["model"].as_str().unwrap().contains("pose-ddpm-footprint"), "the footprint model is the default expert");
     assert_eq!(doc["config"]["expert"]["part"], "rotation");
     assert_eq!(doc["config"]["expert"]["below"], rearrange::plan::PRIOR_EXPERT_BELOW);
@@ -203,7 +203,7 @@ fn sample_rejects_an_eta_outside_zero_to_one() {
 
 #[test]
 fn an_expert_is_recorded_and_the_same_model_as_its_own_expert_changes_nothing() {
-    let base = ["sample", "--scene", "scenes/shelf.ply", "--samples", "2", "--steps", "4", "--recurrence", "2", "--seed", "3"];
+    let base = ["sample", "--scene", "scenes/shelf.ply", "--model", "models/pose-ddpm-prior/model.bpk", "--samples", "2", "--steps", "4", "--recurrence", "2", "--seed", "3"];
     let json = |extra: &[&str]| -> serde_json::Value {
         let out = rearrange(&[&base[..], extra].concat());
         assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
@@ -216,7 +216,7 @@ fn an_expert_is_recorded_and_the_same_model_as_its_own_expert_changes_nothing() 
     assert_eq!(split["config"]["expert"]["part"], "translation");
     assert_eq!(plain["samples"], split["samples"], "a model mixed with itself samples the same");
     // Another model as the expert does change the samples.
-    let other = json(&["--expert-model", "models/pose-ddpm/model.bpk", "--expert-below", "0.3"]);
+    let other = json(&["--expert-model", "models/pose-ddpm-footprint/model.bpk", "--expert-below", "0.3"]);
     assert_ne!(plain["samples"], other["samples"]);
 }
 

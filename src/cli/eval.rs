@@ -61,8 +61,8 @@ pub struct EvalArgs {
     /// Retry rounds of every planner configuration (the planner's --retries).
     #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
     pub retries: usize,
-    /// DDPM model weights (default: the planner's, and for the prior suite the prior's; both
-    /// models/pose-ddpm-prior since session 15).
+    /// DDPM model weights (default: the planner's, `plan::DEFAULT_MODEL`, and for the prior
+    /// suite `rearrange sample`'s, `plan::DEFAULT_PRIOR_MODEL`).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Expert of the prior suite's `-expert` rows, which sample like `rearrange sample`

@@ -163,9 +163,11 @@ mod tests {
 
     #[test]
     fn files_written_before_a_switch_existed_load_with_it_off() {
-        // Session 3's model.json predates the pair, completed-extent and footprint switches.
-        let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/models/pose-ddpm/model.json")).unwrap();
-        assert!(!text.contains("footprint_frames") && !text.contains("pair_features"));
+        // Session 3's model.json (models/pose-ddpm until session 20) predates the pair,
+        // completed-extent, footprint and wall switches.
+        let text = r#"{"objective": "Ddpm", "train_steps": 100, "d_model": 128, "layers": 4, "heads": 4, "ffn_hidden": 256,
+            "shape_widths": [64, 128, 256], "points_per_object": 256, "env_points": 2048, "env_patches": 32,
+            "patch_size": 32, "patch_widths": [64, 128], "time_frequencies": 32, "support_features": true}"#;
         let config: ModelConfig = serde_json::from_str(&text).unwrap();
         assert!(config.support_features && !config.pair_features && !config.completed_extents && !config.footprint_frames && !config.wall_features);
         assert!(serde_json::from_str::<ModelConfig>(r#"{"footprint_frame": true}"#).is_err(), "a misspelt switch is an error, not ignored");

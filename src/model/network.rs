@@ -59,7 +59,7 @@ pub const PAIR_BOX_POINTS: usize = 64;
 /// Inputs per object pair of [`pair_features`]: gaps at each scale plus the offset, per axis.
 pub const PAIR_FEATURES: usize = 3 * (PAIR_GAP_SCALES_M.len() + 1);
 /// Inputs per object of [`wall_features`]: each wall's gap at each scale plus its validity.
-pub const WALL_FEATURES: usize = 3 * (SUPPORT_GAP_SCALES_M.len() + 1);
+pub const WALL_FEATURES: usize = super::scene::WALL_SLOTS.len() * (SUPPORT_GAP_SCALES_M.len() + 1);
 /// Floor on rotation-column norms in the feature's Gram-Schmidt (noisy columns can vanish).
 const GRAM_SCHMIDT_EPS: f32 = 1e-6;
 

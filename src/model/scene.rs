@@ -52,8 +52,8 @@ pub const WALL_SLOTS: [WallSide; 3] = [WallSide::Back, WallSide::Left, WallSide:
 /// Inner faces (world x for the back wall, y for the side walls) of the walls that
 /// [`EnvModel::from_points`] finds in `env`, in [`WALL_SLOTS`] order; `None` for a wall it
 /// does not find (an open back, say) or when it finds no shelf at all.
-pub fn wall_faces(env: &[Point]) -> [Option<f32>; 3] {
-    let Ok(model) = EnvModel::from_points(env) else { return [None; 3] };
+pub fn wall_faces(env: &[Point]) -> [Option<f32>; WALL_SLOTS.len()] {
+    let Ok(model) = EnvModel::from_points(env) else { return [None; WALL_SLOTS.len()] };
     WALL_SLOTS.map(|side| model.walls.iter().find(|w| w.side == side).map(|w| w.inner).filter(|v| v.is_finite()))
 }
 
@@ -92,7 +92,7 @@ pub struct PreparedScene {
     pub footprint_yaws: Vec<f32>,
     /// With [`ModelConfig::wall_features`]: the walls' inner faces ([`wall_faces`], world
     /// metres, [`WALL_SLOTS`] order); all `None` otherwise.
-    pub wall_faces: [Option<f32>; 3],
+    pub wall_faces: [Option<f32>; WALL_SLOTS.len()],
 }
 
 impl PreparedScene {
@@ -182,7 +182,7 @@ impl PreparedScene {
             (true, true) => support_tops(env),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        let wall_faces = if config.wall_features { wall_faces(env) } else { [None; 3] };
+        let wall_faces = if config.wall_features { wall_faces(env) } else { [None; WALL_SLOTS.len()] };
         Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces })
     }
 

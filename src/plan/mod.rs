@@ -101,10 +101,12 @@ pub const SETTLE_TRIES: usize = 8;
 /// 86% of held-out goals against 77% for session 3's `models/pose-ddpm`, at the same
 /// precision (docs/results.md, session 15).
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
-/// Default weights of unguided sampling (`rearrange sample`, the prior suite): the planner's
-/// since session 15, a separate name because the two roles were served by different models
-/// before and are measured apart.
-pub const DEFAULT_PRIOR_MODEL: &str = DEFAULT_MODEL;
+/// Default weights of unguided sampling (`rearrange sample`, the prior suite): since session
+/// 20 the planner's recipe with the wall-gap features (`ModelConfig::wall_features`,
+/// models/README.md, session 20), which as the translation half of the mix with
+/// [`DEFAULT_PRIOR_EXPERT`] sinks far fewer objects into the shelf's walls; the planner's
+/// network from session 15 to 19. A separate name because the two roles are measured apart.
+pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
 /// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
 /// (`ModelConfig::footprint_frames`, models/README.md, session 19) predicts the rotation
 /// ([`PRIOR_EXPERT_PART`]) at every level ([`PRIOR_EXPERT_BELOW`]), and
