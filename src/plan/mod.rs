@@ -102,11 +102,12 @@ pub const SETTLE_TRIES: usize = 8;
 /// precision (docs/results.md, session 15).
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// Default weights of unguided sampling (`rearrange sample`, the prior suite): since session
-/// 20 the planner's recipe with the wall-gap features (`ModelConfig::wall_features`,
-/// models/README.md, session 20), which as the translation half of the mix with
-/// [`DEFAULT_PRIOR_EXPERT`] sinks far fewer objects into the shelf's walls; the planner's
-/// network from session 15 to 19. A separate name because the two roles are measured apart.
-pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
+/// 20 the planner's network trained on, from 55 to 140 minutes (models/README.md, session 20).
+/// As the translation half of the mix with [`DEFAULT_PRIOR_EXPERT`] it makes 64.5% of raw
+/// samples valid on 200 held-out scenes against the planner's network's 52.9%, mostly by
+/// leaving fewer objects floating (docs/results.md, session 20). From session 15 to 19 it was
+/// the planner's network itself; a separate name because the two roles are measured apart.
+pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-prior-long/model.bpk";
 /// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
 /// (`ModelConfig::footprint_frames`, models/README.md, session 19) predicts the rotation
 /// ([`PRIOR_EXPERT_PART`]) at every level ([`PRIOR_EXPERT_BELOW`]), and
