@@ -70,7 +70,7 @@ pub struct EvalArgs {
     #[arg(long, default_value = crate::plan::DEFAULT_PRIOR_EXPERT)]
     pub prior_expert: PathBuf,
     /// Leave the prior suite's `-expert` rows out.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "prior_expert")]
     pub no_prior_expert: bool,
     /// Flow-matching model weights.
     #[arg(long, default_value = DEFAULT_FLOW_MODEL)]

@@ -98,8 +98,8 @@ pub const SETTLE_TRIES: usize = 8;
 /// Default weights of planning: the DDPM model trained on the simulator's board tops that
 /// reads completed shapes and pair gaps, trained with the overlap and support losses
 /// (models/README.md, session 15). As the planner's network it delivers truly valid plans for
-/// 86% of held-out goals against 77% for session 3's `models/pose-ddpm`, at the same
-/// precision (docs/results.md, session 15).
+/// 86% of held-out goals against 77% for session 3's `models/pose-ddpm` (removed in session
+/// 20), at the same precision (docs/results.md, session 15).
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// Default weights of unguided sampling (`rearrange sample`, the prior suite): since session
 /// 20 the planner's network trained on, from 55 to 140 minutes (models/README.md, session 20).
