@@ -33,6 +33,7 @@
 //! the yaw was.
 
 use super::scene::SceneBatch;
+use crate::physics::env::WallSide;
 use super::ModelConfig;
 use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
@@ -456,14 +457,20 @@ fn wall_features_of(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>
     let g = sg / inputs.slot_points.dims()[0].max(1);
     let w = super::scene::WALL_SLOTS.len();
     let axis = |t: &Tensor<3>, a: usize| t.clone().narrow(2, a, 1); // [SG, N, 1]
-    let far_x = axis(&centre, 0) + axis(&extent, 0);
-    let far_y = axis(&centre, 1) + axis(&extent, 1);
-    let near_y = axis(&centre, 1) - axis(&extent, 1);
     let faces = repeat_scenes(inputs.walls.clone(), g).reshape([sg, 1, w]).expand([sg, n, w]);
     let valid = repeat_scenes(inputs.wall_valid.clone(), g).reshape([sg, 1, w]).expand([sg, n, w]);
-    // Signs so that every gap is positive inside: [back, left, right].
-    let reach = Tensor::cat(vec![far_x, far_y, near_y.neg()], 2);
-    let sign = Tensor::<1>::from_data(TensorData::new(vec![1.0f32, 1.0, -1.0], [w]), &centre.device()).reshape([1, 1, w]).expand([sg, n, w]);
+    // Per wall, in WALL_SLOTS order, the sign that makes its gap positive inside and the box's
+    // signed reach towards it: `sign·w − reach`.
+    let (signs, reaches): (Vec<f32>, Vec<Tensor<3>>) = super::scene::WALL_SLOTS
+        .iter()
+        .map(|side| match side {
+            WallSide::Back => (1.0, axis(&centre, 0) + axis(&extent, 0)),
+            WallSide::Left => (1.0, axis(&centre, 1) + axis(&extent, 1)),
+            WallSide::Right => (-1.0, (axis(&centre, 1) - axis(&extent, 1)).neg()),
+        })
+        .unzip();
+    let reach = Tensor::cat(reaches, 2);
+    let sign = Tensor::<1>::from_data(TensorData::new(signs, [w]), &centre.device()).reshape([1, 1, w]).expand([sg, n, w]);
     let gap = faces * sign - reach;
     let mut parts: Vec<Tensor<3>> = SUPPORT_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh() * valid.clone()).collect();
     parts.push(valid);

@@ -41,7 +41,11 @@ pub const COMPLETED_POINTS: usize = crate::physics::proxy::PROXY_POINTS_MAX;
 /// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) that the
 /// network conditions on; empty when no board can be found in `env`.
 pub fn support_tops(env: &[Point]) -> Vec<f32> {
-    let Ok(model) = EnvModel::from_points(env) else { return Vec::new() };
+    EnvModel::from_points(env).map_or_else(|_| Vec::new(), |model| detected_tops(&model))
+}
+
+/// [`support_tops`] of an already detected shelf.
+fn detected_tops(model: &EnvModel) -> Vec<f32> {
     sorted_tops(model.board_tops().into_iter())
 }
 
@@ -53,7 +57,11 @@ pub const WALL_SLOTS: [WallSide; 3] = [WallSide::Back, WallSide::Left, WallSide:
 /// [`EnvModel::from_points`] finds in `env`, in [`WALL_SLOTS`] order; `None` for a wall it
 /// does not find (an open back, say) or when it finds no shelf at all.
 pub fn wall_faces(env: &[Point]) -> [Option<f32>; WALL_SLOTS.len()] {
-    let Ok(model) = EnvModel::from_points(env) else { return [None; WALL_SLOTS.len()] };
+    EnvModel::from_points(env).map_or([None; WALL_SLOTS.len()], |model| detected_wall_faces(&model))
+}
+
+/// [`wall_faces`] of an already detected shelf.
+fn detected_wall_faces(model: &EnvModel) -> [Option<f32>; WALL_SLOTS.len()] {
     WALL_SLOTS.map(|side| model.walls.iter().find(|w| w.side == side).map(|w| w.inner).filter(|v| v.is_finite()))
 }
 
@@ -177,12 +185,18 @@ impl PreparedScene {
             observed_poses.push(normalizer.to_normalized(&Pose9::from_rt(&Rotation3::identity(), &centroid.coords)));
             centroids.push(centroid);
         }
+        // One shelf detection serves the board tops (when none are given) and the walls.
+        let detect_tops = config.support_features && tops.is_empty();
+        let detected = (detect_tops || config.wall_features).then(|| EnvModel::from_points(env).ok()).flatten();
         let support_tops = match (config.support_features, tops.is_empty()) {
             (false, _) => Vec::new(),
-            (true, true) => support_tops(env),
+            (true, true) => detected.as_ref().map_or_else(Vec::new, detected_tops),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        let wall_faces = if config.wall_features { wall_faces(env) } else { [None; WALL_SLOTS.len()] };
+        let wall_faces = match (&detected, config.wall_features) {
+            (Some(model), true) => detected_wall_faces(model),
+            _ => [None; WALL_SLOTS.len()],
+        };
         Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces })
     }
 
