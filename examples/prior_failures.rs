@@ -12,7 +12,8 @@
 //! every object and for the settle culprits.
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
-//! (`DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
+//! (`FIRST_SCENE=k` starts at the k-th held-out scene, to split a run across cores.
+//! `DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
 //! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
 //! how many would be valid if only the contact were exact.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
@@ -73,7 +74,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut tilted: std::collections::BTreeMap<String, [usize; 3]> = std::collections::BTreeMap::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
-    for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
+    // FIRST_SCENE=k starts at the k-th held-out scene, so a long run can be split across cores.
+    let first: u64 = std::env::var("FIRST_SCENE").ok().and_then(|k| k.parse().ok()).unwrap_or(0);
+    for seed in HELD_OUT_SEED_BASE + first..HELD_OUT_SEED_BASE + first + scenes {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
         let ids: Vec<u32> = g.scene.objects().map(|s| s.id).collect();
         let model = if project { Some(rearrange::physics::SceneModel::build(&g.scene, &ids)?) } else { None };

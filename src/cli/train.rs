@@ -45,7 +45,9 @@ pub struct TrainArgs {
     #[arg(long)]
     pub no_resume: bool,
     /// Start from these weights (a `model.bpk` of the same architecture) instead of a seeded
-    /// initialisation: a fine-tune. A resumed checkpoint takes precedence.
+    /// initialisation: a fine-tune. Feature branches the flags add to that model's config
+    /// (e.g. `--wall-features true` on a model without) start with a zero output layer, so the
+    /// fine-tune starts at that model's function. A resumed checkpoint takes precedence.
     #[arg(long)]
     pub init: Option<PathBuf>,
     /// DDPM's number of noise levels T (default: the config's, 100). The network reads the

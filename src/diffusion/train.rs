@@ -13,7 +13,7 @@
 
 use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene, DEFAULT_TILT_POWER};
 use super::CosineSchedule;
-use crate::model::io::load_weights_into;
+use crate::model::io::{load_weights_adding, load_weights_into};
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
 use crate::sim::dataset::Example;
 use burn::module::{ModuleMapper, ModuleVisitor, Param, ParamId};
@@ -495,7 +495,9 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         None => {
             let mut model = PoseModel::seeded(&config.model, &device, config.seed);
             if let Some(path) = &config.init_weights {
-                model = load_weights_into(model, path)?;
+                // Branches the init lacks start silent (a file without its config loads strictly).
+                let added = crate::model::io::load_config(path).map(|base| PoseModel::added_branches(&config.model, &base)).unwrap_or_default();
+                model = load_weights_adding(model, path, &added)?.with_silent_branches(&added);
             }
             let ema = model.valid();
             let optim = AdamWConfig::new().with_weight_decay(config.weight_decay as f32).init();
@@ -798,6 +800,38 @@ mod tests {
         let other = ModelConfig { d_model: config.model.d_model * 2, ..config.model.clone() };
         let mismatched = TrainConfig { model: other, init_weights: Some(ra.weights.clone()), max_steps: Some(1), resume: false, ..config.clone() };
         assert!(matches!(train(&mismatched, &data, &[ex], c.path()), Err(TrainError::Model(_))));
+    }
+
+    /// A fine-tune that adds the wall branch to a model without it loads every other tensor
+    /// and starts at that model's function (the new branch's output is zero), and it learns.
+    #[test]
+    fn a_fine_tune_adding_wall_features_starts_at_the_base_model() {
+        let ex = synthetic_example(2, 3);
+        let data = vec![ex.clone(), synthetic_example(3, 4)];
+        let config = TrainConfig { epochs: 4, batch_size: 1, ..tiny_config(Objective::Ddpm) };
+        let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+        let base = train(&config, &data, &[ex.clone()], a.path()).unwrap();
+        let walls = ModelConfig { wall_features: true, ..config.model.clone() };
+        assert_eq!(PoseModel::added_branches(&walls, &config.model), vec!["wall_mlp"]);
+        assert!(PoseModel::added_branches(&config.model, &walls).is_empty());
+        let scenes = prepare_examples(&[ex.clone()], &walls).unwrap();
+        let at_walls = TrainConfig { model: walls.clone(), ..config.clone() };
+        let (wa, _) = crate::model::load_model(&base.weights).unwrap();
+        let la = evaluate(&wa, &scenes, &config).unwrap();
+        let still = TrainConfig { model: walls.clone(), init_weights: Some(base.weights.clone()), max_steps: Some(1), lr: 1e-9, ..config.clone() };
+        let rb = train(&still, &data, &[ex.clone()], b.path()).unwrap();
+        let (wb, cb) = crate::model::load_model(&rb.weights).unwrap();
+        assert!(cb.wall_features);
+        let lb = evaluate(&wb, &scenes, &at_walls).unwrap();
+        assert!((la - lb).abs() < 1e-4 * la.abs().max(1e-3), "the added branch starts silent: {la} vs {lb}");
+        // A branch loaded strictly from a file without it is still an architecture mismatch.
+        let strict = load_weights_into(PoseModel::new(&walls, &Device::flex()), &base.weights);
+        assert!(matches!(strict, Err(crate::model::ModelError::Mismatch { .. })), "{strict:?}");
+        // At a real learning rate the fine-tune moves off the base.
+        let moving = TrainConfig { model: walls, init_weights: Some(base.weights.clone()), max_steps: Some(4), ..config.clone() };
+        let rc = train(&moving, &data, &[ex.clone()], c.path()).unwrap();
+        let (wc, _) = crate::model::load_model(&rc.weights).unwrap();
+        assert_ne!(evaluate(&wc, &scenes, &at_walls).unwrap(), lb);
     }
 
     #[test]

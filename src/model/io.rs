@@ -49,15 +49,24 @@ pub fn load_config(weights: &Path) -> Result<ModelConfig, ModelError> {
 /// Loads burnpack weights from `path` into any `model` (architecture must match), keeping
 /// saved param ids; missing, truncated and mismatched files are distinct [`ModelError`]s.
 pub fn load_weights_into<M: ModuleSnapshot>(model: M, path: &Path) -> Result<M, ModelError> {
+    load_weights_adding(model, path, &[])
+}
+
+/// [`load_weights_into`], except that tensors under the module paths in `added` (e.g.
+/// `"wall_mlp"`) may be absent from the file and keep the model's own values: how a trained
+/// model starts a fine-tune with a feature branch it did not have. Any other missing tensor is
+/// still a [`ModelError::Mismatch`].
+pub fn load_weights_adding<M: ModuleSnapshot>(model: M, path: &Path, added: &[&str]) -> Result<M, ModelError> {
     let bytes = match std::fs::read(path) {
         Ok(b) => b,
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(ModelError::MissingFile(path.to_path_buf())),
         Err(source) => return Err(ModelError::Io { path: path.to_path_buf(), source }),
     };
-    let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes)));
+    let mut store = BurnpackStore::from_bytes(Some(Bytes::from_bytes_vec(bytes))).allow_partial(!added.is_empty());
     let (model, result) = load_catching_panics(model, &mut store).ok_or_else(|| ModelError::Corrupt { path: path.to_path_buf(), reason: "reader panicked".into() })?;
+    let is_added = |tensor: &str| added.iter().any(|branch| tensor.strip_prefix(branch).is_some_and(|rest| rest.starts_with('.')));
     match result {
-        Ok(applied) if applied.errors.is_empty() && applied.missing.is_empty() => Ok(model),
+        Ok(applied) if applied.errors.is_empty() && applied.missing.iter().all(|(tensor, _)| is_added(tensor)) => Ok(model),
         Ok(applied) => Err(ModelError::Mismatch { path: path.to_path_buf(), reason: format!("{applied}") }),
         Err(burn::store::burn_pack::Error::ValidationError(reason)) => {
             // Shape/dtype mismatches and missing tensors mean "other architecture"; anything

@@ -35,7 +35,7 @@
 use super::scene::SceneBatch;
 use crate::physics::env::WallSide;
 use super::ModelConfig;
-use burn::nn::{LayerNorm, LayerNormConfig, Linear, LinearConfig};
+use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;
 use burn::module::{ModuleMapper, Param};
 use burn::tensor::activation::{gelu, relu, softmax};
@@ -107,6 +107,13 @@ impl Mlp {
     /// `d_in -> d_hidden -> d_out`.
     pub fn new(d_in: usize, d_hidden: usize, d_out: usize, device: &Device) -> Mlp {
         Mlp { fc1: LinearConfig::new(d_in, d_hidden).init(device), fc2: LinearConfig::new(d_hidden, d_out).init(device) }
+    }
+
+    /// This MLP with its output layer zeroed, so it adds nothing until trained.
+    fn silenced(self) -> Mlp {
+        let [d_hidden, d_out] = self.fc2.weight.dims();
+        let device = self.fc2.weight.device();
+        Mlp { fc1: self.fc1, fc2: LinearConfig::new(d_hidden, d_out).with_initializer(Initializer::Zeros).init(&device) }
     }
 
     /// `fc2(gelu(fc1(x)))`.
@@ -560,6 +567,30 @@ impl PoseModel {
         let model = PoseModel::new(config, device);
         let mut init = SeededInit { rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed), path: Vec::new(), fan_in: 1 };
         model.map(&mut init)
+    }
+
+    /// Module paths of the feature branches `config` has and `base` lacks (`"support_mlp"`,
+    /// `"pair_mlp"`, `"wall_mlp"`): the tensors a fine-tune from `base`'s weights may miss.
+    pub fn added_branches(config: &ModelConfig, base: &ModelConfig) -> Vec<&'static str> {
+        [
+            ("support_mlp", config.support_features && !base.support_features),
+            ("pair_mlp", config.pair_features && !base.pair_features),
+            ("wall_mlp", config.wall_features && !base.wall_features),
+        ]
+        .into_iter()
+        .filter_map(|(name, added)| added.then_some(name))
+        .collect()
+    }
+
+    /// This model with the output layer of each named branch (see [`Self::added_branches`])
+    /// zeroed. Each branch's MLP is added to the object tokens, so a fine-tune that loads a
+    /// model without them starts at exactly that model's function.
+    pub fn with_silent_branches(mut self, branches: &[&str]) -> PoseModel {
+        let silence = |mlp: Option<Mlp>, name: &str| if branches.contains(&name) { mlp.map(Mlp::silenced) } else { mlp };
+        self.support_mlp = silence(self.support_mlp, "support_mlp");
+        self.pair_mlp = silence(self.pair_mlp, "pair_mlp");
+        self.wall_mlp = silence(self.wall_mlp, "wall_mlp");
+        self
     }
 
     /// The device holding the parameters.
