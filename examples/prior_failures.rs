@@ -115,6 +115,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 too_turned += (v.settle.max_turn_deg > rearrange::sim::place::SETTLE_MAX_TURN.to_degrees()) as usize;
                 if let Some(k) = culprit.and_then(|c| g.judge.segments.iter().position(|&s| s == c.segment)) {
                     culprit_tilts.push(sample_tilts[k]);
+                    if dump {
+                        // `up`: the culprit's catalogue z axis against world up (a banana lies
+                        // flat at 1, upside down at -1, on its side near 0).
+                        let up = (placed[k].pose.rotation * nalgebra::Vector3::z()).z;
+                        let c = &v.objects[k];
+                        eprintln!("SETTLE {} up {up:.2} tilt {:.1} shift {:.1} mm turn {:.1} deg support {:?} gap {:?}", c.label, sample_tilts[k], 1e3 * v.settle.max_shift_m, v.settle.max_turn_deg, c.support, c.support_gap_m.map(|g| 1e3 * g));
+                    }
                 }
             }
             any_shelf += v.objects.iter().any(|o| o.shelf_penetration_m > 0.005) as usize;

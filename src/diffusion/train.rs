@@ -495,8 +495,13 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         None => {
             let mut model = PoseModel::seeded(&config.model, &device, config.seed);
             if let Some(path) = &config.init_weights {
-                // Branches the init lacks start silent (a file without its config loads strictly).
-                let added = crate::model::io::load_config(path).map(|base| PoseModel::added_branches(&config.model, &base)).unwrap_or_default();
+                // Branches the init lacks start silent. Weights without a config beside them load
+                // strictly; a config that is there but unreadable is its own error.
+                let added = match crate::model::io::load_config(path) {
+                    Ok(base) => PoseModel::added_branches(&config.model, &base),
+                    Err(ModelError::MissingFile(_)) => Vec::new(),
+                    Err(e) => return Err(e.into()),
+                };
                 model = load_weights_adding(model, path, &added)?.with_silent_branches(&added);
             }
             let ema = model.valid();
@@ -832,6 +837,10 @@ mod tests {
         let rc = train(&moving, &data, &[ex.clone()], c.path()).unwrap();
         let (wc, _) = crate::model::load_model(&rc.weights).unwrap();
         assert_ne!(evaluate(&wc, &scenes, &at_walls).unwrap(), lb);
+        // An unreadable config beside the init weights is reported as such, not loaded strictly.
+        std::fs::write(crate::model::io::config_path(&base.weights), "{ not json").unwrap();
+        let broken = TrainConfig { resume: false, ..still };
+        assert!(matches!(train(&broken, &data, &[ex], b.path()), Err(TrainError::Model(crate::model::ModelError::ConfigFile { .. }))));
     }
 
     #[test]

@@ -509,6 +509,22 @@ impl SceneEncoding {
     }
 }
 
+/// An optional feature branch of [`PoseModel`]: its module path (the prefix of its tensors in
+/// a weights file), the config flag that adds it and the field holding it. The one list that
+/// [`PoseModel::added_branches`] and [`PoseModel::with_silent_branches`] read.
+struct FeatureBranch {
+    path: &'static str,
+    enabled: fn(&ModelConfig) -> bool,
+    field: fn(&mut PoseModel) -> &mut Option<Mlp>,
+}
+
+/// The optional feature branches, in the order the forward pass adds them.
+const FEATURE_BRANCHES: [FeatureBranch; 3] = [
+    FeatureBranch { path: "support_mlp", enabled: |c| c.support_features, field: |m| &mut m.support_mlp },
+    FeatureBranch { path: "pair_mlp", enabled: |c| c.pair_features, field: |m| &mut m.pair_mlp },
+    FeatureBranch { path: "wall_mlp", enabled: |c| c.wall_features, field: |m| &mut m.wall_mlp },
+];
+
 /// The pose diffusion network (see the module docs for the equations).
 #[derive(Module, Debug)]
 pub struct PoseModel {
@@ -572,24 +588,17 @@ impl PoseModel {
     /// Module paths of the feature branches `config` has and `base` lacks (`"support_mlp"`,
     /// `"pair_mlp"`, `"wall_mlp"`): the tensors a fine-tune from `base`'s weights may miss.
     pub fn added_branches(config: &ModelConfig, base: &ModelConfig) -> Vec<&'static str> {
-        [
-            ("support_mlp", config.support_features && !base.support_features),
-            ("pair_mlp", config.pair_features && !base.pair_features),
-            ("wall_mlp", config.wall_features && !base.wall_features),
-        ]
-        .into_iter()
-        .filter_map(|(name, added)| added.then_some(name))
-        .collect()
+        FEATURE_BRANCHES.iter().filter(|b| (b.enabled)(config) && !(b.enabled)(base)).map(|b| b.path).collect()
     }
 
     /// This model with the output layer of each named branch (see [`Self::added_branches`])
     /// zeroed. Each branch's MLP is added to the object tokens, so a fine-tune that loads a
     /// model without them starts at exactly that model's function.
     pub fn with_silent_branches(mut self, branches: &[&str]) -> PoseModel {
-        let silence = |mlp: Option<Mlp>, name: &str| if branches.contains(&name) { mlp.map(Mlp::silenced) } else { mlp };
-        self.support_mlp = silence(self.support_mlp, "support_mlp");
-        self.pair_mlp = silence(self.pair_mlp, "pair_mlp");
-        self.wall_mlp = silence(self.wall_mlp, "wall_mlp");
+        for branch in FEATURE_BRANCHES.iter().filter(|b| branches.contains(&b.path)) {
+            let mlp = (branch.field)(&mut self);
+            *mlp = mlp.take().map(Mlp::silenced);
+        }
         self
     }
 
