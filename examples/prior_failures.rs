@@ -13,7 +13,9 @@
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
 //! (`FIRST_SCENE=k` starts at the k-th held-out scene, to split a run across cores.
-//! `DUMP=1` prints every shelf-penetrating object to stderr. `PROJECT=1` first puts every
+//! `DUMP=1` prints every shelf-penetrating object, every object-object penetration and every
+//! settle culprit (its catalogue z axis against world up, tilt, the settle's motion, support) to
+//! stderr. `PROJECT=1` first puts every
 //! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
 //! how many would be valid if only the contact were exact.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};

@@ -102,19 +102,21 @@ pub const SETTLE_TRIES: usize = 8;
 /// 20), at the same precision (docs/results.md, session 15).
 pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// Default weights of unguided sampling (`rearrange sample`, the prior suite): since session
-/// 20 the planner's network trained on, from 55 to 140 minutes (models/README.md, session 20).
-/// As the translation half of the mix with [`DEFAULT_PRIOR_EXPERT`] it makes 64.5% of raw
-/// samples valid on 200 held-out scenes against the planner's network's 52.9%, mostly by
-/// leaving fewer objects floating (docs/results.md, session 20). From session 15 to 19 it was
-/// the planner's network itself; a separate name because the two roles are measured apart.
-pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-prior-long/model.bpk";
+/// 22 a model that also reads each object's gaps to the shelf's walls
+/// (`ModelConfig::wall_features`), fine-tuned from session 20's `pose-ddpm-prior-long` (the
+/// planner's network trained on to 140 minutes). It is the translation half of the mix with
+/// [`DEFAULT_PRIOR_EXPERT`]; the valid fractions of each default are in models/README.md
+/// (sessions 20 and 22). From session 15 to 19 it was the planner's network itself; a separate
+/// name because the two roles are measured apart.
+pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
 /// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
 /// (`ModelConfig::footprint_frames`, models/README.md, session 19) predicts the rotation
 /// ([`PRIOR_EXPERT_PART`]) at every level ([`PRIOR_EXPERT_BELOW`]), and
 /// [`DEFAULT_PRIOR_MODEL`] the translation. Alone, a footprint model leaves 2.1% of the objects
 /// tilted more than 5° against 8.7% but sinks more of them; the mix takes each network's
 /// better half: 52.9% of raw samples valid on 200 held-out scenes against 40.0%
-/// (docs/results.md, session 19).
+/// (docs/results.md, session 19). Since session 22 the file holds those weights fine-tuned for
+/// 75 more minutes (models/README.md, session 22).
 pub const DEFAULT_PRIOR_EXPERT: &str = "models/pose-ddpm-footprint/model.bpk";
 /// Part of the pose [`DEFAULT_PRIOR_EXPERT`] predicts: the rotation.
 pub const PRIOR_EXPERT_PART: PosePart = PosePart::Rotation;
