@@ -9,7 +9,8 @@
 //! stops at the first limit broken, so its largest turn says little; instead the tilt of each
 //! object's nearest resting face off level (the angle between its facet normal, under the
 //! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
-//! every object and for the settle culprits.
+//! every object and for the settle culprits. Last, per label, the share of objects sampled
+//! upside down (catalogue z axis pointing down).
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
 //! (`FIRST_SCENE=k` starts at the k-th held-out scene, to split a run across cores.
@@ -22,6 +23,10 @@ use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
 use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
+
+/// An object counts as upside down when its catalogue z axis is within acos(0.9) = 25.8° of
+/// straight down.
+const UPSIDE_DOWN_COS: f32 = 0.9;
 
 /// Angle (degrees) between straight down and the nearest of the object's stable facet normals
 /// under its placed pose: 0 when it rests flat on a facet the catalogue knows.
@@ -74,6 +79,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut tilts, mut culprit_tilts): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
     // Per label: objects, objects tilted > 5°, and of those how many are still judged clean.
     let mut tilted: std::collections::BTreeMap<String, [usize; 3]> = std::collections::BTreeMap::new();
+    // Per label: objects, and objects whose catalogue z axis points down (within 25.8°).
+    let mut upside_down: std::collections::BTreeMap<String, [usize; 2]> = std::collections::BTreeMap::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     // FIRST_SCENE=k starts at the k-th held-out scene, so a long run can be split across cores.
@@ -98,6 +105,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let placed = g.judge.moved(&ts);
             let sample_tilts: Vec<f32> = placed.iter().map(resting_face_tilt_deg).collect();
             tilts.extend_from_slice(&sample_tilts);
+            for (p, o) in placed.iter().zip(&v.objects) {
+                let entry = upside_down.entry(o.label.clone()).or_default();
+                entry[0] += 1;
+                entry[1] += ((p.pose.rotation * nalgebra::Vector3::z()).z < -UPSIDE_DOWN_COS) as usize;
+            }
             for (o, &tilt) in v.objects.iter().zip(&sample_tilts) {
                 let entry = tilted.entry(o.label.clone()).or_default();
                 entry[0] += 1;
@@ -180,5 +192,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("  settle culprits: {}", tilt_line(&culprit_tilts));
     let by_label: Vec<String> = tilted.iter().map(|(l, [n, t, c])| format!("{l} {:.0}% ({c} of {t} clean)", pct(*t, *n))).collect();
     println!("  tilted > 5° by label: {}", by_label.join(", "));
+    let flipped: Vec<String> = upside_down.iter().map(|(l, [n, d])| format!("{l} {:.1}% ({d} of {n})", pct(*d, *n))).collect();
+    println!("catalogue z axis down, by label: {}", flipped.join(", "));
     Ok(())
 }
