@@ -28,13 +28,6 @@ use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
 /// straight down.
 const UPSIDE_DOWN_COS: f32 = 0.9;
 
-/// Angle (degrees) between straight down and the nearest of the object's stable facet normals
-/// under its placed pose: 0 when it rests flat on a facet the catalogue knows.
-fn resting_face_tilt_deg(placed: &rearrange::sim::place::Placed) -> f32 {
-    let down = nalgebra::Vector3::new(0.0f32, 0.0, -1.0);
-    placed.catalog().stable_poses.iter().map(|f| (placed.pose.rotation * f.normal).angle(&down).to_degrees()).fold(f32::INFINITY, f32::min)
-}
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let model = std::path::PathBuf::from(&args[1]);
@@ -103,12 +96,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
             let placed = g.judge.moved(&ts);
-            let sample_tilts: Vec<f32> = placed.iter().map(resting_face_tilt_deg).collect();
+            let sample_tilts: Vec<f32> = placed.iter().map(|p| p.resting_face_tilt_deg()).collect();
             tilts.extend_from_slice(&sample_tilts);
             for (p, o) in placed.iter().zip(&v.objects) {
                 let entry = upside_down.entry(o.label.clone()).or_default();
                 entry[0] += 1;
-                entry[1] += ((p.pose.rotation * nalgebra::Vector3::z()).z < -UPSIDE_DOWN_COS) as usize;
+                entry[1] += (p.up_z() < -UPSIDE_DOWN_COS) as usize;
             }
             for (o, &tilt) in v.objects.iter().zip(&sample_tilts) {
                 let entry = tilted.entry(o.label.clone()).or_default();
@@ -132,7 +125,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     if dump {
                         // `up`: the culprit's catalogue z axis against world up (a banana lies
                         // flat at 1, upside down at -1, on its side near 0).
-                        let up = (placed[k].pose.rotation * nalgebra::Vector3::z()).z;
+                        let up = placed[k].up_z();
                         let c = &v.objects[k];
                         eprintln!("SETTLE {} up {up:.2} tilt {:.1} shift {:.1} mm turn {:.1} deg support {:?} gap {:?}", c.label, sample_tilts[k], 1e3 * v.settle.max_shift_m, v.settle.max_turn_deg, c.support, c.support_gap_m.map(|g| 1e3 * g));
                     }

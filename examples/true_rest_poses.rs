@@ -27,7 +27,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let scenes: u64 = args.get(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let only = args.get(2).cloned();
-    let down = nalgebra::Vector3::new(0.0f32, 0.0, -1.0);
     let mut counts: BTreeMap<(String, &'static str), usize> = BTreeMap::new();
     let mut turns: BTreeMap<(String, &'static str), Vec<f32>> = BTreeMap::new();
     for seed in HELD_OUT_SEED_BASE..HELD_OUT_SEED_BASE + scenes {
@@ -38,8 +37,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let culprit = verdict.settle.worst_segment;
         for (k, p) in placed.iter().enumerate() {
             let label = p.catalog().name.to_string();
-            let up = (p.pose.rotation * nalgebra::Vector3::z()).z;
-            let tilt = p.catalog().stable_poses.iter().map(|f| (p.pose.rotation * f.normal).angle(&down).to_degrees()).fold(f32::INFINITY, f32::min);
+            let up = p.up_z();
+            let tilt = p.resting_face_tilt_deg();
             let key = (label.clone(), orientation(up));
             *counts.entry(key.clone()).or_default() += 1;
             if culprit == Some(g.judge.segments[k]) {

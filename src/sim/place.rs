@@ -70,6 +70,20 @@ impl Placed {
     pub fn catalog(&self) -> &'static CatalogObject {
         &catalog()[self.object]
     }
+
+    /// Tilt (degrees) of the nearest resting face off level: the least angle, over the
+    /// catalogue's stable facets, between the facet's outward normal under this pose and
+    /// straight down; 0 when the object rests flat on a facet the catalogue knows.
+    pub fn resting_face_tilt_deg(&self) -> f32 {
+        let down = -Vec3::z();
+        self.catalog().stable_poses.iter().map(|f| (self.pose.rotation * f.normal).angle(&down).to_degrees()).fold(f32::INFINITY, f32::min)
+    }
+
+    /// Which way the catalogue frame's z axis points: its world z component under this pose
+    /// (1 upright as catalogued, e.g. a banana on its flat face; -1 upside down).
+    pub fn up_z(&self) -> f32 {
+        (self.pose.rotation * Vec3::z()).z
+    }
 }
 
 /// World AABB of an object's mesh at `pose`.
@@ -282,6 +296,20 @@ mod tests {
     use crate::sim::catalog::index_of;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn a_banana_on_its_stable_pose_is_level_and_upright_and_flipped_it_is_not() {
+        let banana = index_of("banana").unwrap();
+        let sp = &catalog()[banana].stable_poses[0];
+        let flat = Placed { object: banana, pose: Iso::from_parts(Vec3::zeros().into(), nalgebra::UnitQuaternion::from_rotation_matrix(&sp.rotation)), board: 0 };
+        assert!(flat.resting_face_tilt_deg() < 1e-3, "{}", flat.resting_face_tilt_deg());
+        let tipped = Rotation3::from_axis_angle(&Vec3::x_axis(), 10f32.to_radians()) * sp.rotation;
+        let tipped = Placed { pose: Iso::from_parts(Vec3::zeros().into(), nalgebra::UnitQuaternion::from_rotation_matrix(&tipped)), ..flat.clone() };
+        assert!(tipped.resting_face_tilt_deg() > 1.0, "{}", tipped.resting_face_tilt_deg());
+        let upside_down = Rotation3::from_axis_angle(&Vec3::y_axis(), std::f32::consts::PI) * sp.rotation;
+        let upside_down = Placed { pose: Iso::from_parts(Vec3::zeros().into(), nalgebra::UnitQuaternion::from_rotation_matrix(&upside_down)), ..flat };
+        assert!((upside_down.up_z() + flat.up_z()).abs() < 1e-5, "a half turn about a horizontal axis flips z: {} vs {}", upside_down.up_z(), flat.up_z());
+    }
 
     fn names(v: &[&str]) -> Vec<usize> {
         v.iter().map(|n| index_of(n).unwrap()).collect()
