@@ -24,10 +24,6 @@ use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
 use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
 
-/// An object counts as upside down when its catalogue z axis is within acos(0.9) = 25.8° of
-/// straight down.
-const UPSIDE_DOWN_COS: f32 = 0.9;
-
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
     let model = std::path::PathBuf::from(&args[1]);
@@ -72,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (mut tilts, mut culprit_tilts): (Vec<f32>, Vec<f32>) = (Vec::new(), Vec::new());
     // Per label: objects, objects tilted > 5°, and of those how many are still judged clean.
     let mut tilted: std::collections::BTreeMap<String, [usize; 3]> = std::collections::BTreeMap::new();
-    // Per label: objects, and objects whose catalogue z axis points down (within 25.8°).
+    // Per label: objects, and objects upside down (`sim::place::UPRIGHT_COS`).
     let mut upside_down: std::collections::BTreeMap<String, [usize; 2]> = std::collections::BTreeMap::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
@@ -98,12 +94,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let placed = g.judge.moved(&ts);
             let sample_tilts: Vec<f32> = placed.iter().map(|p| p.resting_face_tilt_deg()).collect();
             tilts.extend_from_slice(&sample_tilts);
-            for (p, o) in placed.iter().zip(&v.objects) {
-                let entry = upside_down.entry(o.label.clone()).or_default();
-                entry[0] += 1;
-                entry[1] += (p.up_z() < -UPSIDE_DOWN_COS) as usize;
-            }
-            for (o, &tilt) in v.objects.iter().zip(&sample_tilts) {
+            for ((o, &tilt), p) in v.objects.iter().zip(&sample_tilts).zip(&placed) {
+                let flips = upside_down.entry(o.label.clone()).or_default();
+                flips[0] += 1;
+                flips[1] += (p.up_z() < -rearrange::sim::place::UPRIGHT_COS) as usize;
                 let entry = tilted.entry(o.label.clone()).or_default();
                 entry[0] += 1;
                 if tilt > 5.0 {

@@ -10,13 +10,14 @@
 //! every label; `LABEL` also prints that label's objects one per line).
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
+use rearrange::sim::place::UPRIGHT_COS;
 use std::collections::BTreeMap;
 
 /// Which way an object's catalogue z axis points under its pose (`up`: its z component).
 fn orientation(up: f32) -> &'static str {
-    if up > 0.9 {
+    if up > UPRIGHT_COS {
         "z up"
-    } else if up < -0.9 {
+    } else if up < -UPRIGHT_COS {
         "z down"
     } else {
         "z sideways"
@@ -38,14 +39,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         for (k, p) in placed.iter().enumerate() {
             let label = p.catalog().name.to_string();
             let up = p.up_z();
-            let tilt = p.resting_face_tilt_deg();
-            let key = (label.clone(), orientation(up));
-            *counts.entry(key.clone()).or_default() += 1;
-            if culprit == Some(g.judge.segments[k]) {
-                turns.entry(key).or_default().push(verdict.settle.max_turn_deg);
-            }
+            let moved_most = culprit == Some(g.judge.segments[k]);
             if only.as_deref() == Some(label.as_str()) {
-                println!("{seed} {label} up {up:.2} tilt {tilt:.1} valid {} settle turn {:.1} deg (moved most: {})", verdict.physically_valid, verdict.settle.max_turn_deg, culprit == Some(g.judge.segments[k]));
+                println!("{seed} {label} up {up:.2} tilt {:.1} valid {} settle turn {:.1} deg (moved most: {moved_most})", p.resting_face_tilt_deg(), verdict.physically_valid, verdict.settle.max_turn_deg);
+            }
+            let key = (label, orientation(up));
+            *counts.entry(key.clone()).or_default() += 1;
+            if moved_most {
+                turns.entry(key).or_default().push(verdict.settle.max_turn_deg);
             }
         }
     }

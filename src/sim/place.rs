@@ -65,6 +65,10 @@ pub struct Placed {
     pub board: usize,
 }
 
+/// An object counts as upright (upside down) when its catalogue z axis is within
+/// acos(0.9) = 25.8° of world up (down): `Placed::up_z` beyond ±this. Diagnostics only.
+pub const UPRIGHT_COS: f32 = 0.9;
+
 impl Placed {
     /// The catalog entry.
     pub fn catalog(&self) -> &'static CatalogObject {
