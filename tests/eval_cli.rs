@@ -21,18 +21,20 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
     let _ = std::fs::remove_dir_all(&dir);
     let (data, model, out) = (dir.join("data"), dir.join("model"), dir.join("out"));
     ok(&rearrange(&["gen-data", "--scenes", "20", "--out", s(&data)]), "gen-data");
-    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&model), "--tiny", "--max-steps", "5", "--objective", "flow", "--overlap-weight", "0.5", "--overlap-power", "3", "--support-weight", "0.2", "--support-power", "4", "--tilt-weight", "0.3", "--tilt-power", "2", "--footprint-frames", "true"]), "train");
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&model), "--tiny", "--max-steps", "5", "--objective", "flow", "--overlap-weight", "0.5", "--overlap-power", "3", "--support-weight", "0.2", "--support-power", "4", "--tilt-weight", "0.3", "--tilt-power", "2", "--footprint-frames", "true", "--wall-features", "true", "--wall-weight", "0.4", "--wall-power", "5", "--label-conditioning", "true"]), "train");
     // The pose-term flags reach the training config, and every epoch records each term.
     let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(model.join("train_config.json")).unwrap()).unwrap();
     assert_eq!((&config["overlap_weight"], &config["support_weight"], &config["support_power"]), (&0.5.into(), &0.2.into(), &4.0.into()));
     assert_eq!((&config["overlap_power"], &config["tilt_weight"], &config["tilt_power"]), (&3.0.into(), &0.3.into(), &2.0.into()));
+    assert_eq!((&config["wall_weight"], &config["wall_power"]), (&0.4.into(), &5.0.into()));
     // The model reads objects in their footprint frames, and says so beside its weights (the
     // evaluation below plans with it).
     let arch: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(model.join("model.json")).unwrap()).unwrap();
     assert_eq!(arch["footprint_frames"], true);
+    assert!(arch["labels"].as_array().is_some_and(|l| l.iter().any(|l| l == "mustard_bottle")), "conditioned on the catalogue's labels: {arch}");
     let curve = std::fs::read_to_string(model.join("loss.csv")).unwrap();
     let header: Vec<&str> = curve.lines().next().unwrap().split(',').collect();
-    for name in ["overlap_loss", "support_loss", "tilt_loss"] {
+    for name in ["overlap_loss", "support_loss", "tilt_loss", "wall_loss"] {
         let column = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("a {name} column"));
         let rows: Vec<f64> = curve.lines().skip(1).map(|l| l.split(',').nth(column).unwrap().parse().unwrap()).collect();
         assert!(!rows.is_empty() && rows.iter().all(|v| v.is_finite() && *v >= 0.0), "{curve}");
@@ -40,7 +42,7 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
     let weights = model.join("model.bpk");
     // A fine-tune starts from those weights; weights of another architecture are one clear line.
     let tuned = dir.join("tuned");
-    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&tuned), "--tiny", "--max-steps", "2", "--objective", "flow", "--init", s(&weights)]), "fine-tune");
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&tuned), "--tiny", "--max-steps", "2", "--objective", "flow", "--init", s(&weights), "--footprint-frames", "true", "--wall-features", "true", "--label-conditioning", "true"]), "fine-tune");
     let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tuned.join("train_config.json")).unwrap()).unwrap();
     assert_eq!(config["init_weights"], s(&weights));
     let res = rearrange(&["train", "--data", s(&data), "--out", s(&dir.join("wrong")), "--max-steps", "1", "--init", s(&weights)]);

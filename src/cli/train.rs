@@ -70,6 +70,10 @@ pub struct TrainArgs {
     /// (`ModelConfig::wall_features`; default: the config's default, off).
     #[arg(long)]
     pub wall_features: Option<bool>,
+    /// Condition each object token on its segment label, among the simulator catalogue's
+    /// object names (`ModelConfig::labels`; other labels read "unknown"; default off).
+    #[arg(long)]
+    pub label_conditioning: Option<bool>,
     /// Weight of the overlap loss (objects' boxes overlapping more than in the data, on the
     /// network's clean-pose estimates; docs/architecture.md) added to the denoising loss;
     /// 0 (the default) trains without it.
@@ -97,6 +101,16 @@ pub struct TrainArgs {
     /// clean levels).
     #[arg(long)]
     pub tilt_power: Option<f64>,
+    /// Weight of the wall loss (objects' boxes reaching deeper into the shelf's back or side
+    /// walls than in the data, on the network's clean-pose estimates; docs/architecture.md)
+    /// added to the denoising loss; needs `--wall-features true`. 0 (the default) trains
+    /// without it.
+    #[arg(long)]
+    pub wall_weight: Option<f64>,
+    /// Power p of the wall loss's weight per noise level, ᾱ^p (default 8: only the nearly
+    /// clean levels).
+    #[arg(long)]
+    pub wall_power: Option<f64>,
 }
 
 /// `--objective` values.
@@ -140,6 +154,9 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     if let Some(w) = args.wall_features {
         config.model.wall_features = w;
     }
+    if let Some(l) = args.label_conditioning {
+        config.model.labels = if l { crate::sim::catalog::catalog().iter().map(|o| o.name.to_string()).collect() } else { Vec::new() };
+    }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;
     }
@@ -157,6 +174,12 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     }
     if let Some(p) = args.tilt_power {
         config.tilt_power = p;
+    }
+    if let Some(w) = args.wall_weight {
+        config.wall_weight = w;
+    }
+    if let Some(p) = args.wall_power {
+        config.wall_power = p;
     }
     if config.model.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.

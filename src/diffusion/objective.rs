@@ -19,16 +19,22 @@
 //! And ([`PoseLossWeights::tilt`] ν) for objects whose resting face is tilted off the data's
 //! ([`tilt_loss`]): `+ ν·L_tilt`. A seventh of the objects of raw samples rest more than 5°
 //! off every stable facet (docs/results.md, session 16).
+//! And ([`PoseLossWeights::wall`] κ) for objects reaching deeper into the shelf's back or side
+//! walls than in the data ([`wall_loss`]): `+ κ·L_wall`. Most raw samples that sink an object
+//! into the shelf sink it into a wall, not a board (docs/results.md, sessions 19 and 22).
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
-use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, rotation_columns, SupportInputs};
+use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, rotation_columns, wall_gaps, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
 use crate::sim::dataset::Example;
 use burn::prelude::*;
-use rand::Rng;
+use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use rayon::prelude::*;
+
+/// Mixed into an example's seed for its draw of "unknown" labels, a stream of its own.
+const UNKNOWN_LABEL_STREAM: u64 = 0x6c61_6265_6c73; // "labels"
 
 /// Smallest flow time drawn in training (keeps `t` away from exactly 0).
 pub const MIN_TRAIN_FLOW_T: f64 = 1e-4;
@@ -50,11 +56,20 @@ pub struct TrainingScene {
     pub seed: u64,
 }
 
-/// Prepares one example: clouds -> fixed-size inputs, targets -> normalised 9-D poses.
+/// Share of objects a label-conditioned model ([`ModelConfig::labels`]) is trained on as
+/// "unknown", so that a label it was not trained on still reads a trained input.
+pub const UNKNOWN_LABEL_RATE: f64 = 0.1;
+
+/// Prepares one example: clouds -> fixed-size inputs, targets -> normalised 9-D poses. With
+/// [`ModelConfig::labels`], each object is given its label, or "unknown" with probability
+/// [`UNKNOWN_LABEL_RATE`] (drawn from the example's seed, so the same objects every epoch).
 pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<TrainingScene, ModelError> {
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
     let completed: Vec<&[Point]> = example.objects.iter().map(|o| o.completed.as_slice()).collect();
-    let scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(example.seed ^ UNKNOWN_LABEL_STREAM);
+    // "" is never one of a model's labels (`ModelConfig::validate`), so it reads "unknown".
+    let labels: Vec<&str> = example.objects.iter().map(|o| if rng.random_bool(UNKNOWN_LABEL_RATE) { "" } else { o.label.as_str() }).collect();
+    let scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?.with_labels(&labels, config)?;
     let mut target = Vec::with_capacity(example.objects.len());
     for (k, obj) in example.objects.iter().enumerate() {
         let pose = Pose9::from_rt(&obj.target_rotation, &obj.target_center.coords);
@@ -194,19 +209,32 @@ pub struct PoseLossWeights {
     pub tilt: f64,
     /// Power `p` of [`tilt_loss`]'s row weight `ᾱ^p`.
     pub tilt_power: f64,
+    /// `κ` of [`wall_loss`].
+    pub wall: f64,
+    /// Power `p` of [`wall_loss`]'s row weight `ᾱ^p`.
+    pub wall_power: f64,
 }
 
 impl Default for PoseLossWeights {
     fn default() -> PoseLossWeights {
-        PoseLossWeights { overlap: 0.0, overlap_power: 1.0, support: 0.0, support_power: 1.0, tilt: 0.0, tilt_power: DEFAULT_TILT_POWER }
+        PoseLossWeights {
+            overlap: 0.0,
+            overlap_power: 1.0,
+            support: 0.0,
+            support_power: 1.0,
+            tilt: 0.0,
+            tilt_power: DEFAULT_TILT_POWER,
+            wall: 0.0,
+            wall_power: DEFAULT_WALL_POWER,
+        }
     }
 }
 
 /// The losses of one batch: what is minimised and its parts.
 #[derive(Clone, Debug)]
 pub struct BatchLoss {
-    /// `L_denoise + λ·L_overlap + μ·L_support + ν·L_tilt`, one element (differentiable on an
-    /// autodiff device).
+    /// `L_denoise + λ·L_overlap + μ·L_support + ν·L_tilt + κ·L_wall`, one element
+    /// (differentiable on an autodiff device).
     pub total: Tensor<1>,
     /// The masked MSE of the module docs.
     pub denoise: Tensor<1>,
@@ -216,36 +244,39 @@ pub struct BatchLoss {
     pub support: Option<Tensor<1>>,
     /// [`tilt_loss`] of the batch's clean-pose estimates; `None` when `ν = 0`.
     pub tilt: Option<Tensor<1>>,
+    /// [`wall_loss`] of the batch's clean-pose estimates; `None` when `κ = 0`.
+    pub wall: Option<Tensor<1>>,
 }
 
 /// Masked MSE of the network on a noisy batch, plus the weighted [`overlap_loss`],
-/// [`support_loss`] and [`tilt_loss`] of its clean-pose estimates: encode the `S` scenes once,
-/// predict all `S·K` copies.
+/// [`support_loss`], [`tilt_loss`] and [`wall_loss`] of its clean-pose estimates: encode the
+/// `S` scenes once, predict all `S·K` copies.
 pub fn batch_loss(model: &PoseModel, batch: &SceneBatch, noisy: &NoisyBatch, objective: Objective, weights: PoseLossWeights) -> BatchLoss {
     let encoding = model.encode(batch);
     let pred = model.denoise(&encoding, noisy.x_t.clone(), noisy.tau.clone());
     let err = (pred.clone() - noisy.target.clone()).square() * noisy.weight.clone();
     let denoise = err.sum().div_scalar((noisy.weight_sum.max(1.0) * 9.0) as f64);
-    if weights.overlap <= 0.0 && weights.support <= 0.0 && weights.tilt <= 0.0 {
-        return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None, tilt: None };
+    if weights.overlap <= 0.0 && weights.support <= 0.0 && weights.tilt <= 0.0 && weights.wall <= 0.0 {
+        return BatchLoss { total: denoise.clone(), denoise, overlap: None, support: None, tilt: None, wall: None };
     }
     let x_hat = clean_estimate(noisy, pred, objective);
     let tilt = (weights.tilt > 0.0).then(|| tilt_loss(x_hat.clone(), noisy, weights.tilt_power));
-    let (mut overlap, mut support) = (None, None);
-    if weights.overlap > 0.0 || weights.support > 0.0 {
+    let (mut overlap, mut support, mut wall) = (None, None, None);
+    if weights.overlap > 0.0 || weights.support > 0.0 || weights.wall > 0.0 {
         let support_inputs = &encoding.support;
         let estimate = BoxGeometry::of(support_inputs, x_hat);
         let data = BoxGeometry::of(support_inputs, noisy.x0.clone());
         overlap = (weights.overlap > 0.0).then(|| overlap_of(&estimate, &data, noisy, weights.overlap_power));
         support = (weights.support > 0.0).then(|| support_of(support_inputs, &estimate, &data, noisy, weights.support_power));
+        wall = (weights.wall > 0.0).then(|| wall_of(support_inputs, &estimate, &data, noisy, weights.wall_power));
     }
     let mut total = denoise.clone();
-    for (term, weight) in [(&overlap, weights.overlap), (&support, weights.support), (&tilt, weights.tilt)] {
+    for (term, weight) in [(&overlap, weights.overlap), (&support, weights.support), (&tilt, weights.tilt), (&wall, weights.wall)] {
         if let Some(t) = term {
             total = total + t.clone().mul_scalar(weight);
         }
     }
-    BatchLoss { total, denoise, overlap, support, tilt }
+    BatchLoss { total, denoise, overlap, support, tilt, wall }
 }
 
 /// Floor on the signal scale `a` when a DDPM prediction is turned into a clean pose (the
@@ -425,12 +456,40 @@ pub fn tilt_loss(estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<
     moved_mean((chord_sq / (unit * unit) + 1.0).sqrt() - 1.0, noisy, power)
 }
 
+/// Default power `p` of [`wall_loss`]'s row weight `ᾱ^p`: the support loss's shipped power, for
+/// the same reason (only a nearly clean estimate stands at one place along the wall).
+pub const DEFAULT_WALL_POWER: f64 = 8.0;
+
+/// Wall loss of clean-pose estimates `x̂0` `[S·G, N, 9]`: how much deeper each moved object's
+/// box reaches into the shelf's back and side walls than in the data, in units of
+/// [`OVERLAP_SCALE_M`] (a penetration, like an overlap).
+///
+/// With `g_iw` the gap of object `i`'s box to wall `w`'s inner face ([`wall_gaps`], positive
+/// inside the shelf), `v_w` the wall's validity and depth `d_iw = v_w·max(0, −g_iw)`:
+/// `L = Σ a^(2p)·m_i·Σ_w ρ(max(0, d_iw(x̂0) − d_iw(x0)) / s) / Σ m_i`, `ρ` the pseudo-Huber of
+/// [`overlap_loss`]. Only depth beyond the data's is charged, because the boxes of round or
+/// turned objects reach past a wall their meshes stand clear of. The walls are only known to
+/// a model with [`crate::model::ModelConfig::wall_features`]; without them the loss is 0.
+pub fn wall_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    wall_of(support, &BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy, power)
+}
+
+/// [`wall_loss`] of boxed estimates and data.
+fn wall_of(support: &SupportInputs, estimate: &BoxGeometry, data: &BoxGeometry, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
+    let depth = |g: &BoxGeometry| {
+        let (gap, valid) = wall_gaps(support, g.centre.clone(), g.extent.clone());
+        gap.neg().clamp_min(0.0) * valid
+    };
+    let excess = (depth(estimate) - depth(data).detach()).clamp_min(0.0) / OVERLAP_SCALE_M;
+    let [rows, n, _] = excess.dims();
+    moved_mean(pseudo_huber(excess).sum_dim(2).reshape([rows, n]), noisy, power)
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
     use crate::sim::dataset::ExampleObject;
     use nalgebra::Rotation3;
-    use rand::SeedableRng;
 
     /// A synthetic example: two boards, `n` objects, the first `n-1` moved to fixed targets.
     pub(crate) fn synthetic_example(n: usize, seed: u64) -> Example {
@@ -452,6 +511,20 @@ pub(crate) mod tests {
             })
             .collect();
         Example { seed, env_points: env, board_tops: Vec::new(), objects }
+    }
+
+    #[test]
+    fn a_labelled_model_is_given_each_objects_label_or_now_and_then_unknown() {
+        let cfg = ModelConfig { labels: vec!["obj0".into(), "obj1".into(), "obj2".into()], ..ModelConfig::tiny() };
+        let examples: Vec<Example> = (0..100).map(|seed| synthetic_example(3, seed)).collect();
+        let slots: Vec<usize> = prepare_examples(&examples, &cfg).unwrap().iter().flat_map(|t| t.scene.label_slots.clone()).collect();
+        let unknown = slots.iter().filter(|&&l| l == 3).count() as f64 / slots.len() as f64;
+        assert!((0.05..0.16).contains(&unknown), "{unknown} of the objects read unknown");
+        assert!(slots.chunks(3).all(|c| c.iter().enumerate().all(|(k, &l)| l == k || l == 3)), "the others read their own label");
+        let again: Vec<usize> = prepare_examples(&examples, &cfg).unwrap().iter().flat_map(|t| t.scene.label_slots.clone()).collect();
+        assert_eq!(slots, again, "the draw is the example's");
+        let plain = prepare_example(&examples[0], &ModelConfig::tiny()).unwrap();
+        assert_eq!(plain.scene.label_slots, vec![0, 0, 0], "without labels every object reads the one unknown slot");
     }
 
     #[test]
@@ -697,6 +770,33 @@ pub(crate) mod tests {
         // Sinking 2 cm costs the same; the fixed object's own distance is not charged.
         let sink = scalar(support_loss(&support, upright(&vec![vec![[0.0, 0.0, 0.03], [0.02, 0.0, 0.16]]; 2]), &nb, 1.0));
         assert!((sink - want).abs() < 1e-4 * want, "{sink} vs {want}");
+    }
+
+    #[test]
+    fn wall_loss_charges_only_depth_into_a_found_wall_beyond_the_data() {
+        let device = Device::flex();
+        // Back wall (x) at 0.3 m, left wall (y) at 0.2 m, no right wall; 10 cm cubes.
+        let support = SupportInputs {
+            walls: Tensor::from_data(TensorData::new(vec![0.3f32, 0.2, -0.2], [1, 3]), &device),
+            wall_valid: Tensor::from_data(TensorData::new(vec![1.0f32, 1.0, 0.0], [1, 3]), &device),
+            ..cube_support(2)
+        };
+        // Object 0 moved, 1 cm clear of the back wall; object 1 fixed, 2 cm into the left wall.
+        let x0 = upright(&vec![vec![[0.24, 0.0, 0.05], [0.0, 0.17, 0.05]]; 2]);
+        let nb = two_rows_first_moved(x0.clone());
+        assert!(scalar(wall_loss(&support, x0, &nb, 1.0)).abs() < 1e-7, "the data costs nothing, the fixed object's depth included");
+        let rho = |u: f32| (u * u + 1.0).sqrt() - 1.0;
+        // Object 0 3 cm into the back wall: (1² + 0.5²)·ρ(3) over its 2 moved slots.
+        let sunk = scalar(wall_loss(&support, upright(&vec![vec![[0.28, 0.0, 0.05], [0.0, 0.17, 0.05]]; 2]), &nb, 1.0));
+        let want = 1.25 * rho(3.0) / 2.0;
+        assert!((sunk - want).abs() < 1e-4 * want, "{sunk} vs {want}");
+        // Power 2 weighs the rows by (1², 0.5²)².
+        let sharp = scalar(wall_loss(&support, upright(&vec![vec![[0.28, 0.0, 0.05], [0.0, 0.17, 0.05]]; 2]), &nb, 2.0));
+        let want2 = (1.0 + 0.25f32.powi(2)) * rho(3.0) / 2.0;
+        assert!((sharp - want2).abs() < 1e-4 * want2, "{sharp} vs {want2}");
+        // Moving away from a wall, or through the side with no wall found, costs nothing.
+        let clear = scalar(wall_loss(&support, upright(&vec![vec![[0.0, -0.4, 0.05], [0.0, 0.17, 0.05]]; 2]), &nb, 1.0));
+        assert!(clear.abs() < 1e-7, "{clear}");
     }
 
     #[test]

@@ -11,7 +11,7 @@
 //! ChaCha streams derived from `(seed, epoch)` and `(seed, step)`, so a run (and a run resumed
 //! from an epoch checkpoint) is reproducible — except when a time budget stops it.
 
-use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene, DEFAULT_TILT_POWER};
+use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene, DEFAULT_TILT_POWER, DEFAULT_WALL_POWER};
 use super::CosineSchedule;
 use crate::model::io::{load_weights_adding, load_weights_into};
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
@@ -137,6 +137,12 @@ pub struct TrainConfig {
     pub tilt_weight: f64,
     /// Power `p` of the tilt loss's row weight `ᾱ^p` (`objective::DEFAULT_TILT_POWER`).
     pub tilt_power: f64,
+    /// Weight `κ` of the wall loss of the clean-pose estimates (`objective::wall_loss`):
+    /// objects' boxes reaching deeper into the shelf's walls than in the data; 0 = off. Needs
+    /// a model with `wall_features` (the others are not given the walls).
+    pub wall_weight: f64,
+    /// Power `p` of the wall loss's row weight `ᾱ^p` (`objective::DEFAULT_WALL_POWER`).
+    pub wall_power: f64,
     /// Weights (`model.bpk` of the same architecture) a fresh run starts from instead of a
     /// seeded initialisation: a fine-tune, e.g. at a finer DDPM T. Ignored when resuming.
     pub init_weights: Option<PathBuf>,
@@ -168,6 +174,8 @@ impl Default for TrainConfig {
             support_power: 1.0,
             tilt_weight: 0.0,
             tilt_power: DEFAULT_TILT_POWER,
+            wall_weight: 0.0,
+            wall_power: DEFAULT_WALL_POWER,
             init_weights: None,
             resume: true,
             progress: true,
@@ -198,11 +206,16 @@ impl TrainConfig {
             (self.support_power, "support_power"),
             (self.tilt_weight, "tilt_weight"),
             (self.tilt_power, "tilt_power"),
+            (self.wall_weight, "wall_weight"),
+            (self.wall_power, "wall_power"),
         ];
         for (value, field) in pose_terms {
             if !(value >= 0.0 && value.is_finite()) {
                 return Err(TrainError::Config(format!("`{field}` must be >= 0")));
             }
+        }
+        if self.wall_weight > 0.0 && !self.model.wall_features {
+            return Err(TrainError::Config("`wall_weight` needs a model with `wall_features` (only it is given the walls)".into()));
         }
         if self.weight_decay < 0.0 {
             return Err(TrainError::Config("`weight_decay` must be >= 0".into()));
@@ -224,6 +237,8 @@ impl TrainConfig {
             support_power: self.support_power,
             tilt: self.tilt_weight,
             tilt_power: self.tilt_power,
+            wall: self.wall_weight,
+            wall_power: self.wall_power,
         }
     }
 
@@ -266,6 +281,9 @@ pub struct EpochRecord {
     /// Mean tilt loss over the epoch (unweighted; 0 when the run has none).
     #[serde(default)]
     pub tilt_loss: f64,
+    /// Mean wall loss over the epoch (unweighted; 0 when the run has none).
+    #[serde(default)]
+    pub wall_loss: f64,
 }
 
 /// What a training run produced.
@@ -453,11 +471,11 @@ fn load_checkpoint(dir: &Path, config: &TrainConfig, device: &Device, optim: Mod
 }
 
 fn write_csvs(out_dir: &Path, history: &[EpochRecord], step_log: &[(usize, f64)]) -> Result<(), TrainError> {
-    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss,support_loss,tilt_loss\n");
+    let mut csv = String::from("epoch,step,train_loss,val_loss,lr,elapsed_s,overlap_loss,support_loss,tilt_loss,wall_loss\n");
     for r in history {
         csv.push_str(&format!(
-            "{},{},{:.6},{:.6},{:.3e},{:.1},{:.6},{:.6},{:.6}\n",
-            r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss, r.support_loss, r.tilt_loss
+            "{},{},{:.6},{:.6},{:.3e},{:.1},{:.6},{:.6},{:.6},{:.6}\n",
+            r.epoch, r.step, r.train_loss, r.val_loss, r.lr, r.elapsed_s, r.overlap_loss, r.support_loss, r.tilt_loss, r.wall_loss
         ));
     }
     write_atomic(&out_dir.join(LOSS_CSV_FILE), csv.as_bytes())?;
@@ -541,8 +559,8 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let epoch = state.epochs_done;
         let mut order: Vec<usize> = (0..train_scenes.len()).collect();
         order.shuffle(&mut stream(config.seed, epoch as u64, 0));
-        // Epoch sums of the overlap, support and tilt terms, in that order.
-        let (mut epoch_loss, mut epoch_terms, mut epoch_batches, mut window) = (0.0f64, [0.0f64; 3], 0usize, Vec::with_capacity(LOG_EVERY));
+        // Epoch sums of the overlap, support, tilt and wall terms, in that order.
+        let (mut epoch_loss, mut epoch_terms, mut epoch_batches, mut window) = (0.0f64, [0.0f64; 4], 0usize, Vec::with_capacity(LOG_EVERY));
         for chunk in order.chunks(config.batch_size) {
             let refs: Vec<&TrainingScene> = chunk.iter().map(|&i| &train_scenes[i]).collect();
             let mut rng = stream(config.seed, state.step as u64, 1);
@@ -556,7 +574,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             // The curves record the denoising loss, comparable across pose-term weights; without
             // a pose term it is the total already read.
             let read = |term: &Option<Tensor<1>>| term.as_ref().map_or(0.0, |t| t.clone().inner().into_scalar::<f32>() as f64);
-            let terms = [&losses.overlap, &losses.support, &losses.tilt];
+            let terms = [&losses.overlap, &losses.support, &losses.tilt, &losses.wall];
             let term_values = terms.map(read);
             let loss_value = if terms.iter().all(|t| t.is_none()) { total_value } else { losses.denoise.clone().inner().into_scalar::<f32>() };
             let mut grads = GradientsParams::from_grads(losses.total.backward(), &model);
@@ -591,7 +609,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
                 bar.set_length(estimate.min(total_steps) as u64);
             }
             bar.set_position(state.step as u64);
-            let term_msg: String = ["overlap", "support", "tilt"]
+            let term_msg: String = ["overlap", "support", "tilt", "wall"]
                 .iter()
                 .zip(terms.iter().zip(term_values))
                 .filter(|(_, (term, _))| term.is_some())
@@ -610,7 +628,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
         let val_loss = evaluate(&ema, &val_scenes, config)?;
         state.epochs_done += 1;
         state.elapsed_s = elapsed(&session_start);
-        let [overlap_loss, support_loss, tilt_loss] = epoch_terms.map(|sum| sum / epoch_batches.max(1) as f64);
+        let [overlap_loss, support_loss, tilt_loss, wall_loss] = epoch_terms.map(|sum| sum / epoch_batches.max(1) as f64);
         state.history.push(EpochRecord {
             epoch: state.epochs_done,
             step: state.step,
@@ -621,6 +639,7 @@ pub fn train(config: &TrainConfig, train: &[Example], val: &[Example], out_dir: 
             overlap_loss,
             support_loss,
             tilt_loss,
+            wall_loss,
         });
         bar.println(format!("epoch {:>3}: train {:.4}  val(EMA) {:.4}  step {}  {:.0}s", state.epochs_done, final_train, val_loss, state.step, state.elapsed_s));
         write_csvs(out_dir, &state.history, &state.step_log)?;
@@ -856,6 +875,14 @@ mod tests {
             let tilt_field = field.replace("support", "tilt");
             assert!(matches!(bad_tilt.validate(), Err(TrainError::Config(m)) if m.contains(&tilt_field)), "tilt {weight} {power}");
         }
+        for (weight, power, field) in [(-0.1, 1.0, "wall_weight"), (0.1, f64::NAN, "wall_power")] {
+            let walls = crate::model::ModelConfig { wall_features: true, ..tiny_config(Objective::Ddpm).model };
+            let bad = TrainConfig { wall_weight: weight, wall_power: power, model: walls, ..tiny_config(Objective::Ddpm) };
+            assert!(matches!(bad.validate(), Err(TrainError::Config(m)) if m.contains(field)), "wall {weight} {power}");
+        }
+        // A model without the wall features is not given the walls, so a wall loss would be 0.
+        let blind = TrainConfig { wall_weight: 0.1, ..tiny_config(Objective::Ddpm) };
+        assert!(matches!(blind.validate(), Err(TrainError::Config(m)) if m.contains("wall_features")));
         let bad_overlap = TrainConfig { overlap_power: -2.0, ..tiny_config(Objective::Ddpm) };
         assert!(matches!(bad_overlap.validate(), Err(TrainError::Config(m)) if m.contains("overlap_power")));
         assert!(matches!(train(&tiny_config(Objective::Ddpm), &[], &[ex], dir.path()), Err(TrainError::NoData(_))));

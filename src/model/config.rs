@@ -69,6 +69,15 @@ pub struct ModelConfig {
     /// with `false`.
     #[serde(default)]
     pub wall_features: bool,
+    /// Segment labels the object tokens are conditioned on: each object token gets
+    /// `MLP_l(onehot(l))`, `l` its label's index here or, for any other label,
+    /// `labels.len()` ("unknown"; see [`super::network`]). Empty (the default, and what files
+    /// written before this field existed load with): no label conditioning. Whether an object
+    /// may rest upside down is a property of what it is, which a partial cloud shows poorly
+    /// (docs/results.md, session 22: the prior flips a banana in 3 of 10 samples, though no
+    /// banana in the data lies so).
+    #[serde(default)]
+    pub labels: Vec<String>,
 }
 
 impl Default for ModelConfig {
@@ -92,6 +101,7 @@ impl Default for ModelConfig {
             completed_extents: false,
             footprint_frames: false,
             wall_features: false,
+            labels: Vec::new(),
         }
     }
 }
@@ -142,10 +152,24 @@ impl ModelConfig {
         if self.patch_widths.is_empty() || self.patch_widths.contains(&0) {
             return Err(ModelError::Config("`patch_widths` must be non-empty and positive".into()));
         }
+        let mut sorted: Vec<&String> = self.labels.iter().collect();
+        sorted.sort();
+        if sorted.iter().any(|l| l.is_empty()) || sorted.windows(2).any(|w| w[0] == w[1]) {
+            return Err(ModelError::Config("`labels` must be distinct and non-empty".into()));
+        }
         if self.objective == Objective::Ddpm && self.train_steps == 0 {
             return Err(ModelError::Config("`train_steps` must be positive for DDPM".into()));
         }
         Ok(())
+    }
+
+    /// Index of `label` in [`Self::labels`], or `labels.len()` (the "unknown" slot) for any
+    /// other label. A label numbered apart from others of its kind (`mug_2`, as scenes name a
+    /// second mug) reads as its kind when only that is known.
+    pub fn label_slot(&self, label: &str) -> usize {
+        let position = |l: &str| self.labels.iter().position(|known| known == l);
+        let kind = label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind);
+        position(label).or_else(|| kind.and_then(position)).unwrap_or(self.labels.len())
     }
 
     /// Network time input in `[0, 1]` from a denoiser level: DDPM `t / T`, flow `t` itself.
@@ -170,6 +194,19 @@ mod tests {
             "patch_size": 32, "patch_widths": [64, 128], "time_frequencies": 32, "support_features": true}"#;
         let config: ModelConfig = serde_json::from_str(&text).unwrap();
         assert!(config.support_features && !config.pair_features && !config.completed_extents && !config.footprint_frames && !config.wall_features);
+        assert!(config.labels.is_empty(), "and without label conditioning");
         assert!(serde_json::from_str::<ModelConfig>(r#"{"footprint_frame": true}"#).is_err(), "a misspelt switch is an error, not ignored");
+    }
+
+    #[test]
+    fn labels_must_be_distinct_and_non_empty_and_others_read_unknown() {
+        let config = ModelConfig { labels: vec!["banana".into(), "mug".into()], ..ModelConfig::tiny() };
+        assert!(config.validate().is_ok());
+        assert_eq!((config.label_slot("mug"), config.label_slot("Mug"), config.label_slot("")), (1, 2, 2));
+        assert_eq!((config.label_slot("mug_2"), config.label_slot("mug_"), config.label_slot("mug_x2")), (1, 2, 2), "a second mug is a mug");
+        for labels in [vec!["mug", "mug"], vec!["mug", ""]] {
+            let bad = ModelConfig { labels: labels.iter().map(|l| l.to_string()).collect(), ..ModelConfig::tiny() };
+            assert!(matches!(bad.validate(), Err(ModelError::Config(m)) if m.contains("labels")), "{labels:?}");
+        }
     }
 }

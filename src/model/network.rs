@@ -23,6 +23,11 @@
 //! shelf's back and side walls (see [`wall_features`]): most objects the prior sinks into the
 //! shelf go into a wall, not a board (docs/results.md, session 19).
 //!
+//! With [`ModelConfig::labels`] it also gets `MLP_l(onehot(l))`, `l` the object's segment
+//! label among the model's labels or "unknown" ([`super::PreparedScene::label_slots`]),
+//! computed once per scene with the shape feature: whether an object may rest upside down
+//! depends on what it is, which its partial cloud shows poorly.
+//!
 //! With [`ModelConfig::footprint_frames`] the shape encoder and the pose MLP read each object in
 //! its footprint frame (turned by `−ψ` about z, `ψ` the yaw of its footprint rectangle,
 //! [`crate::geometry::footprint`]): the pose enters as [`to_footprint_frame`]`(x_t)` and the
@@ -460,6 +465,16 @@ pub fn wall_features(inputs: &SupportInputs, x_t: Tensor<3>) -> Tensor<3> {
 
 /// [`wall_features`] given the boxes.
 fn wall_features_of(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -> Tensor<3> {
+    let (gap, valid) = wall_gaps(inputs, centre, extent);
+    let mut parts: Vec<Tensor<3>> = SUPPORT_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh() * valid.clone()).collect();
+    parts.push(valid);
+    Tensor::cat(parts, 2)
+}
+
+/// Each box's gap to each wall's inner face (metres, positive inside the shelf; the equations
+/// of [`wall_features`]) and the wall's validity (1 found, 0 not), both `[S·G, N, W]` in
+/// [`super::scene::WALL_SLOTS`] order. Boxes `(centre, extent)` as [`pose_boxes`] gives them.
+pub fn wall_gaps(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>) -> (Tensor<3>, Tensor<3>) {
     let [sg, n, _] = centre.dims();
     let g = sg / inputs.slot_points.dims()[0].max(1);
     let w = super::scene::WALL_SLOTS.len();
@@ -478,10 +493,7 @@ fn wall_features_of(inputs: &SupportInputs, centre: Tensor<3>, extent: Tensor<3>
         .unzip();
     let reach = Tensor::cat(reaches, 2);
     let sign = Tensor::<1>::from_data(TensorData::new(signs, [w]), &centre.device()).reshape([1, 1, w]).expand([sg, n, w]);
-    let gap = faces * sign - reach;
-    let mut parts: Vec<Tensor<3>> = SUPPORT_GAP_SCALES_M.iter().map(|&sc| (gap.clone() / sc).tanh() * valid.clone()).collect();
-    parts.push(valid);
-    Tensor::cat(parts, 2)
+    (faces * sign - reach, valid)
 }
 
 impl SceneEncoding {
@@ -519,7 +531,8 @@ struct FeatureBranch {
 }
 
 /// The optional feature branches, in the order the forward pass adds them.
-const FEATURE_BRANCHES: [FeatureBranch; 3] = [
+const FEATURE_BRANCHES: [FeatureBranch; 4] = [
+    FeatureBranch { path: "label_mlp", enabled: |c| !c.labels.is_empty(), field: |m| &mut m.label_mlp },
     FeatureBranch { path: "support_mlp", enabled: |c| c.support_features, field: |m| &mut m.support_mlp },
     FeatureBranch { path: "pair_mlp", enabled: |c| c.pair_features, field: |m| &mut m.pair_mlp },
     FeatureBranch { path: "wall_mlp", enabled: |c| c.wall_features, field: |m| &mut m.wall_mlp },
@@ -537,6 +550,7 @@ pub struct PoseModel {
     flag_proj: Linear,
     pose_mlp: Mlp,
     time_mlp: Mlp,
+    label_mlp: Option<Mlp>,
     support_mlp: Option<Mlp>,
     pair_mlp: Option<Mlp>,
     wall_mlp: Option<Mlp>,
@@ -562,6 +576,7 @@ impl PoseModel {
             flag_proj: LinearConfig::new(1, d).init(device),
             pose_mlp: Mlp::new(9, d, d, device),
             time_mlp: Mlp::new(2 * config.time_frequencies, d, d, device),
+            label_mlp: (!config.labels.is_empty()).then(|| Mlp::new(config.labels.len() + 1, d, d, device)),
             support_mlp: config
                 .support_features
                 .then(|| Mlp::new((SUPPORT_GAP_SCALES_M.len() + 1) * super::scene::MAX_SUPPORTS, d, d, device)),
@@ -585,8 +600,8 @@ impl PoseModel {
         model.map(&mut init)
     }
 
-    /// Module paths of the feature branches `config` has and `base` lacks (`"support_mlp"`,
-    /// `"pair_mlp"`, `"wall_mlp"`): the tensors a fine-tune from `base`'s weights may miss.
+    /// Module paths of the feature branches `config` has and `base` lacks (`"label_mlp"`,
+    /// `"support_mlp"`, `"pair_mlp"`, `"wall_mlp"`): the tensors a fine-tune from `base`'s weights may miss.
     pub fn added_branches(config: &ModelConfig, base: &ModelConfig) -> Vec<&'static str> {
         FEATURE_BRANCHES.iter().filter(|b| (b.enabled)(config) && !(b.enabled)(base)).map(|b| b.path).collect()
     }
@@ -642,7 +657,10 @@ impl PoseModel {
                 .reshape([s, n, p, 3]),
             ..support.clone()
         });
-        let object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
+        let mut object_tokens = self.shape_proj.forward(slots) + self.flag_proj.forward(batch.moved.clone());
+        if let (Some(mlp), Some(one_hot)) = (&self.label_mlp, &batch.label_one_hot) {
+            object_tokens = object_tokens + mlp.forward(one_hot.clone());
+        }
         // Environment: mini-PointNet per patch + centre embedding.
         let local = self.patch_encoder.forward(batch.env_offsets.clone()); // [S, M, 1, F]
         let [_, m, _, pf] = local.dims();
@@ -754,6 +772,30 @@ mod tests {
         let (env, objs) = synthetic_clouds(n, seed);
         let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
         PreparedScene::new(&env, &refs, cfg, seed).unwrap()
+    }
+
+    #[test]
+    fn label_conditioning_reads_each_objects_label_and_starts_silent() {
+        let cfg = ModelConfig { labels: vec!["banana".into(), "mug".into()], ..ModelConfig::tiny() };
+        let device = Device::flex();
+        let base = scene(2, 1, &cfg);
+        assert_eq!(base.label_slots, vec![2, 2], "unnamed objects read unknown");
+        assert!(matches!(base.clone().with_labels(&["banana"], &cfg), Err(crate::model::ModelError::InvalidInput(_))));
+        let banana = base.clone().with_labels(&["banana", "screwdriver"], &cfg).unwrap();
+        let mug = base.with_labels(&["mug", "screwdriver"], &cfg).unwrap();
+        assert_eq!(banana.label_slots, vec![0, 2], "a label the model does not know reads unknown");
+        let batch = |sc: &PreparedScene| SceneBatch::new(&[sc], &[&[true, true]], &cfg, &device).unwrap();
+        let one_hot: Vec<f32> = batch(&banana).label_one_hot.expect("a labelled model's batch has one-hots").into_data().iter::<f32>().collect();
+        assert_eq!(one_hot, vec![1.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+        assert!(SceneBatch::new(&[&banana], &[&[true, true]], &ModelConfig::tiny(), &device).unwrap().label_one_hot.is_none());
+        let x = Tensor::<3>::from_data(TensorData::new((0..18).map(|i| (i as f32 * 0.3).sin()).collect::<Vec<f32>>(), [1, 2, 9]), &device);
+        let tau = Tensor::<1>::from_floats([0.5], &device);
+        let out = |m: &PoseModel, sc: &PreparedScene| -> Vec<f32> { m.denoise(&m.encode(&batch(sc)), x.clone(), tau.clone()).into_data().iter::<f32>().collect() };
+        let model = PoseModel::seeded(&cfg, &device, 3);
+        assert_ne!(out(&model, &banana), out(&model, &mug), "the label changes the prediction");
+        assert_eq!(PoseModel::added_branches(&cfg, &ModelConfig::tiny()), vec!["label_mlp"]);
+        let silent = model.with_silent_branches(&["label_mlp"]);
+        assert_eq!(out(&silent, &banana), out(&silent, &mug), "a silenced label branch adds nothing");
     }
 
     #[test]

@@ -101,6 +101,9 @@ pub struct PreparedScene {
     /// With [`ModelConfig::wall_features`]: the walls' inner faces ([`wall_faces`], world
     /// metres, [`WALL_SLOTS`] order); all `None` otherwise.
     pub wall_faces: [Option<f32>; WALL_SLOTS.len()],
+    /// Each object's label slot ([`ModelConfig::label_slot`]); every object "unknown"
+    /// (`config.labels.len()`) until [`PreparedScene::with_labels`] names them.
+    pub label_slots: Vec<usize>,
 }
 
 impl PreparedScene {
@@ -197,7 +200,18 @@ impl PreparedScene {
             (Some(model), true) => detected_wall_faces(model),
             _ => [None; WALL_SLOTS.len()],
         };
-        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces })
+        let label_slots = vec![config.labels.len(); objects.len()];
+        Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces, label_slots })
+    }
+
+    /// This scene with its objects' segment labels (one per object, in order), which a model
+    /// with [`ModelConfig::labels`] is conditioned on; labels it does not know read "unknown".
+    pub fn with_labels(mut self, labels: &[&str], config: &ModelConfig) -> Result<PreparedScene, ModelError> {
+        if labels.len() != self.num_objects() {
+            return Err(ModelError::InvalidInput(format!("{} labels for {} objects", labels.len(), self.num_objects())));
+        }
+        self.label_slots = labels.iter().map(|l| config.label_slot(l)).collect();
+        Ok(self)
     }
 
     /// Number of objects.
@@ -258,6 +272,9 @@ pub struct SceneBatch {
     /// With [`ModelConfig::footprint_frames`]: `(cos ψ, sin ψ)` per slot, `(1, 0)` for padding,
     /// `[S, N, 2]`.
     pub footprint_cos_sin: Option<Tensor<3>>,
+    /// With [`ModelConfig::labels`]: each slot's label one-hot over the labels and "unknown"
+    /// ([`PreparedScene::label_slots`]; zeros for padding), `[S, N, L + 1]`.
+    pub label_one_hot: Option<Tensor<3>>,
     /// Number of scenes S.
     pub scenes: usize,
     /// Padded object count N.
@@ -287,6 +304,9 @@ impl SceneBatch {
         let mut wall_valid = Vec::with_capacity(s_count * WALL_SLOTS.len());
         let mut turns = Vec::new();
         let mut cos_sin = Vec::new();
+        let label_width = config.labels.len() + 1;
+        let labelled = !config.labels.is_empty();
+        let mut one_hot = vec![0.0f32; if labelled { s_count * n_max * label_width } else { 0 }];
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
         for (scene, mv) in scenes.iter().zip(moved) {
@@ -320,7 +340,13 @@ impl SceneBatch {
             if config.footprint_frames && scene.footprint_yaws.len() != n {
                 return Err(ModelError::InvalidInput("prepared scene lacks the footprint frames the model reads".into()));
             }
+            if labelled && (scene.label_slots.len() != n || scene.label_slots.iter().any(|&l| l >= label_width)) {
+                return Err(ModelError::InvalidInput("prepared scene's label slots do not match the model's labels".into()));
+            }
             for i in 0..n_max {
+                if labelled && i < n {
+                    one_hot[(si * n_max + i) * label_width + scene.label_slots[i]] = 1.0;
+                }
                 if config.footprint_frames {
                     let (s, c) = scene.footprint_yaws.get(i).copied().unwrap_or(0.0).sin_cos();
                     cos_sin.extend_from_slice(&[c, s]);
@@ -358,6 +384,7 @@ impl SceneBatch {
             completed_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
             footprint_turns: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(turns, [total, 3, 3]), device)),
             footprint_cos_sin: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(cos_sin, [s_count, n_max, 2]), device)),
+            label_one_hot: labelled.then(|| Tensor::from_data(TensorData::new(one_hot, [s_count, n_max, label_width]), device)),
             scenes: s_count,
             objects: n_max,
         })

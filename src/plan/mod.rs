@@ -468,7 +468,7 @@ impl PreparedPlan {
 
 /// The pose network's inputs for `scene`, given what the checks will judge by: the perceived
 /// shelf's boards and, for a model that reads them ([`ModelConfig::completed_extents`]), the
-/// proxies' completed shapes, relative to each cloud's centroid.
+/// proxies' completed shapes, relative to each cloud's centroid, and the segments' labels.
 pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
     let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
     let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
@@ -478,7 +478,8 @@ pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConf
         Vec::new()
     };
     let completed: Vec<&[Point]> = completed.iter().map(|c| c.as_slice()).collect();
-    PreparedScene::with_perception(&scene.env_points(), &clouds, config, seed, &scene_model.env.board_tops(), &completed)
+    let labels: Vec<&str> = objects.iter().map(|s| s.label.as_str()).collect();
+    PreparedScene::with_perception(&scene.env_points(), &clouds, config, seed, &scene_model.env.board_tops(), &completed)?.with_labels(&labels, config)
 }
 
 /// Draws unguided samples of the prior with every object moved and no checks
