@@ -66,10 +66,13 @@ pub const UNKNOWN_LABEL_RATE: f64 = 0.1;
 pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<TrainingScene, ModelError> {
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
     let completed: Vec<&[Point]> = example.objects.iter().map(|o| o.completed.as_slice()).collect();
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(example.seed ^ UNKNOWN_LABEL_STREAM);
-    // "" is never one of a model's labels (`ModelConfig::validate`), so it reads "unknown".
-    let labels: Vec<&str> = example.objects.iter().map(|o| if rng.random_bool(UNKNOWN_LABEL_RATE) { "" } else { o.label.as_str() }).collect();
-    let scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?.with_labels(&labels, config)?;
+    let mut scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?;
+    if !config.labels.is_empty() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(example.seed ^ UNKNOWN_LABEL_STREAM);
+        // "" is never one of a model's labels (`ModelConfig::validate`), so it reads "unknown".
+        let labels: Vec<&str> = example.objects.iter().map(|o| if rng.random_bool(UNKNOWN_LABEL_RATE) { "" } else { o.label.as_str() }).collect();
+        scene = scene.with_labels(&labels, config)?;
+    }
     let mut target = Vec::with_capacity(example.objects.len());
     for (k, obj) in example.objects.iter().enumerate() {
         let pose = Pose9::from_rt(&obj.target_rotation, &obj.target_center.coords);

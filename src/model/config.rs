@@ -168,8 +168,7 @@ impl ModelConfig {
     /// second mug) reads as its kind when only that is known.
     pub fn label_slot(&self, label: &str) -> usize {
         let position = |l: &str| self.labels.iter().position(|known| known == l);
-        let kind = label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind);
-        position(label).or_else(|| kind.and_then(position)).unwrap_or(self.labels.len())
+        position(label).or_else(|| crate::sim::repeat_kind(label).and_then(position)).unwrap_or(self.labels.len())
     }
 
     /// Network time input in `[0, 1]` from a denoiser level: DDPM `t / T`, flow `t` itself.

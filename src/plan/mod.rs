@@ -115,8 +115,8 @@ pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
 /// [`DEFAULT_PRIOR_MODEL`] the translation. Alone, a footprint model leaves 2.1% of the objects
 /// tilted more than 5° against 8.7% but sinks more of them; the mix takes each network's
 /// better half: 52.9% of raw samples valid on 200 held-out scenes against 40.0%
-/// (docs/results.md, session 19). Since session 22 the file holds those weights fine-tuned for
-/// 75 more minutes (models/README.md, session 22).
+/// (docs/results.md, session 19). Session 22 trained those weights on for 75 minutes, and
+/// session 23 for 55 more with the segment labels (`ModelConfig::labels`; models/README.md).
 pub const DEFAULT_PRIOR_EXPERT: &str = "models/pose-ddpm-footprint/model.bpk";
 /// Part of the pose [`DEFAULT_PRIOR_EXPERT`] predicts: the rotation.
 pub const PRIOR_EXPERT_PART: PosePart = PosePart::Rotation;

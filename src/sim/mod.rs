@@ -55,6 +55,12 @@ pub fn choose_objects<R: Rng + ?Sized>(rng: &mut R, n: usize) -> Vec<usize> {
     }
 }
 
+/// The kind a numbered repeat's label names, the inverse of [`unique_labels`]' suffix:
+/// `mug_2` -> `mug`; `None` for a label without a `_<digits>` suffix.
+pub fn repeat_kind(label: &str) -> Option<&str> {
+    label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind)
+}
+
 /// Segment labels for objects: the catalog name, with `_2`, `_3`... for repeats.
 pub fn unique_labels(objects: &[usize]) -> Vec<String> {
     let mut seen = std::collections::HashMap::<usize, usize>::new();
@@ -304,6 +310,14 @@ mod tests {
             let b = crate::geometry::Aabb::from_points(&verts).unwrap();
             assert!(c.x > b.min.x - 0.01 && c.x < b.max.x + 0.01 && c.z > b.min.z - 0.01 && c.z < b.max.z + 0.01);
         }
+    }
+
+    #[test]
+    fn a_repeats_label_names_its_kind() {
+        let labels = unique_labels(&[3, 3, 1, 3]);
+        let kinds: Vec<Option<&str>> = labels.iter().map(|l| repeat_kind(l)).collect();
+        assert_eq!(kinds, vec![None, Some(catalog()[3].name), None, Some(catalog()[3].name)]);
+        assert_eq!((repeat_kind("mug_"), repeat_kind("mug_x2"), repeat_kind("mug")), (None, None, None));
     }
 
     #[test]
