@@ -40,12 +40,24 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
         assert!(!rows.is_empty() && rows.iter().all(|v| v.is_finite() && *v >= 0.0), "{curve}");
     }
     let weights = model.join("model.bpk");
-    // A fine-tune starts from those weights; weights of another architecture are one clear line.
+    // A fine-tune starts from those weights and from the config beside them: the switches it
+    // leaves out (architecture, objective, frame, walls, labels) keep that model's settings.
     let tuned = dir.join("tuned");
-    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&tuned), "--tiny", "--max-steps", "2", "--objective", "flow", "--init", s(&weights), "--footprint-frames", "true", "--wall-features", "true", "--label-conditioning", "true"]), "fine-tune");
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&tuned), "--max-steps", "2", "--init", s(&weights)]), "fine-tune");
     let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tuned.join("train_config.json")).unwrap()).unwrap();
     assert_eq!(config["init_weights"], s(&weights));
-    let res = rearrange(&["train", "--data", s(&data), "--out", s(&dir.join("wrong")), "--max-steps", "1", "--init", s(&weights)]);
+    let tuned_arch: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(tuned.join("model.json")).unwrap()).unwrap();
+    assert_eq!(tuned_arch, arch, "the fine-tune keeps its base's config");
+    // A flag still overrides the base's setting.
+    ok(&rearrange(&["train", "--data", s(&data), "--out", s(&dir.join("plain")), "--max-steps", "1", "--init", s(&weights), "--label-conditioning", "false"]), "fine-tune without labels");
+    let plain: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("plain").join("model.json")).unwrap()).unwrap();
+    assert!(plain["labels"].as_array().is_none_or(|l| l.is_empty()) && plain["footprint_frames"] == true, "{plain}");
+    // Weights without their config load strictly into the flags' (default) architecture:
+    // another architecture is one clear line.
+    let bare = dir.join("bare");
+    std::fs::create_dir_all(&bare).unwrap();
+    std::fs::copy(&weights, bare.join("model.bpk")).unwrap();
+    let res = rearrange(&["train", "--data", s(&data), "--out", s(&dir.join("wrong")), "--max-steps", "1", "--init", s(&bare.join("model.bpk"))]);
     assert!(!res.status.success());
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(err.contains("model.bpk") && err.trim().lines().count() <= 3, "{err}");

@@ -14,9 +14,9 @@ pub struct TrainArgs {
     /// Output folder for weights (model.bpk + model.json), loss curve and checkpoints.
     #[arg(long)]
     pub out: PathBuf,
-    /// Training objective.
-    #[arg(long, value_enum, default_value = "ddpm")]
-    pub objective: ObjectiveArg,
+    /// Training objective (default: `--init`'s model's, else ddpm).
+    #[arg(long, value_enum)]
+    pub objective: Option<ObjectiveArg>,
     /// Stop cleanly after this many minutes (the learning-rate decay ends there).
     #[arg(long)]
     pub minutes: Option<f64>,
@@ -32,7 +32,8 @@ pub struct TrainArgs {
     /// Peak learning rate.
     #[arg(long)]
     pub lr: Option<f64>,
-    /// Use the tiny test architecture (seconds to train; for smoke tests only).
+    /// Use the tiny test architecture (seconds to train; for smoke tests only). With `--init`,
+    /// the config stored beside those weights decides the architecture instead.
     #[arg(long)]
     pub tiny: bool,
     /// Use at most this many training scenes.
@@ -45,7 +46,9 @@ pub struct TrainArgs {
     #[arg(long)]
     pub no_resume: bool,
     /// Start from these weights (a `model.bpk` of the same architecture) instead of a seeded
-    /// initialisation: a fine-tune. Feature branches the flags add to that model's config
+    /// initialisation: a fine-tune. The model's config starts as the one stored beside them
+    /// (`model.json`: architecture, objective and feature switches), so a flag left out keeps
+    /// that model's setting rather than the default. Feature branches the flags add to it
     /// (e.g. `--wall-features true` on a model without) start with a zero output layer, so the
     /// fine-tune starts at that model's function. A resumed checkpoint takes precedence.
     #[arg(long)]
@@ -113,6 +116,16 @@ pub struct TrainArgs {
     pub wall_power: Option<f64>,
 }
 
+/// The config stored beside `--init`'s weights, the fine-tune's starting config; `None` for
+/// weights without one (they then load strictly into the flags' architecture).
+fn base_config(init: &std::path::Path) -> Result<Option<crate::model::ModelConfig>, CliError> {
+    match crate::model::io::load_config(init) {
+        Ok(base) => Ok(Some(base)),
+        Err(crate::model::ModelError::MissingFile(_)) => Ok(None),
+        Err(e) => Err(CliError::input(e.to_string())),
+    }
+}
+
 /// `--objective` values.
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
 pub enum ObjectiveArg {
@@ -135,10 +148,14 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     if args.tiny {
         config.model = crate::model::ModelConfig::tiny();
     }
-    config.model.objective = match args.objective {
-        ObjectiveArg::Ddpm => Objective::Ddpm,
-        ObjectiveArg::Flow => Objective::Flow,
-    };
+    if let Some(init) = &args.init {
+        config.model = base_config(init)?.unwrap_or(config.model);
+    }
+    match args.objective {
+        Some(ObjectiveArg::Ddpm) => config.model.objective = Objective::Ddpm,
+        Some(ObjectiveArg::Flow) => config.model.objective = Objective::Flow,
+        None => {}
+    }
     if let Some(t) = args.train_steps {
         config.model.train_steps = t;
     }

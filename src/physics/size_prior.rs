@@ -227,7 +227,8 @@ impl SizePrior {
     }
 }
 
-/// The prior of the catalogue object named `label` (exact snake_case name), if there is one.
+/// The prior of the catalogue object named `label` (its snake_case name, or a numbered repeat
+/// of it such as `mug_2`: [`crate::sim::repeat_kind`]), if there is one.
 pub fn for_label(label: &str) -> Option<&'static SizePrior> {
     static PRIORS: OnceLock<Vec<(&'static str, SizePrior)>> = OnceLock::new();
     let priors = PRIORS.get_or_init(|| {
@@ -236,7 +237,8 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
             .filter_map(|o| Some((o.name, SizePrior::from_solid(&o.mesh.vertices, o.stable_poses.iter().map(|sp| (sp.rotation, crate::sim::place::usable_pose(sp))))?)))
             .collect()
     });
-    priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p)
+    let find = |label: &str| priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p);
+    find(label).or_else(|| find(crate::sim::repeat_kind(label)?))
 }
 
 impl SizePrior {
@@ -514,6 +516,9 @@ mod tests {
         let (lo, hi) = can.depth_range(0.06, 0.10).unwrap();
         assert!((lo - 0.066).abs() < 3e-3 && (hi - 0.066).abs() < 3e-3, "{lo} {hi}");
         assert!(for_label("box").is_none());
+        // A second can is the same object.
+        assert!(std::ptr::eq(for_label("tomato_soup_can_2").unwrap(), can));
+        assert!(for_label("box_2").is_none() && for_label("tomato_soup_can_").is_none());
     }
 
     #[test]
