@@ -106,7 +106,8 @@ pub const DEFAULT_MODEL: &str = "models/pose-ddpm-prior/model.bpk";
 /// (`ModelConfig::wall_features`), fine-tuned from session 20's `pose-ddpm-prior-long` (the
 /// planner's network trained on to 140 minutes). It is the translation half of the mix with
 /// [`DEFAULT_PRIOR_EXPERT`]; the valid fractions of each default are in models/README.md
-/// (sessions 20 and 22). From session 15 to 19 it was the planner's network itself; a separate
+/// (sessions 20, 22 and 24; session 24 fine-tuned it with the segment labels,
+/// `ModelConfig::labels`). From session 15 to 19 it was the planner's network itself; a separate
 /// name because the two roles are measured apart.
 pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
 /// Expert of unguided sampling (`rearrange sample`, [`PoseExpert`]): the footprint-frame model
@@ -116,7 +117,8 @@ pub const DEFAULT_PRIOR_MODEL: &str = "models/pose-ddpm-walls/model.bpk";
 /// tilted more than 5° against 8.7% but sinks more of them; the mix takes each network's
 /// better half: 52.9% of raw samples valid on 200 held-out scenes against 40.0%
 /// (docs/results.md, session 19). Session 22 trained those weights on for 75 minutes, and
-/// session 23 for 55 more with the segment labels (`ModelConfig::labels`; models/README.md).
+/// session 23 for 55 more with the segment labels (`ModelConfig::labels`), session 24 for 55
+/// more with the tilt loss too (models/README.md).
 pub const DEFAULT_PRIOR_EXPERT: &str = "models/pose-ddpm-footprint/model.bpk";
 /// Part of the pose [`DEFAULT_PRIOR_EXPERT`] predicts: the rotation.
 pub const PRIOR_EXPERT_PART: PosePart = PosePart::Rotation;
