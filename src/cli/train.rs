@@ -151,10 +151,11 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     if let Some(init) = &args.init {
         config.model = base_config(init)?.unwrap_or(config.model);
     }
-    match args.objective {
-        Some(ObjectiveArg::Ddpm) => config.model.objective = Objective::Ddpm,
-        Some(ObjectiveArg::Flow) => config.model.objective = Objective::Flow,
-        None => {}
+    if let Some(objective) = args.objective {
+        config.model.objective = match objective {
+            ObjectiveArg::Ddpm => Objective::Ddpm,
+            ObjectiveArg::Flow => Objective::Flow,
+        };
     }
     if let Some(t) = args.train_steps {
         config.model.train_steps = t;

@@ -228,7 +228,7 @@ impl SizePrior {
 }
 
 /// The prior of the catalogue object named `label` (its snake_case name, or a numbered repeat
-/// of it such as `mug_2`: [`crate::sim::repeat_kind`]), if there is one.
+/// of it such as `mug_2`: [`crate::sim::label_lookups`]), if there is one.
 pub fn for_label(label: &str) -> Option<&'static SizePrior> {
     static PRIORS: OnceLock<Vec<(&'static str, SizePrior)>> = OnceLock::new();
     let priors = PRIORS.get_or_init(|| {
@@ -238,7 +238,7 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
             .collect()
     });
     let find = |label: &str| priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p);
-    find(label).or_else(|| find(crate::sim::repeat_kind(label)?))
+    crate::sim::label_lookups(label).find_map(find)
 }
 
 impl SizePrior {

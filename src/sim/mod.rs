@@ -61,6 +61,13 @@ pub fn repeat_kind(label: &str) -> Option<&str> {
     label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind)
 }
 
+/// The names a segment label is looked up under, most specific first: the label itself,
+/// then the kind of a numbered repeat ([`repeat_kind`]: `mug_2`, then `mug`). One rule for
+/// every table keyed by catalogue name (size priors, a model's label slots).
+pub fn label_lookups(label: &str) -> impl Iterator<Item = &str> {
+    std::iter::once(label).chain(repeat_kind(label))
+}
+
 /// Segment labels for objects: the catalog name, with `_2`, `_3`... for repeats.
 pub fn unique_labels(objects: &[usize]) -> Vec<String> {
     let mut seen = std::collections::HashMap::<usize, usize>::new();
