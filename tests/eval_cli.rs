@@ -61,6 +61,17 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
     assert!(!res.status.success());
     let err = String::from_utf8_lossy(&res.stderr);
     assert!(err.contains("model.bpk") && err.trim().lines().count() <= 3, "{err}");
+    // Two models of one config average into a third with that config; another config is one
+    // clear line.
+    let soup = dir.join("soup");
+    ok(&rearrange(&["average-weights", s(&weights), s(&tuned.join("model.bpk")), "--out", s(&soup)]), "average-weights");
+    let soup_arch: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(soup.join("model.json")).unwrap()).unwrap();
+    assert_eq!(soup_arch, arch);
+    assert_ne!(std::fs::read(soup.join("model.bpk")).unwrap(), std::fs::read(&weights).unwrap(), "the fine-tune moved the weights, so their mean differs");
+    let res = rearrange(&["average-weights", s(&weights), s(&dir.join("plain").join("model.bpk")), "--out", s(&dir.join("mixed"))]);
+    assert!(!res.status.success());
+    let err = String::from_utf8_lossy(&res.stderr);
+    assert!(err.contains("config differs") && err.trim().lines().count() <= 3, "{err}");
     let res = rearrange(&[
         "eval", "--suite", "default", "--scenes", "2", "--samples", "4", "--steps", "2", "--model", s(&weights), "--flow-model", s(&weights), "--out", s(&out), "--no-progress",
         "--retries", "0",

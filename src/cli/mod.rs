@@ -1,6 +1,7 @@
 //! The command-line front end: flag parsing, printing and exit codes only. Every piece of
 //! logic a library user would need lives in the library modules.
 
+mod average;
 mod bench;
 mod embed;
 mod eval;
@@ -43,6 +44,8 @@ pub enum Command {
     },
     /// Train the pose model on a dataset from `gen-data`.
     Train(train::TrainArgs),
+    /// Average the weights of several models of one config (fine-tunes of one base) into one.
+    AverageWeights(average::AverageArgs),
     /// Print the relations a goal parses to, as JSON.
     Parse(parse::ParseArgs),
     /// Generate a simulated shelf scene (PLY + truth sidecar).
@@ -90,6 +93,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Some(Command::Inspect { file }) => inspect::run(&file),
         Some(Command::Train(args)) => train::run(&args),
+        Some(Command::AverageWeights(args)) => average::run(&args),
         Some(Command::Parse(args)) => parse::run(&args),
         Some(Command::GenScene(args)) => generate::gen_scene(&args),
         Some(Command::GenData(args)) => generate::gen_data(&args),

@@ -149,7 +149,12 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
         config.model = crate::model::ModelConfig::tiny();
     }
     if let Some(init) = &args.init {
-        config.model = base_config(init)?.unwrap_or(config.model);
+        if let Some(base) = base_config(init)? {
+            if args.tiny && base != config.model {
+                eprintln!("note: --tiny is ignored: {}'s model.json decides the architecture", init.display());
+            }
+            config.model = base;
+        }
     }
     if let Some(objective) = args.objective {
         config.model.objective = match objective {

@@ -108,6 +108,60 @@ pub fn load_model_on(path: &Path, device: &Device) -> Result<(PoseModel, ModelCo
     Ok((model, config))
 }
 
+/// A model whose weights are the element-wise mean of several models' (a "model soup",
+/// Wortsman et al. 2022): `θ = (1/M) Σ_m θ_m`. Fine-tunes of one base model tend to stay in
+/// one basin of the loss, where the averaged weights denoise about as well as each or better,
+/// at one network's cost. Every model must share one config (`model.json`), which the result
+/// carries; tensors that are not `f32` (none in [`PoseModel`] today) must be equal and are kept.
+pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), ModelError> {
+    use burn::store::burn_pack::Tensor as PackTensor;
+    let (first, rest) = paths.split_first().ok_or_else(|| ModelError::Config("averaging weights needs at least one model".into()))?;
+    let (mut model, config) = load_model(first)?;
+    let corrupt = |path: &Path, e: burn::store::burn_pack::Error| ModelError::Corrupt { path: path.to_path_buf(), reason: e.to_string() };
+    let tensors: Vec<PackTensor> = model.collect(None, None, false);
+    let floats = |t: &PackTensor, path: &Path| -> Result<Vec<f32>, ModelError> {
+        let bytes = t.to_bytes().map_err(|e| corrupt(path, e))?;
+        Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
+    };
+    let is_float = |t: &PackTensor| t.dtype == burn::tensor::DType::F32;
+    let mut sums: Vec<Option<Vec<f32>>> = tensors.iter().map(|t| is_float(t).then(|| floats(t, first)).transpose()).collect::<Result<_, _>>()?;
+    let index: std::collections::HashMap<&str, usize> = tensors.iter().enumerate().map(|(k, t)| (t.name.as_str(), k)).collect();
+    for path in rest {
+        let mismatch = |reason: String| ModelError::Mismatch { path: path.clone(), reason };
+        let (other, other_config) = load_model(path)?;
+        if other_config != config {
+            return Err(mismatch(format!("its config differs from {}'s; only models of one architecture and feature set can be averaged", first.display())));
+        }
+        for t in other.collect(None, None, false) {
+            let k = *index.get(t.name.as_str()).ok_or_else(|| mismatch(format!("tensor {} is not in {}", t.name, first.display())))?;
+            match &mut sums[k] {
+                Some(sum) => {
+                    let values = floats(&t, path)?;
+                    if values.len() != sum.len() {
+                        return Err(mismatch(format!("tensor {} has {} values, not {}", t.name, values.len(), sum.len())));
+                    }
+                    sum.iter_mut().zip(values).for_each(|(s, v)| *s += v);
+                }
+                None if t.to_bytes().map_err(|e| corrupt(path, e))?[..] != tensors[k].to_bytes().map_err(|e| corrupt(first, e))?[..] => {
+                    return Err(mismatch(format!("non-float tensor {} differs from {}'s", t.name, first.display())));
+                }
+                None => {}
+            }
+        }
+    }
+    let m = paths.len() as f32;
+    let averaged: Vec<PackTensor> = tensors
+        .into_iter()
+        .zip(sums)
+        .filter_map(|(t, sum)| sum.map(|s| PackTensor::new(t.name, t.dtype, t.shape, t.param_id, Bytes::from_elems(s.into_iter().map(|v| v / m).collect::<Vec<f32>>()))))
+        .collect();
+    let applied = model.apply(averaged, None, None, false);
+    if !applied.errors.is_empty() || !applied.missing.is_empty() {
+        return Err(ModelError::Mismatch { path: first.clone(), reason: format!("{applied}") });
+    }
+    Ok((model, config))
+}
+
 /// Test fixture: a seeded, untrained model of `cfg` saved as `m.bpk` (with its `model.json`)
 /// in a fresh temporary folder; the folder lives as long as the returned guard.
 #[cfg(test)]
@@ -177,5 +231,35 @@ mod tests {
         assert!(matches!(load_model(&path), Err(ModelError::ConfigFile { .. })));
         std::fs::remove_file(config_path(&path)).unwrap();
         assert!(matches!(load_model(&path), Err(ModelError::MissingFile(_))));
+    }
+
+    #[test]
+    fn averaged_weights_are_the_mean_of_each_tensor_and_need_one_config() {
+        let cfg = ModelConfig::tiny();
+        let (_a, a) = tiny_model_file(&cfg, 1);
+        let (_b, b) = tiny_model_file(&cfg, 2);
+        let values = |m: &PoseModel| -> Vec<Vec<f32>> {
+            m.collect(None, None, false).iter().map(|t| t.to_bytes().unwrap().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()).collect()
+        };
+        let (ma, mb) = (load_model(&a).unwrap().0, load_model(&b).unwrap().0);
+        let (mean, mean_cfg) = average_weights(&[a.clone(), b.clone()]).unwrap();
+        assert_eq!(mean_cfg, cfg);
+        let (va, vb, vm) = (values(&ma), values(&mb), values(&mean));
+        assert_eq!(vm.len(), va.len());
+        let mut differing = 0;
+        for ((x, y), z) in va.iter().zip(&vb).zip(&vm) {
+            for ((x, y), z) in x.iter().zip(y).zip(z) {
+                assert!((z - 0.5 * (x + y)).abs() <= 1e-6 * (1.0 + x.abs() + y.abs()), "{z} is not the mean of {x} and {y}");
+                differing += (x != y) as usize;
+            }
+        }
+        assert!(differing > 100, "two seeds should give different weights ({differing} differ)");
+        // A model averaged with itself is itself.
+        let (same, _) = average_weights(&[a.clone(), a.clone()]).unwrap();
+        assert_eq!(output(&same, &cfg), output(&ma, &cfg));
+        // Another architecture is refused, as is an empty list.
+        let (_c, c) = tiny_model_file(&ModelConfig { pair_features: !cfg.pair_features, ..cfg.clone() }, 3);
+        assert!(matches!(average_weights(&[a, c]), Err(ModelError::Mismatch { .. })));
+        assert!(matches!(average_weights(&[]), Err(ModelError::Config(_))));
     }
 }
