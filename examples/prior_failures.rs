@@ -10,7 +10,8 @@
 //! object's nearest resting face off level (the angle between its facet normal, under the
 //! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
 //! every object and for the settle culprits. Last, per label, the share of objects sampled
-//! upside down (catalogue z axis pointing down).
+//! upside down (catalogue z axis pointing down), and how the samples of a scene spread (boards
+//! used, y spread; `eval::prior::scene_spread`, as `rearrange eval --suite prior` reports).
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
 //! (`FIRST_SCENE=k` starts at the k-th held-out scene, to split a run across cores.
@@ -21,6 +22,7 @@
 //! how many would be valid if only the contact were exact.)
 use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
+use rearrange::eval::prior::{centre_ys, scene_spread};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
 use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
 
@@ -70,6 +72,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut tilted: std::collections::BTreeMap<String, [usize; 3]> = std::collections::BTreeMap::new();
     // Per label: objects, and objects upside down (`sim::place::UPRIGHT_COS`).
     let mut upside_down: std::collections::BTreeMap<String, [usize; 2]> = std::collections::BTreeMap::new();
+    // Per scene: boards used, the shelf's boards, y spread (`eval::prior::scene_spread`).
+    let (mut boards_used, mut shelf_boards, mut y_spreads): (Vec<f64>, Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new(), Vec::new());
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     // FIRST_SCENE=k starts at the k-th held-out scene, so a long run can be split across cores.
@@ -78,6 +82,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let g = GeneratedScene::generate(seed, scene_objects(seed))?;
         let ids: Vec<u32> = g.scene.objects().map(|s| s.id).collect();
         let model = if project { Some(rearrange::physics::SceneModel::build(&g.scene, &ids)?) } else { None };
+        let (mut scene_verdicts, mut scene_arrangements) = (Vec::new(), Vec::new());
         for mut outcome in sample_prior(&g.scene, &config)? {
             if let Some(m) = &model {
                 let of = |segment: u32| outcome.iter().find(|o| o.segment == segment).map(|o| rearrange::geometry::pose::matrix_from_rows(&o.transform));
@@ -91,6 +96,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
+            scene_verdicts.push(Some(v.clone()));
+            scene_arrangements.push(ts.clone());
             let placed = g.judge.moved(&ts);
             let sample_tilts: Vec<f32> = placed.iter().map(|p| p.resting_face_tilt_deg()).collect();
             tilts.extend_from_slice(&sample_tilts);
@@ -148,6 +155,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
         }
+        let spread = scene_spread(&scene_verdicts, &centre_ys(&g, &scene_arrangements));
+        boards_used.push(spread.boards_used as f64);
+        shelf_boards.push(g.judge.boards.len() as f64);
+        y_spreads.extend(spread.y_spread_m);
     }
     gaps.sort_by(|a, b| a.total_cmp(b));
     tilts.sort_by(|a, b| a.total_cmp(b));
@@ -167,6 +178,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pct(any_unsupported, samples),
         pct(valid, samples)
     );
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    println!("spread: boards used per scene {:.2} (of {:.2}), y spread {:.3} m", mean(&boards_used), mean(&shelf_boards), mean(&y_spreads));
     println!("shelf-penetrating objects by deepest part: {partners:?}");
     println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
     println!("  of those, shifting > limit {:.1}%, turning > limit {:.1}%; moved most: {culprits:?}", pct(too_far, unsettled), pct(too_turned, unsettled));

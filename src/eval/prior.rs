@@ -85,7 +85,6 @@ struct Acc {
 
 impl Acc {
     fn scene(&mut self, verdicts: &[Option<Verdict>], ys: &[Vec<f64>], shelf_boards: usize, ms: f64) {
-        let mut used = BTreeSet::new();
         for v in verdicts {
             self.n += 1;
             let Some(v) = v else { continue };
@@ -97,24 +96,12 @@ impl Acc {
                 if let Some(g) = o.support_gap_m {
                     self.gaps.push(1e3 * g.abs() as f64);
                 }
-                if let Some(SupportKind::Board(k)) = o.support {
-                    used.insert(k);
-                }
             }
         }
-        self.boards.push(used.len() as f64);
+        let spread = scene_spread(verdicts, ys);
+        self.boards.push(spread.boards_used as f64);
         self.shelf_boards.push(shelf_boards as f64);
-        let sd: Vec<f64> = ys
-            .iter()
-            .filter(|y| y.len() >= 2)
-            .map(|y| {
-                let m = y.iter().sum::<f64>() / y.len() as f64;
-                (y.iter().map(|v| (v - m).powi(2)).sum::<f64>() / y.len() as f64).sqrt()
-            })
-            .collect();
-        if !sd.is_empty() {
-            self.spread.push(sd.iter().sum::<f64>() / sd.len() as f64);
-        }
+        self.spread.extend(spread.y_spread_m);
         self.ms.push(ms);
     }
 
@@ -143,8 +130,41 @@ impl Acc {
     }
 }
 
+/// How far one scene's samples spread: the signs that the prior is multi-modal, not a mean.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SceneSpread {
+    /// Distinct boards that objects rest on, over all the scene's samples.
+    pub boards_used: usize,
+    /// Mean over objects of the standard deviation of the object's centre y across the
+    /// samples, `(1/N) Σ_i sqrt((1/S) Σ_s (y_is - ȳ_i)²)` (m); `None` with under two samples.
+    pub y_spread_m: Option<f64>,
+}
+
+/// [`SceneSpread`] of one scene's verdicts (`None` for a draw that placed nothing) and its
+/// objects' centre ys ([`centre_ys`]).
+pub fn scene_spread(verdicts: &[Option<Verdict>], ys: &[Vec<f64>]) -> SceneSpread {
+    let boards: BTreeSet<usize> = verdicts
+        .iter()
+        .flatten()
+        .flat_map(|v| &v.objects)
+        .filter_map(|o| match o.support {
+            Some(SupportKind::Board(k)) => Some(k),
+            _ => None,
+        })
+        .collect();
+    let sd: Vec<f64> = ys
+        .iter()
+        .filter(|y| y.len() >= 2)
+        .map(|y| {
+            let m = y.iter().sum::<f64>() / y.len() as f64;
+            (y.iter().map(|v| (v - m).powi(2)).sum::<f64>() / y.len() as f64).sqrt()
+        })
+        .collect();
+    SceneSpread { boards_used: boards.len(), y_spread_m: (!sd.is_empty()).then(|| sd.iter().sum::<f64>() / sd.len() as f64) }
+}
+
 /// Per-object centre y of each verdict's arrangement (`ys[object][sample]`).
-fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -> Vec<Vec<f64>> {
+pub fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>]) -> Vec<Vec<f64>> {
     let mut ys = vec![Vec::new(); g.judge.len()];
     for ts in arrangements {
         for (i, p) in g.judge.moved(ts).iter().enumerate() {
@@ -276,6 +296,16 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn scene_spread_averages_each_objects_y_deviation() {
+        // Object 0 at y = 0 and 2 (deviation 1), object 1 always at 1 (deviation 0), object 2
+        // sampled once (left out).
+        let ys = vec![vec![0.0, 2.0], vec![1.0, 1.0], vec![5.0]];
+        let spread = scene_spread(&[None, None], &ys);
+        assert_eq!(spread, SceneSpread { boards_used: 0, y_spread_m: Some(0.5) });
+        assert_eq!(scene_spread(&[None], &[vec![3.0]]).y_spread_m, None);
+    }
 
     /// The suite's plain rows sample without recurrence; its `-kK` rows use `rearrange
     /// sample`'s, and their NFE estimate counts the repeats of the steps at or below its level.
