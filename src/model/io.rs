@@ -110,8 +110,9 @@ pub fn load_model_on(path: &Path, device: &Device) -> Result<(PoseModel, ModelCo
 
 /// A model whose weights are the element-wise mean of several models' (a "model soup",
 /// Wortsman et al. 2022): `θ = (1/M) Σ_m θ_m`. Fine-tunes of one base model tend to stay in
-/// one basin of the loss, where the averaged weights denoise about as well as each or better,
-/// at one network's cost. Every model must share one config (`model.json`), which the result
+/// one basin of the loss, where the averaged weights can denoise as well as each or better, at
+/// one network's cost (session 25's two fine-tunes averaged to a model between the two:
+/// docs/results.md). Every model must share one config (`model.json`), which the result
 /// carries; tensors that are not `f32` (none in [`PoseModel`] today) must be equal and are kept.
 pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), ModelError> {
     use burn::store::burn_pack::Tensor as PackTensor;
@@ -119,10 +120,7 @@ pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), Mo
     let (mut model, config) = load_model(first)?;
     let corrupt = |path: &Path, e: burn::store::burn_pack::Error| ModelError::Corrupt { path: path.to_path_buf(), reason: e.to_string() };
     let tensors: Vec<PackTensor> = model.collect(None, None, false);
-    let floats = |t: &PackTensor, path: &Path| -> Result<Vec<f32>, ModelError> {
-        let bytes = t.to_bytes().map_err(|e| corrupt(path, e))?;
-        Ok(bytes.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
-    };
+    let floats = |t: &PackTensor, path: &Path| f32_values(t).map_err(|e| corrupt(path, e));
     let is_float = |t: &PackTensor| t.dtype == burn::tensor::DType::F32;
     let mut sums: Vec<Option<Vec<f32>>> = tensors.iter().map(|t| is_float(t).then(|| floats(t, first)).transpose()).collect::<Result<_, _>>()?;
     let index: std::collections::HashMap<&str, usize> = tensors.iter().enumerate().map(|(k, t)| (t.name.as_str(), k)).collect();
@@ -130,7 +128,7 @@ pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), Mo
         let mismatch = |reason: String| ModelError::Mismatch { path: path.clone(), reason };
         let (other, other_config) = load_model(path)?;
         if other_config != config {
-            return Err(mismatch(format!("its config differs from {}'s; only models of one architecture and feature set can be averaged", first.display())));
+            return Err(ModelError::Config(format!("{}'s config differs from {}'s; only models of one architecture and feature set can be averaged", path.display(), first.display())));
         }
         for t in other.collect(None, None, false) {
             let k = *index.get(t.name.as_str()).ok_or_else(|| mismatch(format!("tensor {} is not in {}", t.name, first.display())))?;
@@ -160,6 +158,11 @@ pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), Mo
         return Err(ModelError::Mismatch { path: first.clone(), reason: format!("{applied}") });
     }
     Ok((model, config))
+}
+
+/// The values of an `f32` tensor of a weights file (little-endian bytes).
+fn f32_values(t: &burn::store::burn_pack::Tensor) -> Result<Vec<f32>, burn::store::burn_pack::Error> {
+    Ok(t.to_bytes()?.chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect())
 }
 
 /// Test fixture: a seeded, untrained model of `cfg` saved as `m.bpk` (with its `model.json`)
@@ -239,7 +242,7 @@ mod tests {
         let (_a, a) = tiny_model_file(&cfg, 1);
         let (_b, b) = tiny_model_file(&cfg, 2);
         let values = |m: &PoseModel| -> Vec<Vec<f32>> {
-            m.collect(None, None, false).iter().map(|t| t.to_bytes().unwrap().chunks_exact(4).map(|c| f32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect()).collect()
+            m.collect(None, None, false).iter().map(|t| f32_values(t).unwrap()).collect()
         };
         let (ma, mb) = (load_model(&a).unwrap().0, load_model(&b).unwrap().0);
         let (mean, mean_cfg) = average_weights(&[a.clone(), b.clone()]).unwrap();
@@ -259,7 +262,7 @@ mod tests {
         assert_eq!(output(&same, &cfg), output(&ma, &cfg));
         // Another architecture is refused, as is an empty list.
         let (_c, c) = tiny_model_file(&ModelConfig { pair_features: !cfg.pair_features, ..cfg.clone() }, 3);
-        assert!(matches!(average_weights(&[a, c]), Err(ModelError::Mismatch { .. })));
+        assert!(matches!(average_weights(&[a, c]), Err(ModelError::Config(_))));
         assert!(matches!(average_weights(&[]), Err(ModelError::Config(_))));
     }
 }
