@@ -96,8 +96,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             let ts = g.judge.transforms_from_outcomes(&outcome);
             let v = judge_physics(&g.judge, &ts);
-            scene_verdicts.push(Some(v.clone()));
-            scene_arrangements.push(ts.clone());
             let placed = g.judge.moved(&ts);
             let sample_tilts: Vec<f32> = placed.iter().map(|p| p.resting_face_tilt_deg()).collect();
             tilts.extend_from_slice(&sample_tilts);
@@ -154,6 +152,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     gaps.push(1e3 * gap);
                 }
             }
+            scene_verdicts.push(Some(v));
+            scene_arrangements.push(ts);
         }
         let spread = scene_spread(&scene_verdicts, &centre_ys(&g, &scene_arrangements));
         boards_used.push(spread.boards_used as f64);
