@@ -11,7 +11,8 @@
 //! sampled pose, and straight down, least over the catalogue's stable facets) is tallied, for
 //! every object and for the settle culprits. Last, per label, the share of objects sampled
 //! upside down (catalogue z axis pointing down), and how the samples of a scene spread (boards
-//! used, y spread; `eval::prior::scene_spread`, as `rearrange eval --suite prior` reports).
+//! used, y spread; `eval::prior::scene_spread`, as `rearrange eval --suite prior` reports),
+//! and each scene's valid count with the standard error of the valid share over scenes.
 //!
 //! `cargo run --release --example prior_failures -- MODEL.bpk [SCENES] [STEPS] [uniform|quadratic|cubic|full|flow] [RECURRENCE] [ETA] [last|mean] [MAX_REPEATED_LEVEL]`
 //! (`FIRST_SCENE=k` starts at the k-th held-out scene, to split a run across cores.
@@ -74,6 +75,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut upside_down: std::collections::BTreeMap<String, [usize; 2]> = std::collections::BTreeMap::new();
     // Per scene: boards used, the shelf's boards, y spread (`eval::prior::scene_spread`).
     let (mut boards_used, mut shelf_boards, mut y_spreads): (Vec<f64>, Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new(), Vec::new());
+    // Per scene: valid samples (the scene, not the sample, is the unit of the standard error).
+    let mut scene_valid: Vec<usize> = Vec::new();
     let dump = std::env::var_os("DUMP").is_some();
     let project = std::env::var_os("PROJECT").is_some();
     // FIRST_SCENE=k starts at the k-th held-out scene, so a long run can be split across cores.
@@ -83,6 +86,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let ids: Vec<u32> = g.scene.objects().map(|s| s.id).collect();
         let model = if project { Some(rearrange::physics::SceneModel::build(&g.scene, &ids)?) } else { None };
         let (mut scene_verdicts, mut scene_arrangements) = (Vec::new(), Vec::new());
+        let valid_before = valid;
         for mut outcome in sample_prior(&g.scene, &config)? {
             if let Some(m) = &model {
                 let of = |segment: u32| outcome.iter().find(|o| o.segment == segment).map(|o| rearrange::geometry::pose::matrix_from_rows(&o.transform));
@@ -155,6 +159,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             scene_verdicts.push(Some(v));
             scene_arrangements.push(ts);
         }
+        scene_valid.push(valid - valid_before);
         let spread = scene_spread(&scene_verdicts, &centre_ys(&g, &scene_arrangements));
         boards_used.push(spread.boards_used as f64);
         shelf_boards.push(g.judge.boards.len() as f64);
@@ -179,6 +184,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pct(valid, samples)
     );
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    // Samples of one scene fail together, so the valid share's uncertainty is over scenes:
+    // SE = sd(per-scene valid share) / sqrt(scenes). The counts let two runs on the same
+    // scenes be compared pair-wise.
+    let shares: Vec<f64> = scene_valid.iter().map(|&v| 100.0 * v as f64 / config.samples as f64).collect();
+    let share_mean = mean(&shares);
+    let variance = shares.iter().map(|s| (s - share_mean).powi(2)).sum::<f64>() / (shares.len().max(2) - 1) as f64;
+    println!("valid per scene: standard error {:.1} points over {} scenes; counts of {}: {}", (variance / shares.len().max(1) as f64).sqrt(), shares.len(), config.samples, scene_valid.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(" "));
     println!("spread: boards used per scene {:.2} (of {:.2}), y spread {:.3} m", mean(&boards_used), mean(&shelf_boards), mean(&y_spreads));
     println!("shelf-penetrating objects by deepest part: {partners:?}");
     println!("samples collision-free and supported but failing the settle: {:.1}%", pct(unsettled, samples));
