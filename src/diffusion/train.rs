@@ -43,8 +43,10 @@ pub const PLOT_FILE: &str = "loss.png";
 pub const CHECKPOINT_DIR: &str = "checkpoint";
 /// Training steps averaged into one row of the step CSV.
 pub const LOG_EVERY: usize = 20;
-/// Seed offset of the fixed validation noise stream.
-pub const VALIDATION_SEED_OFFSET: u64 = 0x5eed_0f_7a1;
+/// Seed of the fixed validation noise stream. It is the same for every training seed, so the
+/// validation losses of runs at different seeds are measured on the same noise and compare
+/// (until session 26 it was XOR-ed with the training seed; seed-0 runs read the same as then).
+pub const VALIDATION_SEED: u64 = 0x5eed_0f_7a1;
 /// Odd multiplier that spreads step/epoch indices over ChaCha seeds.
 const SEED_MIX: u64 = 0x9e37_79b9_7f4a_7c15;
 
@@ -412,7 +414,7 @@ fn stream(seed: u64, index: u64, salt: u64) -> ChaCha8Rng {
 pub fn evaluate(model: &PoseModel, scenes: &[TrainingScene], config: &TrainConfig) -> Result<f64, TrainError> {
     let device = model.device();
     let schedule = CosineSchedule::new(config.model.train_steps.max(1));
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed ^ VALIDATION_SEED_OFFSET);
+    let mut rng = ChaCha8Rng::seed_from_u64(VALIDATION_SEED);
     let (mut total, mut weight) = (0.0f64, 0.0f64);
     for chunk in scenes.chunks(config.batch_size.max(1)) {
         let refs: Vec<&TrainingScene> = chunk.iter().collect();
@@ -797,6 +799,20 @@ mod tests {
         let (wb, _) = crate::model::load_model(&rb.weights).unwrap();
         let scenes = prepare_examples(&[ex], &config.model).unwrap();
         assert_eq!(evaluate(&wa, &scenes, &config).unwrap(), evaluate(&wb, &scenes, &config).unwrap());
+    }
+
+    /// The validation loss is a function of the model and the scenes, not of the training
+    /// seed, so runs at different seeds compare; a different model scores differently.
+    #[test]
+    fn validation_noise_does_not_depend_on_the_training_seed() {
+        let ex = synthetic_example(3, 1);
+        let config = tiny_config(Objective::Ddpm);
+        let scenes = prepare_examples(&[ex], &config.model).unwrap();
+        let model = PoseModel::new(&config.model, &Device::flex());
+        let at_seed = |seed: u64| evaluate(&model, &scenes, &TrainConfig { seed, ..config.clone() }).unwrap();
+        assert_eq!(at_seed(0), at_seed(7));
+        let other = PoseModel::seeded(&config.model, &Device::flex(), 3);
+        assert_ne!(evaluate(&other, &scenes, &config).unwrap(), at_seed(0));
     }
 
     /// A fine-tune starts from the given weights (and at another T still loads them); weights
