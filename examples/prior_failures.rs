@@ -86,7 +86,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let ids: Vec<u32> = g.scene.objects().map(|s| s.id).collect();
         let model = if project { Some(rearrange::physics::SceneModel::build(&g.scene, &ids)?) } else { None };
         let (mut scene_verdicts, mut scene_arrangements) = (Vec::new(), Vec::new());
-        let valid_before = valid;
         for mut outcome in sample_prior(&g.scene, &config)? {
             if let Some(m) = &model {
                 let of = |segment: u32| outcome.iter().find(|o| o.segment == segment).map(|o| rearrange::geometry::pose::matrix_from_rows(&o.transform));
@@ -159,7 +158,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             scene_verdicts.push(Some(v));
             scene_arrangements.push(ts);
         }
-        scene_valid.push(valid - valid_before);
+        scene_valid.push(scene_verdicts.iter().flatten().filter(|v| v.physically_valid).count());
         let spread = scene_spread(&scene_verdicts, &centre_ys(&g, &scene_arrangements));
         boards_used.push(spread.boards_used as f64);
         shelf_boards.push(g.judge.boards.len() as f64);
