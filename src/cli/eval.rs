@@ -72,6 +72,11 @@ pub struct EvalArgs {
     /// Leave the prior suite's `-expert` rows out.
     #[arg(long, conflicts_with = "prior_expert")]
     pub no_prior_expert: bool,
+    /// Prior suite only: the rows to run, by setting name or group, comma-separated (e.g.
+    /// `ddpm,ddpm-full,flow` for the plain step sweep without the recurrence rows, which take
+    /// hours); default all. The random-placement baseline always runs.
+    #[arg(long, value_delimiter = ',')]
+    pub prior_rows: Vec<String>,
     /// Flow-matching model weights.
     #[arg(long, default_value = DEFAULT_FLOW_MODEL)]
     pub flow_model: PathBuf,
@@ -112,6 +117,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         retries: args.retries,
         spacing: args.spacing,
         prior_expert: (!args.no_prior_expert).then(|| args.prior_expert.clone()),
+        prior_rows: args.prior_rows.clone(),
         progress: !args.no_progress,
     };
     let out = &args.out;

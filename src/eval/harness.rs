@@ -110,6 +110,9 @@ pub struct EvalSettings {
     /// ([`crate::plan::PRIOR_EXPERT_PART`] at levels up to [`crate::plan::PRIOR_EXPERT_BELOW`]);
     /// `None` leaves them out.
     pub prior_expert: Option<PathBuf>,
+    /// The prior suite's rows to run, each a setting name (`flow-4`) or group (`ddpm`,
+    /// `flow-recurrence`); empty runs them all. The random-placement baseline always runs.
+    pub prior_rows: Vec<String>,
     /// Show a progress bar.
     pub progress: bool,
 }
@@ -128,6 +131,7 @@ impl Default for EvalSettings {
             retries: crate::plan::DEFAULT_RETRY_ROUNDS,
             spacing: None,
             prior_expert: Some(PathBuf::from(crate::plan::DEFAULT_PRIOR_EXPERT)),
+            prior_rows: Vec::new(),
             progress: true,
         }
     }

@@ -235,6 +235,23 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
     out
 }
 
+/// Keeps the rows whose setting name or group is in `wanted` (all when it is empty), so a
+/// step sweep can run without the recurrence rows, which take hours; a wanted entry that
+/// matches no row is an error naming the rows there are.
+pub fn select_rows(rows: Vec<(String, String, PlanConfig)>, wanted: &[String]) -> Result<Vec<(String, String, PlanConfig)>, EvalError> {
+    if wanted.is_empty() {
+        return Ok(rows);
+    }
+    let matches = |w: &String, (name, group, _): &(String, String, PlanConfig)| w == name || w == group;
+    if let Some(unknown) = wanted.iter().find(|w| !rows.iter().any(|r| matches(w, r))) {
+        let names: Vec<&str> = rows.iter().map(|(n, _, _)| n.as_str()).collect();
+        let mut groups: Vec<&str> = rows.iter().map(|(_, g, _)| g.as_str()).collect();
+        groups.dedup();
+        return Err(EvalError::Config(format!("no prior row or group `{unknown}`; rows: {}; groups: {}", names.join(", "), groups.join(", "))));
+    }
+    Ok(rows.into_iter().filter(|r| wanted.iter().any(|w| matches(w, r))).collect())
+}
+
 /// Runs the prior comparison on the settings' held-out scenes with `samples` samples per
 /// scene; settings whose model (or expert) file is missing are skipped.
 pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
@@ -242,7 +259,7 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
     if scenes == 0 || samples == 0 {
         return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
     }
-    let settings: Vec<(String, String, PlanConfig)> = prior_settings(eval).into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
+    let settings: Vec<(String, String, PlanConfig)> = select_rows(prior_settings(eval), &eval.prior_rows)?.into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
     let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();
     let pb = bar(((settings.len() + 1) * gens.len()) as u64, "prior", progress);
     let mut out = Vec::new();
@@ -338,5 +355,23 @@ mod tests {
         let without = prior_settings(&EvalSettings { prior_expert: None, ..settings });
         assert_eq!(without.len(), rows.len() - RECURRENCE_STEP_COUNTS.len());
         assert!(without.iter().all(|(_, _, c)| c.expert.is_none()));
+    }
+
+    /// Rows are picked by name or by group, in the suite's order; an unknown entry is an error
+    /// that names the rows there are, and no entry keeps every row.
+    #[test]
+    fn select_rows_picks_by_name_or_group() {
+        let rows = || prior_settings(&EvalSettings::default());
+        let all = rows().len();
+        assert_eq!(select_rows(rows(), &[]).unwrap().len(), all);
+        let picked = select_rows(rows(), &["flow".to_string(), "ddpm-full".to_string()]).unwrap();
+        let names: Vec<&str> = picked.iter().map(|(n, _, _)| n.as_str()).collect();
+        let flows: Vec<String> = STEP_COUNTS.iter().map(|s| format!("flow-{s}")).collect();
+        assert_eq!(names[0], "ddpm-full");
+        assert_eq!(names[1..], flows.iter().map(String::as_str).collect::<Vec<_>>()[..]);
+        match select_rows(rows(), &["flow".to_string(), "flow-3".to_string()]) {
+            Err(EvalError::Config(m)) => assert!(m.contains("`flow-3`") && m.contains("flow-4") && m.contains("ddpm-recurrence"), "{m}"),
+            other => panic!("expected a config error, got {:?}", other.map(|r| r.len())),
+        }
     }
 }
