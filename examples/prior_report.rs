@@ -6,7 +6,7 @@
 //! `cargo run --release --example prior_report -- OUT_DIR A/prior.json B/prior.json ...`
 //! writes `OUT_DIR/prior.md`, `OUT_DIR/prior.json` and the plots.
 use rearrange::eval::prior::PriorSummary;
-use rearrange::eval::report::{prior_markdown, prior_plots, write_json, write_text};
+use rearrange::eval::report::{prior_markdown, prior_plots, push_plot_links, write_json, write_text};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -31,10 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     write_json(&out.join("prior.json"), &rows)?;
     let mut md = prior_markdown(&rows);
-    for plot in prior_plots(out, &rows)? {
-        let name = std::path::Path::new(&plot).file_name().map_or(plot.clone(), |n| n.to_string_lossy().into_owned());
-        md.push_str(&format!("\n![]({name})\n"));
-    }
+    push_plot_links(&mut md, &prior_plots(out, &rows)?);
     write_text(&out.join("prior.md"), &md)?;
     print!("{md}");
     Ok(())

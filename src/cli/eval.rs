@@ -4,7 +4,7 @@ use super::CliError;
 use crate::eval::agreement::run_agreement;
 use crate::eval::harness::{default_config, run_suite, EvalSettings, Suite, DEFAULT_DDPM_MODEL, DEFAULT_FLOW_MODEL};
 use crate::eval::prior::run_prior;
-use crate::eval::report::{agreement_markdown, prior_markdown, prior_plots, suite_markdown, suite_plots, write_json, write_text};
+use crate::eval::report::{agreement_markdown, prior_markdown, prior_plots, push_plot_links, suite_markdown, suite_plots, write_json, write_text};
 use crate::diffusion::sampler::Spacing;
 use crate::eval::HELD_OUT_SEED_BASE;
 use std::path::PathBuf;
@@ -91,16 +91,6 @@ pub struct EvalArgs {
     pub no_progress: bool,
 }
 
-/// Appends image links to the plots, which lie beside the markdown report, so the links are
-/// their file names (a link with the `--out` path would break once the report is opened from
-/// its own folder or copied elsewhere with its plots).
-fn push_plot_links(md: &mut String, plots: &[String]) {
-    for p in plots {
-        let name = std::path::Path::new(p).file_name().map_or_else(|| p.clone(), |n| n.to_string_lossy().into_owned());
-        md.push_str(&format!("\n![]({name})\n"));
-    }
-}
-
 /// Runs the chosen comparison, writes `<out>/<suite>.{json,md}` and plots, prints the table.
 pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     let settings = EvalSettings {
@@ -166,16 +156,4 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
     write_text(&out.join(format!("{name}.md")), &md).map_err(fail)?;
     println!("{md}");
     Ok(0)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::push_plot_links;
-
-    #[test]
-    fn plot_links_are_relative_to_the_report_beside_them() {
-        let mut md = String::from("| table |\n");
-        push_plot_links(&mut md, &["runs/eval/prior_valid.png".to_string(), "/tmp/out/prior_ms_per_step.png".to_string()]);
-        assert_eq!(md, "| table |\n\n![](prior_valid.png)\n\n![](prior_ms_per_step.png)\n");
-    }
 }

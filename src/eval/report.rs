@@ -25,6 +25,16 @@ pub fn write_json<T: serde::Serialize>(path: &Path, value: &T) -> Result<(), Eva
     write_text(path, &(text + "\n"))
 }
 
+/// Appends image links to the plots, which lie beside the markdown report, so the links are
+/// their file names (a link with the `--out` path would break once the report is opened from
+/// its own folder or copied elsewhere with its plots).
+pub fn push_plot_links(md: &mut String, plots: &[String]) {
+    for p in plots {
+        let name = std::path::Path::new(p).file_name().map_or_else(|| p.clone(), |n| n.to_string_lossy().into_owned());
+        md.push_str(&format!("\n![]({name})\n"));
+    }
+}
+
 fn pct(x: f64) -> String {
     format!("{:.1}%", 100.0 * x)
 }
@@ -186,7 +196,9 @@ pub fn line_plot(path: &Path, title: &str, x_desc: &str, y_desc: &str, series: &
     } else {
         chart.configure_mesh().x_labels(0).y_labels(0).draw().map_err(|e| err(e.to_string()))?;
     }
-    let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    // Eight distinct colours: the prior suite's plot has seven series (DDPM, flow, both with
+    // recurrence, the expert rows, full T, the baseline).
+    let colors = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK, RGBColor(255, 140, 0), RGBColor(128, 128, 128)];
     for (k, (name, p)) in series.iter().enumerate() {
         let col = colors[k % colors.len()];
         let data: Vec<(f64, f64)> = p.iter().map(|&(x, y)| (lx(x), y)).collect();
@@ -276,4 +288,16 @@ pub fn prior_plots(dir: &Path, rows: &[PriorSummary]) -> Result<Vec<String>, Eva
         out.push(p.display().to_string());
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::push_plot_links;
+
+    #[test]
+    fn plot_links_are_relative_to_the_report_beside_them() {
+        let mut md = String::from("| table |\n");
+        push_plot_links(&mut md, &["runs/eval/prior_valid.png".to_string(), "/tmp/out/prior_ms_per_step.png".to_string()]);
+        assert_eq!(md, "| table |\n\n![](prior_valid.png)\n\n![](prior_ms_per_step.png)\n");
+    }
 }
