@@ -62,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         ..PlanConfig::default()
     };
     let (mut objects, mut shelf_hit, mut object_hit, mut supported) = (0usize, 0usize, 0usize, 0usize);
-    let (mut samples, mut any_shelf, mut any_object, mut any_unsupported, mut valid) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    let (mut samples, mut any_shelf, mut any_object, mut any_unsupported) = (0usize, 0usize, 0usize, 0usize);
     let mut gaps: Vec<f32> = Vec::new();
     let mut partners: std::collections::BTreeMap<String, usize> = std::collections::BTreeMap::new();
     let mut unsettled = 0usize;
@@ -114,7 +114,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 }
             }
             samples += 1;
-            valid += v.physically_valid as usize;
             let clean = v.objects.iter().all(|o| o.collision_free && o.supported);
             if clean && !v.physically_valid {
                 unsettled += 1;
@@ -180,7 +179,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         pct(any_shelf, samples),
         pct(any_object, samples),
         pct(any_unsupported, samples),
-        pct(valid, samples)
+        pct(scene_valid.iter().sum(), samples)
     );
     let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
     // Samples of one scene fail together, so the valid share's uncertainty is over scenes:

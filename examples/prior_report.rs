@@ -5,7 +5,7 @@
 //!
 //! `cargo run --release --example prior_report -- OUT_DIR A/prior.json B/prior.json ...`
 //! writes `OUT_DIR/prior.md`, `OUT_DIR/prior.json` and the plots.
-use rearrange::eval::prior::PriorSummary;
+use rearrange::eval::prior::{PriorSummary, BASELINE_GROUP};
 use rearrange::eval::report::{prior_markdown, prior_plots, push_plot_links, write_json, write_text};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let file_rows: Vec<PriorSummary> = serde_json::from_str(&text).map_err(|e| format!("{input}: {e}"))?;
         for row in file_rows {
             if rows.iter().any(|r| r.name == row.name) {
-                if row.group == "baseline" {
+                if row.group == BASELINE_GROUP {
                     continue;
                 }
                 return Err(format!("{input}: setting {} is in an earlier file too", row.name).into());

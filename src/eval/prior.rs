@@ -24,6 +24,13 @@ use std::time::Instant;
 
 /// Salt of the random-placement baseline's generator.
 pub const BASELINE_SEED_SALT: u64 = 0xBA5E_0001;
+/// Setting name of the random-placement baseline's row.
+pub const BASELINE_NAME: &str = "random-placement";
+/// Group of the random-placement baseline's row (plots draw it as a flat reference line).
+pub const BASELINE_GROUP: &str = "baseline";
+
+/// One row of the prior suite: setting name, plot group and the sampling configuration.
+pub type PriorRow = (String, String, PlanConfig);
 
 /// Aggregates of one sampler setting (or of the baseline).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -188,7 +195,7 @@ pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 /// [`crate::plan::PRIOR_RECURRENCE_MAX_LEVEL`]; groups `ddpm-recurrence`,
 /// `flow-recurrence`), and with an expert ([`EvalSettings::prior_expert`]) the DDPM rows once
 /// more with it, which is `rearrange sample` itself (group [`EXPERT_GROUP`]).
-pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfig)> {
+pub fn prior_settings(settings: &EvalSettings) -> Vec<PriorRow> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
     let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean, recurrence_max_level): (usize, f64, bool, f64)| PlanConfig {
         model: model.to_path_buf(),
@@ -238,11 +245,11 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<(String, String, PlanConfi
 /// Keeps the rows whose setting name or group is in `wanted` (all when it is empty), so a
 /// step sweep can run without the recurrence rows, which take hours; a wanted entry that
 /// matches no row is an error naming the rows there are.
-pub fn select_rows(rows: Vec<(String, String, PlanConfig)>, wanted: &[String]) -> Result<Vec<(String, String, PlanConfig)>, EvalError> {
+pub fn select_rows(rows: Vec<PriorRow>, wanted: &[String]) -> Result<Vec<PriorRow>, EvalError> {
     if wanted.is_empty() {
         return Ok(rows);
     }
-    let matches = |w: &String, (name, group, _): &(String, String, PlanConfig)| w == name || w == group;
+    let matches = |w: &String, (name, group, _): &PriorRow| w == name || w == group;
     if let Some(unknown) = wanted.iter().find(|w| !rows.iter().any(|r| matches(w, r))) {
         let names: Vec<&str> = rows.iter().map(|(n, _, _)| n.as_str()).collect();
         let mut groups: Vec<&str> = rows.iter().map(|(_, g, _)| g.as_str()).collect();
@@ -259,14 +266,14 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
     if scenes == 0 || samples == 0 {
         return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
     }
-    let settings: Vec<(String, String, PlanConfig)> = select_rows(prior_settings(eval), &eval.prior_rows)?.into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
+    let settings: Vec<PriorRow> = select_rows(prior_settings(eval), &eval.prior_rows)?.into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
     let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();
     let pb = bar(((settings.len() + 1) * gens.len()) as u64, "prior", progress);
     let mut out = Vec::new();
     // Random stable-pose baseline.
     let mut acc = Acc::default();
     for g in &gens {
-        pb.set_message("random-placement");
+        pb.set_message(BASELINE_NAME);
         let t0 = Instant::now();
         let mut rng = crate::sim::rng_for(g.seed ^ BASELINE_SEED_SALT);
         let objects: Vec<usize> = g.judge.placed.iter().map(|p| p.object).collect();
@@ -285,7 +292,7 @@ pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
         acc.scene(&verdicts, &centre_ys(g, &arrangements), g.judge.boards.len(), t0.elapsed().as_secs_f64() * 1e3);
         pb.inc(1);
     }
-    out.push(acc.finish("random-placement", "baseline", 0, 1, None));
+    out.push(acc.finish(BASELINE_NAME, BASELINE_GROUP, 0, 1, None));
     for (name, group, cfg) in &settings {
         pb.set_message(name.clone());
         let nc = planner_config(name, group, cfg.clone());

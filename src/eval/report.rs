@@ -265,7 +265,7 @@ pub fn prior_plots(dir: &Path, rows: &[PriorSummary]) -> Result<Vec<String>, Eva
     if let Some(full) = rows.iter().find(|r| r.group == "ddpm-full") {
         series.push(("ddpm full T".into(), vec![(full.steps as f64, full.valid)]));
     }
-    if let Some(b) = rows.iter().find(|r| r.group == "baseline") {
+    if let Some(b) = rows.iter().find(|r| r.group == super::prior::BASELINE_GROUP) {
         series.push(("random placement".into(), vec![(1.0, b.valid), (32.0, b.valid)]));
     }
     if series.is_empty() {
