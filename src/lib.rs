@@ -1,8 +1,31 @@
 //! `rearrange`: plans where to put objects on a shelf from a segmented single-view point
-//! cloud and an English goal. See `../shared/DESIGN.md` and `docs/` for the architecture.
+//! cloud and an English goal, and emits one rigid transform per object so that the
+//! rearranged scene is stable, collision-free and does what the goal asks.
 //!
-//! Modules depend downward: `plan` composes the rest; `relations` knows nothing of `model`;
-//! `cli` only parses and prints.
+//! ```no_run
+//! use rearrange::{read_ply, Planner, PlannerConfig};
+//! let planner = Planner::load(&PlannerConfig::default())?; // reads the weights once
+//! let scene = read_ply("scenes/shelf.ply")?;
+//! let plan = planner.plan(&scene, "mustard left of can")?;
+//! for o in plan.output.objects.iter().filter(|o| o.moved) {
+//!     println!("{}: {:?}", o.label, o.transform); // maps observed points p to T·p
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+//!
+//! Frames, the transform contract and the file formats are in docs/architecture.md and
+//! docs/formats.md.
+//!
+//! # Layers
+//!
+//! From the bottom up: `geometry` and `scene` (points, poses, PLY); `sim` (the shelf
+//! simulator and object catalogue); `physics` (collision proxies, the shelf model, checks,
+//! settle); `language` and `relations` (goals and their predicates and losses); `model`,
+//! `diffusion`, `guidance` and `textmap` (the network, its sampler and the guidance losses);
+//! `plan` ([`Planner`]) and `prior` (unguided samples), which compose everything below;
+//! `eval` and `viz`; `cli`, which only parses and prints. `plotting` and `progress` are
+//! leaves any layer may use. docs/architecture.md lists the imports that still cross these
+//! layers upward.
 
 pub mod geometry;
 pub mod scene;
@@ -15,8 +38,14 @@ pub mod guidance;
 pub mod textmap;
 pub mod physics;
 pub mod plan;
+pub mod prior;
 pub mod plotting;
 pub mod progress;
 pub mod viz;
 pub mod eval;
 pub mod cli;
+
+pub use language::{Goal, Relation, RelationKind, ShelfLevel};
+pub use plan::{CandidateCounts, ChecksOutcome, GuidanceMode, ObjectOutcome, Plan, PlanError, PlanOutput, Planner, PlannerConfig, RelationOutcome};
+pub use prior::{PriorPreset, PriorSampler};
+pub use scene::{read_ply, read_ply_bytes, write_ply, PlyEncoding, Scene, SceneError, Segment};

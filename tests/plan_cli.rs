@@ -156,14 +156,14 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
     assert!(out.status.success(), "stderr: {}", String::from_utf8_lossy(&out.stderr));
     let doc: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(doc["config"]["sampler"]["spacing"], "quadratic", "unguided samples default to quadratic spacing");
-    assert_eq!(doc["config"]["sampler"]["recurrence"], rearrange::plan::PRIOR_RECURRENCE, "unguided samples default to self-recurrence");
-    assert_eq!(doc["config"]["sampler"]["eta"], rearrange::plan::PRIOR_ETA, "unguided samples default to the prior's DDIM η");
-    assert_eq!(doc["config"]["sampler"]["last_step_mean"], rearrange::plan::PRIOR_LAST_STEP_MEAN, "unguided samples default to the last-step mean");
-    assert_eq!(doc["config"]["sampler"]["recurrence_max_level"], rearrange::plan::PRIOR_RECURRENCE_MAX_LEVEL, "unguided samples repeat the low steps");
-    assert_eq!(doc["config"]["model"].as_str().unwrap(), rearrange::plan::DEFAULT_PRIOR_MODEL);
+    assert_eq!(doc["config"]["sampler"]["recurrence"], rearrange::prior::PRIOR_RECURRENCE, "unguided samples default to self-recurrence");
+    assert_eq!(doc["config"]["sampler"]["eta"], rearrange::prior::PRIOR_ETA, "unguided samples default to the prior's DDIM η");
+    assert_eq!(doc["config"]["sampler"]["last_step_mean"], rearrange::prior::PRIOR_LAST_STEP_MEAN, "unguided samples default to the last-step mean");
+    assert_eq!(doc["config"]["sampler"]["recurrence_max_level"], rearrange::prior::PRIOR_RECURRENCE_MAX_LEVEL, "unguided samples repeat the low steps");
+    assert_eq!(doc["config"]["model"].as_str().unwrap(), rearrange::prior::DEFAULT_PRIOR_MODEL);
     assert!(doc["config"]["expert"]["model"].as_str().unwrap().contains("pose-ddpm-footprint"), "the footprint model is the default expert");
     assert_eq!(doc["config"]["expert"]["part"], "rotation");
-    assert_eq!(doc["config"]["expert"]["below"], rearrange::plan::PRIOR_EXPERT_BELOW);
+    assert_eq!(doc["config"]["expert"]["below"], rearrange::prior::PRIOR_EXPERT_BELOW);
     let samples = doc["samples"].as_array().unwrap();
     assert_eq!(samples.len(), 32);
     let truth = Truth::read_json(root().join("scenes/shelf.truth.json")).unwrap();
@@ -186,9 +186,9 @@ fn prior_samples_move_every_object_and_rest_many_on_boards() {
         }
     }
     // Heights drawn uniformly over this 1.75 m shelf would put about 5% of the objects within
-    // 1 cm of one of its four board tops; the shipped prior (session 15's, trained with the
-    // overlap and support losses) puts 82% there with its default self-recurrence (session
-    // 14's put 62%, session 8's 73%; lying objects and unseen backs make the rest hard).
+    // 1 cm of one of its four board tops; the shipped prior (trained with the overlap and
+    // support losses) puts 82% there with its default self-recurrence (lying objects and
+    // unseen backs make the rest hard).
     let near = gaps.iter().filter(|&&g| g < 0.01).count() as f32 / gaps.len() as f32;
     assert!(near > 0.7, "only {:.0}% of sampled objects within 1 cm of a board top", 100.0 * near);
 }

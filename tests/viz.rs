@@ -1,7 +1,7 @@
 //! Rerun recordings: written by `--rerun` / `view`, read back with rerun's own decoder
 //! (`rerun::ChunkStore::from_rrd_reader`), checked for entity paths, steps and candidates.
 
-use rearrange::plan::{default_sampler_for, plan, PlanConfig};
+use rearrange::plan::{default_sampler_for, plan, PlannerConfig};
 use rearrange::scene::read_ply;
 use rearrange::viz::{record_plan, Target, TIMELINE};
 use std::collections::{BTreeMap, BTreeSet};
@@ -32,9 +32,9 @@ fn read_back(path: &Path) -> BTreeMap<String, BTreeSet<i64>> {
     out
 }
 
-fn config(samples: usize, steps: usize) -> PlanConfig {
+fn config(samples: usize, steps: usize) -> PlannerConfig {
     // Full Universal Guidance, so the self-recurrence repeats are recorded too.
-    let mut c = PlanConfig { samples, trace: true, guidance_config: rearrange::guidance::GuidanceConfig::universal(), ..PlanConfig::default() };
+    let mut c = PlannerConfig { samples, trace: true, guidance_config: rearrange::guidance::GuidanceConfig::universal(), ..PlannerConfig::default() };
     c.sampler.steps = steps;
     let mc = rearrange::model::io::load_config(&c.model).unwrap();
     c.sampler.kind = default_sampler_for(mc.objective);

@@ -62,12 +62,12 @@ pub struct EvalArgs {
     #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
     pub retries: usize,
     /// DDPM model weights (default: the planner's, `plan::DEFAULT_MODEL`, and for the prior
-    /// suite `rearrange sample`'s, `plan::DEFAULT_PRIOR_MODEL`).
+    /// suite `rearrange sample`'s, `prior::DEFAULT_PRIOR_MODEL`).
     #[arg(long)]
     pub model: Option<PathBuf>,
     /// Expert of the prior suite's `-expert` rows, which sample like `rearrange sample`
-    /// (the rotation from this model at every level; `plan::DEFAULT_PRIOR_EXPERT`).
-    #[arg(long, default_value = crate::plan::DEFAULT_PRIOR_EXPERT)]
+    /// (the rotation from this model at every level; `prior::DEFAULT_PRIOR_EXPERT`).
+    #[arg(long, default_value = crate::prior::DEFAULT_PRIOR_EXPERT)]
     pub prior_expert: PathBuf,
     /// Leave the prior suite's `-expert` rows out.
     #[arg(long, conflicts_with = "prior_expert")]
@@ -97,7 +97,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         scenes: args.scenes,
         seed_base: args.seed_base,
         ddpm_model: args.model.clone().unwrap_or_else(|| {
-            PathBuf::from(if matches!(args.suite, SuiteArg::Prior) { crate::plan::DEFAULT_PRIOR_MODEL } else { DEFAULT_DDPM_MODEL })
+            PathBuf::from(if matches!(args.suite, SuiteArg::Prior) { crate::prior::DEFAULT_PRIOR_MODEL } else { DEFAULT_DDPM_MODEL })
         }),
         flow_model: args.flow_model.clone(),
         samples: args.samples,
@@ -124,7 +124,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         }
         SuiteArg::Agreement => {
             let pc = default_config(&settings);
-            let prior_cfg = crate::plan::PlanConfig { sampler: crate::diffusion::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
+            let prior_cfg = crate::plan::PlannerConfig { sampler: crate::diffusion::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
             let a = run_agreement(args.seed_base, args.scenes, args.agreement_prior, prior_cfg.model.exists().then_some(&prior_cfg), !args.no_progress).map_err(fail)?;
             write_json(&out.join("agreement.json"), &a).map_err(fail)?;
             ("agreement".to_string(), agreement_markdown(&a))

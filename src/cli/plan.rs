@@ -2,14 +2,14 @@
 
 use super::{CliError, EXIT_INFEASIBLE, EXIT_INPUT};
 use crate::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
-use crate::plan::{plan, GuidanceMode, Plan, PlanConfig, PlanError, DEFAULT_MODEL, DEFAULT_SAMPLES};
+use crate::plan::{GuidanceMode, Plan, PlanError, Planner, PlannerConfig, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use crate::scene::{ply_bytes, read_ply, write_atomically, PlyEncoding, Scene};
 use std::path::{Path, PathBuf};
 
 /// Flags of the planning command.
 #[derive(clap::Args, Debug, Default)]
 pub struct PlanArgs {
-    /// Scene PLY file (segmented single-view cloud, DESIGN.md convention).
+    /// Scene PLY file (segmented single-view cloud in the shelf frame, docs/formats.md).
     #[arg(long)]
     pub scene: Option<PathBuf>,
     /// Goal in English, e.g. "mustard left of can".
@@ -105,8 +105,8 @@ pub enum GuidanceArg {
 
 impl PlanArgs {
     /// The library configuration these flags describe.
-    pub fn config(&self) -> Result<PlanConfig, CliError> {
-        let mut c = PlanConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: !self.no_settle, retry_rounds: self.retries, ..PlanConfig::default() };
+    pub fn config(&self) -> Result<PlannerConfig, CliError> {
+        let mut c = PlannerConfig { model: self.model.clone(), samples: self.samples, seed: self.seed, top_k: self.top.max(1), settle: !self.no_settle, retry_rounds: self.retries, ..PlannerConfig::default() };
         let kind = match self.sampler {
             None => None,
             Some(SamplerArg::Ddpm) => Some(SamplerKind::Ddpm),
@@ -163,7 +163,9 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
     for w in &scene.warnings {
         eprintln!("warning: {w}");
     }
-    let plan = plan(&scene, &scene_path.display().to_string(), goal, &config).map_err(|e| plan_error(e, scene_path))?;
+    let planner = Planner::load(&config).map_err(|e| plan_error(e, scene_path))?;
+    let mut plan = planner.plan(&scene, goal).map_err(|e| plan_error(e, scene_path))?;
+    plan.output.scene = scene_path.display().to_string();
     let json = serde_json::to_string_pretty(&plan.output).map_err(|e| CliError::input(e.to_string()))? + "\n";
     if let Some(out) = &args.out {
         write_atomically(out, json.as_bytes()).map_err(|e| CliError::input(format!("{}: {e}", out.display())))?;

@@ -1,7 +1,8 @@
 //! `rearrange sample --scene S --samples 32 --out FILE.json`: unguided samples of the prior.
 
 use super::CliError;
-use crate::plan::{sample_prior, PoseExpert, PlanConfig, DEFAULT_PRIOR_MODEL};
+use crate::plan::{PlannerConfig, PoseExpert};
+use crate::prior::{sample_prior, DEFAULT_PRIOR_MODEL};
 use crate::scene::{read_ply, write_atomically};
 use std::path::PathBuf;
 
@@ -20,43 +21,43 @@ pub struct SampleArgs {
     /// Sampler.
     #[arg(long, value_enum)]
     pub sampler: Option<super::plan::SamplerArg>,
-    /// Spacing of the DDIM / flow steps (default quadratic: `plan::PRIOR_SPACING`).
-    #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_SPACING)]
+    /// Spacing of the DDIM / flow steps (default quadratic: `prior::PRIOR_SPACING`).
+    #[arg(long, value_enum, default_value_t = crate::prior::PRIOR_SPACING)]
     pub spacing: crate::diffusion::sampler::Spacing,
     /// Self-recurrence k per step: re-noise and repeat each step k times (default
-    /// `plan::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
-    #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE)]
+    /// `prior::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
+    #[arg(long, default_value_t = crate::prior::PRIOR_RECURRENCE)]
     pub recurrence: usize,
-    /// DDIM η in [0, 1]: 0 deterministic, 1 fresh noise every step (default `plan::PRIOR_ETA`;
+    /// DDIM η in [0, 1]: 0 deterministic, 1 fresh noise every step (default `prior::PRIOR_ETA`;
     /// flow samplers ignore it).
-    #[arg(long, default_value_t = crate::plan::PRIOR_ETA)]
+    #[arg(long, default_value_t = crate::prior::PRIOR_ETA)]
     pub eta: f64,
     /// Highest unit noise level (t / T) whose steps are repeated; steps above it run once
-    /// (default `plan::PRIOR_RECURRENCE_MAX_LEVEL`; 1 repeats every step).
-    #[arg(long, default_value_t = crate::plan::PRIOR_RECURRENCE_MAX_LEVEL)]
+    /// (default `prior::PRIOR_RECURRENCE_MAX_LEVEL`; 1 repeats every step).
+    #[arg(long, default_value_t = crate::prior::PRIOR_RECURRENCE_MAX_LEVEL)]
     pub recurrence_max_level: f64,
     /// Return the mean of the last step's clean estimates over its self-recurrence repeats
-    /// (default `plan::PRIOR_LAST_STEP_MEAN`); false keeps the last repeat's.
-    #[arg(long, default_value_t = crate::plan::PRIOR_LAST_STEP_MEAN, action = clap::ArgAction::Set)]
+    /// (default `prior::PRIOR_LAST_STEP_MEAN`); false keeps the last repeat's.
+    #[arg(long, default_value_t = crate::prior::PRIOR_LAST_STEP_MEAN, action = clap::ArgAction::Set)]
     pub last_step_mean: bool,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Model weights (default: the prior's DDPM model, `plan::DEFAULT_PRIOR_MODEL`); with an
+    /// Model weights (default: the prior's DDPM model, `prior::DEFAULT_PRIOR_MODEL`); with an
     /// expert it predicts what `--expert-part` leaves (by default the translation).
     #[arg(long, default_value = DEFAULT_PRIOR_MODEL)]
     pub model: PathBuf,
     /// A second model that predicts `--expert-part` of the pose at the unit noise levels
     /// up to `--expert-below` (same objective and T as `--model`; `plan::PoseExpert`). The
     /// default is the footprint-frame model for the rotation at every level
-    /// (`plan::DEFAULT_PRIOR_EXPERT`).
-    #[arg(long, default_value = crate::plan::DEFAULT_PRIOR_EXPERT)]
+    /// (`prior::DEFAULT_PRIOR_EXPERT`).
+    #[arg(long, default_value = crate::prior::DEFAULT_PRIOR_EXPERT)]
     pub expert_model: PathBuf,
     /// Highest unit noise level (t / T) at which `--expert-model` predicts.
-    #[arg(long, default_value_t = crate::plan::PRIOR_EXPERT_BELOW)]
+    #[arg(long, default_value_t = crate::prior::PRIOR_EXPERT_BELOW)]
     pub expert_below: f64,
     /// Which part of the pose `--expert-model` predicts (the rest comes from `--model`).
-    #[arg(long, value_enum, default_value_t = crate::plan::PRIOR_EXPERT_PART)]
+    #[arg(long, value_enum, default_value_t = crate::prior::PRIOR_EXPERT_PART)]
     pub expert_part: crate::diffusion::PosePart,
     /// Sample `--model` alone, without an expert.
     #[arg(long, conflicts_with_all = ["expert_model", "expert_below", "expert_part"])]
@@ -77,7 +78,7 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
         model: args.model.clone(),
         ..Default::default()
     };
-    let mut config: PlanConfig = plan_args.config()?;
+    let mut config: PlannerConfig = plan_args.config()?;
     config.sampler.recurrence = args.recurrence;
     config.sampler.eta = args.eta;
     config.sampler.last_step_mean = args.last_step_mean;

@@ -18,10 +18,10 @@
 //! samples float an object more than a centimetre or sink one into a board.
 //! And ([`PoseLossWeights::tilt`] ν) for objects whose resting face is tilted off the data's
 //! ([`tilt_loss`]): `+ ν·L_tilt`. A seventh of the objects of raw samples rest more than 5°
-//! off every stable facet (docs/results.md, session 16).
+//! off every stable facet (docs/results.md).
 //! And ([`PoseLossWeights::wall`] κ) for objects reaching deeper into the shelf's back or side
 //! walls than in the data ([`wall_loss`]): `+ κ·L_wall`. Most raw samples that sink an object
-//! into the shelf sink it into a wall, not a board (docs/results.md, sessions 19 and 22).
+//! into the shelf sink it into a wall, not a board (docs/results.md).
 
 use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};

@@ -21,7 +21,7 @@
 //! [`renoise_ddpm`]; flow: [`renoise_flow`]) and step again, `k` times in all, keeping the
 //! last. Each repeat is a corrector move at level `t`, so an imperfect network's
 //! samples get `k` chances per level to agree with its own estimate: on the shipped prior it
-//! is what makes raw samples rest on their boards (docs/results.md, session 9). With few
+//! is what makes raw samples rest on their boards (docs/results.md). With few
 //! steps the repeats also compound the discretisation's narrowing of narrow modes, so the
 //! samples come out a little sharper than the prior (a 1-D mixture with σ = 0.1 gives
 //! σ 0.052 with DDIM-10 and 0.044 with DDIM-10 at k = 4; visiting all T = 100 levels,
@@ -84,8 +84,8 @@ pub enum Spacing {
     #[default]
     Uniform,
     /// Steps shrinking towards the data: `u_i = (i / S)²`. The sample is the network's clean
-    /// estimate at the last level above zero, and that estimate's error grows with the level
-    /// (`examples/x0_error.rs`), so the last step should start close to the data.
+    /// estimate at the last level above zero, and that estimate's error grows with the level,
+    /// so the last step should start close to the data.
     Quadratic,
     /// Steps shrinking faster still: `u_i = (i / S)³`. At a fine T (1000) the last step starts
     /// at t = 1 with 16 steps, where quadratic spacing starts it at t = 4.

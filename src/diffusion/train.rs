@@ -44,8 +44,7 @@ pub const CHECKPOINT_DIR: &str = "checkpoint";
 /// Training steps averaged into one row of the step CSV.
 pub const LOG_EVERY: usize = 20;
 /// Seed of the fixed validation noise stream. It is the same for every training seed, so the
-/// validation losses of runs at different seeds are measured on the same noise and compare
-/// (until session 26 it was XOR-ed with the training seed; seed-0 runs read the same as then).
+/// validation losses of runs at different seeds are measured on the same noise and compare.
 pub const VALIDATION_SEED: u64 = 0x5eed_0f_7a1;
 /// Odd multiplier that spreads step/epoch indices over ChaCha seeds.
 const SEED_MIX: u64 = 0x9e37_79b9_7f4a_7c15;
@@ -301,7 +300,7 @@ pub struct TrainReport {
     pub final_val_loss: f64,
     /// Best validation loss seen.
     pub best_val_loss: f64,
-    /// Wall-clock training seconds (all sessions).
+    /// Wall-clock training seconds, summed over every resumed run.
     pub elapsed_s: f64,
     /// Mean seconds per optimiser step.
     pub seconds_per_step: f64,

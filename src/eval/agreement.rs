@@ -9,7 +9,7 @@
 //! (`CheckReport::transforms`); the unsnapped truth verdict is reported alongside.
 //!
 //! The static proxy checks are what is measured here, without the settle (the planner runs
-//! it only on the best candidates that pass them, `physics::settle`), so agreement is given
+//! it only on the best candidates that pass them, `physics::settle_candidate`), so agreement is given
 //! both against the full truth verdict and against its static part (collision-free and
 //! supported).
 
@@ -17,7 +17,8 @@ use super::harness::bar;
 use super::judge::{judge_physics, GeneratedScene};
 use super::{scene_objects, EvalError};
 use crate::physics::{check_candidate, SceneModel};
-use crate::plan::{sample_prior, PlanConfig};
+use crate::plan::PlannerConfig;
+use crate::prior::sample_prior;
 use nalgebra::{Matrix4, Rotation3, Translation3, Vector3};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -75,7 +76,7 @@ pub struct AgreementSummary {
     pub by_source: Vec<(String, usize, f64)>,
     /// Proxy check kinds failed on truly valid candidates (kind, count): the false alarms.
     pub false_alarm_checks: Vec<(String, usize)>,
-    /// Median proxy volume IoU against the true colliders (`physics::judge::volume_iou`).
+    /// Median proxy volume IoU against the true colliders (`eval::shape_fit::volume_iou`).
     pub median_volume_iou: Option<f64>,
     /// Median share of the true surface inside the proxy.
     pub median_surface_inside: Option<f64>,
@@ -90,7 +91,7 @@ pub struct AgreementSummary {
     pub details: Vec<AgreementCase>,
 }
 
-/// Distribution of [`crate::physics::judge::resting_sink_m`] over proxy resting faces.
+/// Distribution of [`super::shape_fit::resting_sink_m`] over proxy resting faces.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct SinkStats {
@@ -140,7 +141,7 @@ fn perturbation<R: Rng + ?Sized>(rng: &mut R, com: &Vector3<f32>) -> (Matrix4<f3
 
 /// Runs the agreement study on `scenes` held-out scenes from `seed_base`; `prior` adds that
 /// many unguided prior samples per scene (configuration `prior_config`).
-pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: Option<&PlanConfig>, progress: bool) -> Result<AgreementSummary, EvalError> {
+pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: Option<&PlannerConfig>, progress: bool) -> Result<AgreementSummary, EvalError> {
     if scenes == 0 {
         return Err(EvalError::Config("--scenes must be at least 1".into()));
     }
@@ -160,10 +161,10 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
         for proxy in &model.objects {
             if let Some(k) = g.judge.index_of_segment(proxy.segment) {
                 let p = &g.judge.placed[k];
-                ious.push(crate::physics::judge::volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose) as f64);
-                inside.push(crate::physics::judge::surface_inside_share(proxy, &p.catalog().mesh, &p.pose) as f64);
+                ious.push(super::shape_fit::volume_iou(proxy, p.catalog().collider.as_ref(), &p.pose) as f64);
+                inside.push(super::shape_fit::surface_inside_share(proxy, &p.catalog().mesh, &p.pose) as f64);
                 for face in &proxy.stable_faces {
-                    if let Some(sink) = crate::physics::judge::resting_sink_m(proxy, &p.catalog().mesh, &p.pose, &face.normal) {
+                    if let Some(sink) = super::shape_fit::resting_sink_m(proxy, &p.catalog().mesh, &p.pose, &face.normal) {
                         let list = if crate::physics::ObjectProxy::stood_on(&face.normal) {
                             &mut sink_observed
                         } else if proxy.side_seen(&face.normal) {
@@ -201,7 +202,7 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
             cands.push((format!("perturbed:{}", if kinds.is_empty() { "none".to_string() } else { kinds.join("+") }), ts));
         }
         if let (true, Some(pc)) = (prior > 0, prior_config) {
-            let pc = PlanConfig { samples: prior, ..pc.clone() };
+            let pc = PlannerConfig { samples: prior, ..pc.clone() };
             if let Ok(samples) = sample_prior(&g.scene, &pc) {
                 for s in samples {
                     cands.push(("prior".into(), g.judge.transforms_from_outcomes(&s)));
@@ -291,5 +292,22 @@ pub fn summarise(details: Vec<AgreementCase>, ious: &[f64], inside: &[f64]) -> A
         sink_seen_faces: SinkStats::default(),
         sink_unseen_faces: SinkStats::default(),
         details,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The proxy checks and the truth judge agree on perturbed true arrangements of held-out
+    /// scenes, and few candidates the proxies pass are truly invalid.
+    #[test]
+    fn proxy_verdicts_agree_with_the_truth_judge_on_perturbed_arrangements() {
+        let s = run_agreement(super::super::HELD_OUT_SEED_BASE, 6, 0, None, false).unwrap();
+        assert!(s.cases >= 60, "{} cases", s.cases);
+        assert!(s.truly_valid > 0 && s.truly_valid < s.cases, "{} of {} truly valid", s.truly_valid, s.cases);
+        assert!(s.agreement > 0.85, "agreement {}", s.agreement);
+        assert!(s.false_valid_share < 0.05, "false valid {}", s.false_valid_share);
+        assert!(s.median_volume_iou.is_some_and(|v| v > 0.5), "{:?}", s.median_volume_iou);
     }
 }

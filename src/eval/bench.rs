@@ -13,7 +13,7 @@
 //! - all physics checks of `samples` candidates with *every* object moved
 //!   (`physics::rest_on_support` then `physics::check_candidates`, what `plan` runs), on
 //!   candidates drawn from the unguided prior;
-//! - one rapier3d settle of one candidate (`physics::settle`);
+//! - one rapier3d settle of one candidate (`physics::settle_candidate`);
 //! - goal parsing (`plan::parse_goal`);
 //! - MiniLM (`SentenceEncoder`): `sentences` goal sentences in one `encode` call, and one goal
 //!   (`encode_one`); skipped with a note when the encoder's files are absent.
@@ -38,8 +38,8 @@ use crate::guidance::{guided_prediction, Guidance, Param};
 use crate::language::{Relation, RelationKind};
 use crate::model::sentence::{SentenceEncoder, SentenceError, DEFAULT_MINILM_DIR};
 use crate::model::{load_model_on, SceneBatch};
-use crate::physics::{check_candidates, rest_on_support, settle};
-use crate::plan::{moved_labels, network_scene, parse_goal, plan, PlanConfig, PlanError, PreparedPlan, DEFAULT_MODEL, DEFAULT_SAMPLES};
+use crate::physics::{check_candidates, rest_on_support, settle_candidate};
+use crate::plan::{moved_labels, network_scene, parse_goal, plan, BoundScene, PlanError, Planner, PlannerConfig, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use crate::relations::RelationalLoss;
 use crate::scene::Scene;
 use crate::sim::truth::Truth;
@@ -404,7 +404,7 @@ fn sentences(labels: &[String], goal: &str, count: usize) -> Vec<String> {
 }
 
 /// Runs the hot paths on `scene` / `goal_text` with the default planner configuration `pc`.
-fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text: &str, notes: &mut Vec<String>, tick: &dyn Fn(&str)) -> Result<Vec<TimingRow>, EvalError> {
+fn hot_paths(settings: &BenchSettings, pc: &PlannerConfig, scene: &Scene, goal_text: &str, notes: &mut Vec<String>, tick: &dyn Fn(&str)) -> Result<Vec<TimingRow>, EvalError> {
     let b = settings.samples;
     let timing = (settings.warmup, settings.reps, 1);
     let mut rows = Vec::new();
@@ -413,7 +413,8 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
 
     // Shape encoding: the scene's network inputs, then one encode of them.
     tick("scene_prep");
-    let plain = PreparedPlan::new(scene, &moved, pc, false)?;
+    let planner = Planner::load(pc)?;
+    let plain = BoundScene::new(scene, &moved, planner.models(), pc.seed, false)?;
     let cpu = Device::flex();
     let (model, mcfg) = load_model_on(&pc.model, &cpu)?;
     let n = plain.labels.len();
@@ -438,7 +439,7 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
 
     // One guided prediction (Universal Guidance, relational loss) on the autodiff device.
     tick("guided_step");
-    let guided = PreparedPlan::new(scene, &moved, pc, true)?;
+    let guided = BoundScene::new(scene, &moved, planner.models(), pc.seed, true)?;
     let norm = &guided.prepared.normalizer;
     let loss = RelationalLoss::new(&goal, &guided.labels, &guided.local_points, &guided.scene_model.env.boards, norm.center, norm.half_extent).map_err(PlanError::from)?;
     let hold = Hold::new(&guided.moved, &guided.prepared.observed_poses, b, &guided.device).map_err(sampler_error)?;
@@ -459,7 +460,7 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
     // Physics: every object moved, candidates from the unguided prior.
     tick("physics_checks");
     let all = scene.object_labels();
-    let prior = PreparedPlan::new(scene, &all, pc, false)?;
+    let prior = BoundScene::new(scene, &all, planner.models(), pc.seed, false)?;
     let (x0, _) = prior.draw(pc, pc.seed, None)?;
     let sm = &prior.scene_model;
     let candidates: Vec<Vec<Matrix4<f32>>> = (0..b)
@@ -480,7 +481,7 @@ fn hot_paths(settings: &BenchSettings, pc: &PlanConfig, scene: &Scene, goal_text
         Some(r) => {
             let passed = r.passed;
             let ts = r.transforms.clone();
-            let row = measure("settle", format!("rapier3d settle of one candidate ({n} objects moved, {})", if passed { "one that passed the checks" } else { "none passed the checks" }), timing, None, || Ok(settle(sm, &ts)?));
+            let row = measure("settle", format!("rapier3d settle of one candidate ({n} objects moved, {})", if passed { "one that passed the checks" } else { "none passed the checks" }), timing, None, || Ok(settle_candidate(sm, &ts)?));
             match row {
                 Ok(row) => rows.push(row),
                 Err(e) => notes.push(format!("settle not timed: {e}")),

@@ -23,7 +23,7 @@ use super::judge::{GeneratedScene, Verdict};
 use super::{peak_rss_mib, quantile, scene_objects, EvalError, GOAL_SEED_SALT, HELD_OUT_SEED_BASE};
 use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
 use crate::guidance::GuidanceConfig;
-use crate::plan::{plan, GuidanceMode, PlanConfig};
+use crate::plan::{GuidanceMode, Planner, PlannerConfig};
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -57,8 +57,8 @@ pub enum Suite {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
-    /// The real planner (`plan::plan`).
-    Planner(PlanConfig),
+    /// The real planner ([`Planner`]).
+    Planner(PlannerConfig),
     /// The optimisation-only baseline (no learned prior).
     Optimisation(OptimConfig),
 }
@@ -99,15 +99,15 @@ pub struct EvalSettings {
     pub recurrence: usize,
     /// Planner seed.
     pub seed: u64,
-    /// Retry rounds of every planner configuration ([`PlanConfig::retry_rounds`]).
+    /// Retry rounds of every planner configuration ([`PlannerConfig::retry_rounds`]).
     pub retries: usize,
     /// Spacing of the DDIM / flow steps of every configuration; `None`: the planner's
     /// ([`crate::plan::PLAN_SPACING`]) in planning suites, `rearrange sample`'s
-    /// ([`crate::plan::PRIOR_SPACING`]) in the prior suite.
+    /// ([`crate::prior::PRIOR_SPACING`]) in the prior suite.
     pub spacing: Option<crate::diffusion::sampler::Spacing>,
     /// The prior suite's expert ([`crate::plan::PoseExpert`] weights): its `-expert` rows
     /// sample like `rearrange sample`, the DDPM model mixed with this one
-    /// ([`crate::plan::PRIOR_EXPERT_PART`] at levels up to [`crate::plan::PRIOR_EXPERT_BELOW`]);
+    /// ([`crate::prior::PRIOR_EXPERT_PART`] at levels up to [`crate::prior::PRIOR_EXPERT_BELOW`]);
     /// `None` leaves them out.
     pub prior_expert: Option<PathBuf>,
     /// The prior suite's rows to run, each a setting name (`flow-4`) or group (`ddpm`,
@@ -130,7 +130,7 @@ impl Default for EvalSettings {
             seed: 0,
             retries: crate::plan::DEFAULT_RETRY_ROUNDS,
             spacing: None,
-            prior_expert: Some(PathBuf::from(crate::plan::DEFAULT_PRIOR_EXPERT)),
+            prior_expert: Some(PathBuf::from(crate::prior::DEFAULT_PRIOR_EXPERT)),
             prior_rows: Vec::new(),
             progress: true,
         }
@@ -177,14 +177,14 @@ fn train_steps(model: &std::path::Path) -> Option<usize> {
 
 /// Network evaluations per candidate batch (see the module docs):
 /// `diffusion::sampler::network_calls` at the recurrence the run applies.
-pub fn nfe_estimate(config: &PlanConfig, t_max: Option<usize>) -> Option<usize> {
+pub fn nfe_estimate(config: &PlannerConfig, t_max: Option<usize>) -> Option<usize> {
     let guidance = (config.guidance != GuidanceMode::None).then_some(&config.guidance_config);
     let k = crate::diffusion::sampler::recurrence_of(&config.sampler, guidance);
     crate::diffusion::sampler::network_calls(&config.sampler, t_max, k)
 }
 
 /// A planner configuration as a named entry.
-pub fn planner_config(name: &str, group: &str, config: PlanConfig) -> NamedConfig {
+pub fn planner_config(name: &str, group: &str, config: PlannerConfig) -> NamedConfig {
     let t = train_steps(&config.model);
     let nfe = nfe_estimate(&config, t);
     NamedConfig {
@@ -197,21 +197,21 @@ pub fn planner_config(name: &str, group: &str, config: PlanConfig) -> NamedConfi
     }
 }
 
-fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKind, steps: usize) -> PlanConfig {
-    PlanConfig {
+fn base_config(settings: &EvalSettings, model: &std::path::Path, kind: SamplerKind, steps: usize) -> PlannerConfig {
+    PlannerConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         sampler: SamplerConfig { kind, steps, spacing: settings.spacing.unwrap_or(crate::plan::PLAN_SPACING), ..SamplerConfig::default() },
         guidance_config: crate::guidance::GuidanceConfig { recurrence: settings.recurrence.max(1), ..crate::guidance::GuidanceConfig::default() },
         seed: settings.seed,
         retry_rounds: settings.retries,
-        ..PlanConfig::default()
+        ..PlannerConfig::default()
     }
 }
 
 /// The default planner configuration: the DDPM model's default sampler (DDIM) when its
 /// weights exist, else the flow model's.
-pub fn default_config(settings: &EvalSettings) -> PlanConfig {
+pub fn default_config(settings: &EvalSettings) -> PlannerConfig {
     let (model, kind) = if settings.ddpm_model.exists() || !settings.flow_model.exists() {
         (&settings.ddpm_model, SamplerKind::Ddim)
     } else {
@@ -241,14 +241,14 @@ pub fn suite_configs(suite: Suite, settings: &EvalSettings) -> Vec<NamedConfig> 
             let g = GuidanceConfig::universal();
             let fwd = GuidanceConfig::forward(g.forward_scale);
             let back = GuidanceConfig { recurrence: 1, ..g.clone() };
-            out.push(planner_config("forward", "guidance", PlanConfig { guidance_config: fwd, ..def.clone() }));
-            out.push(planner_config("forward+backward", "guidance", PlanConfig { guidance_config: back, ..def.clone() }));
-            out.push(planner_config("forward+backward+recurrence", "guidance", PlanConfig { guidance_config: g, ..def.clone() }));
+            out.push(planner_config("forward", "guidance", PlannerConfig { guidance_config: fwd, ..def.clone() }));
+            out.push(planner_config("forward+backward", "guidance", PlannerConfig { guidance_config: back, ..def.clone() }));
+            out.push(planner_config("forward+backward+recurrence", "guidance", PlannerConfig { guidance_config: g, ..def.clone() }));
             out.push(unguided_equal_nfe(&def, &def.guidance_config));
         }
         Suite::Language => {
             out.push(planner_config("relational", "language", def.clone()));
-            out.push(planner_config("sbert", "language", PlanConfig { guidance: GuidanceMode::Sbert, ..def.clone() }));
+            out.push(planner_config("sbert", "language", PlannerConfig { guidance: GuidanceMode::Sbert, ..def.clone() }));
         }
         Suite::Baseline => {
             out.push(default_entry());
@@ -277,15 +277,15 @@ pub const RESEARCH_BASELINE_NAME: &str = "ddpm-full-ug";
 /// ([`GuidanceConfig::universal`]: forward + backward + self-recurrence), as the research
 /// code runs it; same candidates, checks and settle as the default.
 pub fn research_baseline(settings: &EvalSettings) -> NamedConfig {
-    let c = PlanConfig { guidance_config: GuidanceConfig::universal(), ..base_config(settings, &settings.ddpm_model, SamplerKind::Ddpm, 0) };
+    let c = PlannerConfig { guidance_config: GuidanceConfig::universal(), ..base_config(settings, &settings.ddpm_model, SamplerKind::Ddpm, 0) };
     planner_config(RESEARCH_BASELINE_NAME, "baseline", c)
 }
 
 /// Unguided sampling with rejection by the checks and the goal, at the network evaluations
 /// of the guided configuration `def` with `g` (samples × recurrence candidates, same steps).
-fn unguided_equal_nfe(def: &PlanConfig, g: &GuidanceConfig) -> NamedConfig {
+fn unguided_equal_nfe(def: &PlannerConfig, g: &GuidanceConfig) -> NamedConfig {
     let k = g.recurrence.max(1);
-    let c = PlanConfig { guidance: GuidanceMode::None, samples: def.samples * k, ..def.clone() };
+    let c = PlannerConfig { guidance: GuidanceMode::None, samples: def.samples * k, ..def.clone() };
     planner_config(&format!("unguided-rejection-x{k}"), "guidance", c)
 }
 
@@ -538,41 +538,82 @@ pub fn diversity(centres: &[Vec<nalgebra::Point3<f32>>]) -> Option<f64> {
     (pairs > 0).then(|| sum / pairs as f64)
 }
 
-/// Runs one configuration on one episode and judges the emitted plan.
+/// Runs one configuration on one episode and judges the emitted plan; the planner is loaded
+/// for this episode, so the latency includes loading the weights.
 pub fn run_episode(cfg: &NamedConfig, ep: &Episode) -> EpisodeResult {
-    let scene = &ep.scene.scene;
-    let name = format!("gen-{}", ep.scene.seed);
     let t0 = Instant::now();
     match &cfg.method {
-        Method::Planner(pc) => match plan(scene, &name, &ep.goal.text, pc) {
-            Ok(p) => {
-                let latency = t0.elapsed().as_secs_f64() * 1e3;
-                let ts = ep.scene.judge.transforms_from_outcomes(&p.output.objects);
-                let v = super::judge::judge(&ep.scene.judge, &ts, &ep.goal.relations);
-                // Diversity over candidates that passed the proxy checks.
-                let objs: Vec<&crate::scene::Segment> = scene.objects().collect();
-                let moved: Vec<usize> = p.output.objects.iter().enumerate().filter(|(_, o)| o.moved).map(|(i, _)| i).collect();
-                let centres: Vec<Vec<nalgebra::Point3<f32>>> = p
-                    .candidates
-                    .iter()
-                    .zip(&p.reports)
-                    .filter(|(_, r)| r.passed)
-                    .map(|(ts, _)| moved.iter().filter_map(|&i| Some(ts.get(i)?.transform_point(&objs.get(i)?.centroid()))).collect())
-                    .collect();
-                EpisodeResult { unseen_rests: p.unseen_rests.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
-            }
+        Method::Planner(pc) => match Planner::load(pc) {
+            Ok(planner) => plan_episode(&planner, ep, t0),
             Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
         },
-        Method::Optimisation(oc) => match optimise_plan(scene, &ep.goal.text, oc) {
-            Ok(p) => {
-                let latency = t0.elapsed().as_secs_f64() * 1e3;
-                let ts = ep.scene.judge.transforms_from_outcomes(&p.objects);
-                let v = super::judge::judge(&ep.scene.judge, &ts, &ep.goal.relations);
-                EpisodeResult::judged(ep, &v, p.feasible, latency, p.passed, p.diversity_m)
-            }
-            Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
-        },
+        Method::Optimisation(oc) => optimise_episode(oc, ep, t0),
     }
+}
+
+/// Plans one episode with a loaded planner and judges the plan on the truth; the latency
+/// counts from `t0`.
+pub fn plan_episode(planner: &Planner, ep: &Episode, t0: Instant) -> EpisodeResult {
+    let scene = &ep.scene.scene;
+    match planner.plan(scene, &ep.goal.text) {
+        Ok(p) => {
+            let latency = t0.elapsed().as_secs_f64() * 1e3;
+            let ts = ep.scene.judge.transforms_from_outcomes(&p.output.objects);
+            let v = super::judge::judge(&ep.scene.judge, &ts, &ep.goal.relations);
+            // Diversity over candidates that passed the proxy checks.
+            let objs: Vec<&crate::scene::Segment> = scene.objects().collect();
+            let moved: Vec<usize> = p.output.objects.iter().enumerate().filter(|(_, o)| o.moved).map(|(i, _)| i).collect();
+            let centres: Vec<Vec<nalgebra::Point3<f32>>> = p
+                .candidates
+                .iter()
+                .zip(&p.reports)
+                .filter(|(_, r)| r.passed)
+                .map(|(ts, _)| moved.iter().filter_map(|&i| Some(ts.get(i)?.transform_point(&objs.get(i)?.centroid()))).collect())
+                .collect();
+            EpisodeResult { unseen_rests: p.unseen_rests.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
+        }
+        Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
+    }
+}
+
+/// Runs the optimisation-only baseline on one episode and judges its plan.
+fn optimise_episode(oc: &OptimConfig, ep: &Episode, t0: Instant) -> EpisodeResult {
+    match optimise_plan(&ep.scene.scene, &ep.goal.text, oc) {
+        Ok(p) => {
+            let latency = t0.elapsed().as_secs_f64() * 1e3;
+            let ts = ep.scene.judge.transforms_from_outcomes(&p.objects);
+            let v = super::judge::judge(&ep.scene.judge, &ts, &ep.goal.relations);
+            EpisodeResult::judged(ep, &v, p.feasible, latency, p.passed, p.diversity_m)
+        }
+        Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
+    }
+}
+
+/// What plans a configuration's episodes: its planner, loaded once, or the baseline.
+enum Runner<'a> {
+    Planner(Result<Planner, String>),
+    Baseline(&'a OptimConfig),
+}
+
+/// Runs one configuration on every episode: a planner configuration loads its weights once,
+/// so each episode's latency is planning alone.
+fn run_config(cfg: &NamedConfig, eps: &[Episode], tick: &dyn Fn()) -> Vec<EpisodeResult> {
+    let runner = match &cfg.method {
+        Method::Planner(pc) => Runner::Planner(Planner::load(pc).map_err(|e| e.to_string())),
+        Method::Optimisation(oc) => Runner::Baseline(oc),
+    };
+    eps.iter()
+        .map(|ep| {
+            let t0 = Instant::now();
+            let r = match &runner {
+                Runner::Planner(Ok(planner)) => plan_episode(planner, ep, t0),
+                Runner::Planner(Err(e)) => EpisodeResult::failed(ep, e.clone(), 0.0),
+                Runner::Baseline(oc) => optimise_episode(oc, ep, t0),
+            };
+            tick();
+            r
+        })
+        .collect()
 }
 
 /// Everything one suite run produced.
@@ -615,11 +656,7 @@ pub fn run_suite(suite: Suite, settings: &EvalSettings) -> Result<SuiteReport, E
     let mut summaries = Vec::new();
     for cfg in &configs {
         bar.set_message(cfg.name.clone());
-        let mut rs = Vec::with_capacity(eps.len());
-        for ep in &eps {
-            rs.push(run_episode(cfg, ep));
-            bar.inc(1);
-        }
+        let rs = run_config(cfg, &eps, &|| bar.inc(1));
         summaries.push(summarise(cfg, &rs));
         results.push(rs);
     }
@@ -643,7 +680,7 @@ mod tests {
 
     #[test]
     fn nfe_estimates_follow_the_sampler() {
-        let mut c = PlanConfig::default();
+        let mut c = PlannerConfig::default();
         c.sampler = SamplerConfig { kind: SamplerKind::Ddim, steps: 8, ..SamplerConfig::default() };
         c.guidance_config.recurrence = 2;
         assert_eq!(nfe_estimate(&c, Some(100)), Some(16));
@@ -697,7 +734,7 @@ mod tests {
         };
         // Claimed and working; claimed but invalid; declined although it would have worked; declined and invalid.
         let rs = [result(true, true, true), result(true, false, true), result(false, true, true), result(false, false, false)];
-        let cfg = planner_config("c", "g", PlanConfig::default());
+        let cfg = planner_config("c", "g", PlannerConfig::default());
         let s = summarise(&cfg, &rs);
         assert_eq!(s.feasible_claimed, 2);
         assert_eq!(s.feasible_precision_valid, Some(0.5));

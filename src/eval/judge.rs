@@ -1,17 +1,17 @@
 //! The truth verdict of an arrangement on a generated scene.
 //!
-//! Input: the scene's [`Truth`] and one 4x4 transform per object (DESIGN.md contract: the
-//! transform maps every observed point `p` to `T·p`, so the object's new true pose is
-//! `T · P_true`). Everything is judged on the true geometry, never on proxies:
+//! Input: the scene's [`Truth`] and one 4x4 transform per object (the transform contract of
+//! docs/architecture.md: the transform maps every observed point `p` to `T·p`, so the
+//! object's new true pose is `T · P_true`). Everything is judged on the true geometry, never on proxies:
 //!
 //! - interpenetration: exact parry3d contact depth between the catalog colliders (convex
 //!   hulls, or compounds of convex pieces for concave objects) of every pair of objects and
 //!   between each object and every shelf box; valid when at most [`MAX_PENETRATION_M`];
-//! - support: the true mesh's lowest point is within [`SUPPORT_TOL_M`] of a board top (centre
+//! - support: the true mesh's lowest point is within [`JUDGE_SUPPORT_TOL_M`] of a board top (centre
 //!   of mass over the board), of the top face of another shelf box (e.g. the roof of the top
 //!   panel; reported as [`SupportKind::ShelfBox`]) or of the top of another object it
 //!   overlaps in xy;
-//! - settle: the simulator's rapier3d settle ([`crate::sim::place::settle_with_step`], 1 s,
+//! - settle: the simulator's rapier3d settle ([`crate::sim::place::settle_placements`], 1 s,
 //!   true colliders and masses) at the finer step [`JUDGE_SETTLE_DT`], failing when anything
 //!   moves more than 1 cm or 5°;
 //! - relations: [`crate::relations::holds`] on the world AABB and true centre of mass of each
@@ -26,7 +26,7 @@ use crate::language::Relation;
 use crate::plan::ObjectOutcome;
 use crate::relations::{bind, sorted_boards, ObjectGeometry};
 use crate::sim::catalog::{catalog, index_of};
-use crate::sim::place::{settle_with_step, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
+use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
 use crate::scene::Scene;
@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 /// Deepest interpenetration (m) a physically valid arrangement may have.
 pub const MAX_PENETRATION_M: f32 = 0.005;
 /// Largest gap (m) between an object's lowest point and its support for it to rest there.
-pub const SUPPORT_TOL_M: f32 = 0.01;
+pub const JUDGE_SUPPORT_TOL_M: f32 = 0.01;
 /// A board counts as the candidate support of an object sunk at most this far (m) into it.
 pub const SUPPORT_SEARCH_BELOW_M: f32 = 0.2;
 /// Name prefix of the shelf boxes that are boards (`board_<i>`).
@@ -46,12 +46,9 @@ pub const BOARD_BOX_PREFIX: &str = "board_";
 pub const FOOTPRINT_BAND_M: f32 = 0.005;
 
 /// Time step (s) of the judge's settle. Objects released a few mm above their support must
-/// fall that far and stop; at the generator's 1/60 s they do not. On the 200 held-out
-/// scenes with every object released 4 mm high (`cargo run --release --example settle_step
-/// -- 200 0 2 4 6`), 1/60 s judged 173 of 200 arrangements unstable (median largest motion
-/// 10.7 mm for a 4 mm fall), while 1/120, 1/240 and 1/480 s judged none (4.1 mm, the fall
-/// itself); at a 2 mm release the median motion was 5.4 / 3.3 / 2.2 / 2.2 mm. 1/240 s is
-/// the coarsest step that agrees with 1/480 s to 0.1 mm there.
+/// fall that far and stop; at the generator's 1/60 s they do not, and 1/240 s is the
+/// coarsest step whose motions agree with 1/480 s's to 0.1 mm (`tools/settle_step.rs`,
+/// docs/evaluation.md).
 pub const JUDGE_SETTLE_DT: f32 = 1.0 / 240.0;
 
 /// The true geometry of a generated scene, prepared once for many verdicts.
@@ -188,7 +185,7 @@ pub struct ObjectVerdict {
     pub deepest_partner: Option<String>,
     /// Penetration within [`MAX_PENETRATION_M`].
     pub collision_free: bool,
-    /// What it rests on, if anything within [`SUPPORT_TOL_M`].
+    /// What it rests on, if anything within [`JUDGE_SUPPORT_TOL_M`].
     pub support: Option<SupportKind>,
     /// Gap (m) from the lowest point to the nearest support top below or slightly above it
     /// (`None` when nothing is under it).
@@ -352,11 +349,11 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
         let foot: Vec<Point> = p.catalog().mesh.vertices.iter().map(|v| p.pose * v).filter(|v| v.z <= z + FOOTPRINT_BAND_M).collect();
         let foot_box = Aabb::from_points(&foot).unwrap_or(g.aabb);
         for (j, h) in geom.iter().enumerate() {
-            if j != i && xy_overlap(&foot_box, &h.aabb) && h.aabb.max.z <= z + SUPPORT_TOL_M && h.aabb.min.z < z {
+            if j != i && xy_overlap(&foot_box, &h.aabb) && h.aabb.max.z <= z + JUDGE_SUPPORT_TOL_M && h.aabb.min.z < z {
                 consider(z - h.aabb.max.z, SupportKind::Object(scene.labels[j].clone()));
             }
         }
-        let supported = best.as_ref().is_some_and(|(gap, _)| gap.abs() <= SUPPORT_TOL_M);
+        let supported = best.as_ref().is_some_and(|(gap, _)| gap.abs() <= JUDGE_SUPPORT_TOL_M);
         objects.push(ObjectVerdict {
             segment: scene.segments[i],
             label: scene.labels[i].clone(),
@@ -373,7 +370,7 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
     let max_penetration_m = objects.iter().map(|o| o.object_penetration_m.max(o.shelf_penetration_m)).fold(0.0, f32::max);
     let collision_free = objects.iter().all(|o| o.collision_free);
     let supported = objects.iter().all(|o| o.supported);
-    let s = settle_with_step(&scene.shelf, &placed, JUDGE_SETTLE_DT);
+    let s = settle_placements(&scene.shelf, &placed, JUDGE_SETTLE_DT);
     let settle = SettleVerdict {
         max_shift_m: s.max_shift,
         max_turn_deg: s.max_turn.to_degrees(),
@@ -394,25 +391,13 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
     }
 }
 
-/// Relation args as printed (labels, plus the level for `on_shelf`).
-pub fn relation_args(r: &Relation) -> Vec<String> {
-    let mut args = r.args.clone();
-    if let Some(level) = r.level {
-        args.push(match level {
-            crate::language::ShelfLevel::Number(n) => n.to_string(),
-            crate::language::ShelfLevel::Named(n) => format!("{n:?}").to_lowercase(),
-        });
-    }
-    args
-}
-
 /// Evaluates `relations` on world geometry `geom` (truth order) with the truth's boards.
 pub fn judge_relations(scene: &TruthScene, geom: &[ObjectGeometry], relations: &[Relation]) -> Vec<RelationVerdict> {
     relations
         .iter()
         .map(|r| {
             let holds = bind(r, &scene.labels, &scene.boards).map(|b| crate::relations::holds(&b, geom, &scene.boards)).unwrap_or(false);
-            RelationVerdict { relation: r.relation.name().to_string(), args: relation_args(r), holds }
+            RelationVerdict { relation: r.relation.name().to_string(), args: r.printed_args(), holds }
         })
         .collect()
 }

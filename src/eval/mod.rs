@@ -25,6 +25,7 @@ pub mod judge;
 pub mod language;
 pub mod prior;
 pub mod report;
+pub mod shape_fit;
 
 pub use goals::{generate_goal, GeneratedGoal};
 pub use harness::{run_suite, EvalSettings, Suite};

@@ -1,4 +1,4 @@
-//! Quality of unguided prior samples (`plan::sample_prior`, every object moved, unchecked),
+//! Quality of unguided prior samples (`prior::sample_prior`, every object moved, unchecked),
 //! judged on the truth, against a random stable-pose placement baseline.
 //!
 //! Per sampler setting, over the held-out scenes: the share of samples physically valid
@@ -16,7 +16,8 @@ use super::harness::{bar, planner_config, EvalSettings, STEP_COUNTS};
 use super::judge::{judge_physics, GeneratedScene, SupportKind, Verdict};
 use super::{scene_objects, EvalError};
 use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
-use crate::plan::{sample_prior, PlanConfig};
+use crate::plan::PlannerConfig;
+use crate::prior::sample_prior;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -30,7 +31,7 @@ pub const BASELINE_NAME: &str = "random-placement";
 pub const BASELINE_GROUP: &str = "baseline";
 
 /// One row of the prior suite: setting name, plot group and the sampling configuration.
-pub type PriorRow = (String, String, PlanConfig);
+pub type PriorRow = (String, String, PlannerConfig);
 
 /// Aggregates of one sampler setting (or of the baseline).
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -184,27 +185,27 @@ pub fn centre_ys(g: &GeneratedScene, arrangements: &[Vec<nalgebra::Matrix4<f32>>
 /// Plot group of the prior comparison's rows sampled with [`EvalSettings::prior_expert`].
 pub const EXPERT_GROUP: &str = "ddpm-expert";
 
-/// Step counts of the prior comparison's self-recurrence rows (at [`crate::plan::PRIOR_RECURRENCE`]).
+/// Step counts of the prior comparison's self-recurrence rows (at [`crate::prior::PRIOR_RECURRENCE`]).
 pub const RECURRENCE_STEP_COUNTS: [usize; 3] = [8, 16, 32];
 
 /// Sampler settings of the prior comparison: DDIM on the DDPM model and flow Euler at
 /// [`STEP_COUNTS`] without self-recurrence, DDPM's full-T ancestral sampler, and both again
 /// at [`RECURRENCE_STEP_COUNTS`] with `rearrange sample`'s self-recurrence, DDIM η and
-/// last-step mean, repeating the steps up to its level ([`crate::plan::PRIOR_RECURRENCE`],
-/// [`crate::plan::PRIOR_ETA`], [`crate::plan::PRIOR_LAST_STEP_MEAN`],
-/// [`crate::plan::PRIOR_RECURRENCE_MAX_LEVEL`]; groups `ddpm-recurrence`,
+/// last-step mean, repeating the steps up to its level ([`crate::prior::PRIOR_RECURRENCE`],
+/// [`crate::prior::PRIOR_ETA`], [`crate::prior::PRIOR_LAST_STEP_MEAN`],
+/// [`crate::prior::PRIOR_RECURRENCE_MAX_LEVEL`]; groups `ddpm-recurrence`,
 /// `flow-recurrence`), and with an expert ([`EvalSettings::prior_expert`]) the DDPM rows once
 /// more with it, which is `rearrange sample` itself (group [`EXPERT_GROUP`]).
 pub fn prior_settings(settings: &EvalSettings) -> Vec<PriorRow> {
     let (ddpm, flow) = (settings.ddpm_model.as_path(), settings.flow_model.as_path());
-    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean, recurrence_max_level): (usize, f64, bool, f64)| PlanConfig {
+    let cfg = |model: &Path, kind: SamplerKind, steps: usize, (recurrence, eta, last_step_mean, recurrence_max_level): (usize, f64, bool, f64)| PlannerConfig {
         model: model.to_path_buf(),
         samples: settings.samples,
         seed: settings.seed,
         sampler: SamplerConfig {
             kind,
             steps,
-            spacing: settings.spacing.unwrap_or(crate::plan::PRIOR_SPACING),
+            spacing: settings.spacing.unwrap_or(crate::prior::PRIOR_SPACING),
             recurrence,
             eta,
             last_step_mean,
@@ -213,11 +214,11 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<PriorRow> {
         },
         // sample_prior never guides, so the NFE estimate counts the sampler's recurrence.
         guidance: crate::plan::GuidanceMode::None,
-        ..PlanConfig::default()
+        ..PlannerConfig::default()
     };
-    let k = crate::plan::PRIOR_RECURRENCE;
+    let k = crate::prior::PRIOR_RECURRENCE;
     // Plain rows: one pass, deterministic DDIM; `-kK` rows: `rearrange sample`'s setting.
-    let (plain, repeated) = ((1, 0.0, false, 1.0), (k, crate::plan::PRIOR_ETA, crate::plan::PRIOR_LAST_STEP_MEAN, crate::plan::PRIOR_RECURRENCE_MAX_LEVEL));
+    let (plain, repeated) = ((1, 0.0, false, 1.0), (k, crate::prior::PRIOR_ETA, crate::prior::PRIOR_LAST_STEP_MEAN, crate::prior::PRIOR_RECURRENCE_MAX_LEVEL));
     let mut out = Vec::new();
     for &s in &STEP_COUNTS {
         out.push((format!("ddpm-ddim-{s}"), "ddpm".to_string(), cfg(ddpm, SamplerKind::Ddim, s, plain)));
@@ -233,9 +234,9 @@ pub fn prior_settings(settings: &EvalSettings) -> Vec<PriorRow> {
         out.push((format!("flow-{s}-k{k}"), "flow-recurrence".to_string(), cfg(flow, SamplerKind::FlowEuler, s, repeated)));
     }
     if let Some(expert) = &settings.prior_expert {
-        let expert = crate::plan::PoseExpert { model: expert.clone(), below: crate::plan::PRIOR_EXPERT_BELOW, part: crate::plan::PRIOR_EXPERT_PART };
+        let expert = crate::plan::PoseExpert { model: expert.clone(), below: crate::prior::PRIOR_EXPERT_BELOW, part: crate::prior::PRIOR_EXPERT_PART };
         for &s in &RECURRENCE_STEP_COUNTS {
-            let config = PlanConfig { expert: Some(expert.clone()), ..cfg(ddpm, SamplerKind::Ddim, s, repeated) };
+            let config = PlannerConfig { expert: Some(expert.clone()), ..cfg(ddpm, SamplerKind::Ddim, s, repeated) };
             out.push((format!("ddpm-ddim-{s}-k{k}-expert"), EXPERT_GROUP.to_string(), config));
         }
     }
@@ -337,14 +338,14 @@ mod tests {
     fn recurrence_rows_use_the_sample_commands_recurrence() {
         let settings = EvalSettings::default();
         let rows = prior_settings(&settings);
-        let k = crate::plan::PRIOR_RECURRENCE;
+        let k = crate::prior::PRIOR_RECURRENCE;
         for (name, group, cfg) in &rows {
             let repeated = group.ends_with("-recurrence") || group == EXPERT_GROUP;
             assert_eq!(cfg.expert.is_some(), group == EXPERT_GROUP, "{name}");
             assert_eq!(cfg.sampler.recurrence, if repeated { k } else { 1 }, "{name}");
-            assert_eq!(cfg.sampler.eta, if repeated { crate::plan::PRIOR_ETA } else { 0.0 }, "{name}");
+            assert_eq!(cfg.sampler.eta, if repeated { crate::prior::PRIOR_ETA } else { 0.0 }, "{name}");
             assert_eq!(name.trim_end_matches("-expert").ends_with(&format!("-k{k}")), repeated, "{name}");
-            assert_eq!(cfg.sampler.recurrence_max_level, if repeated { crate::plan::PRIOR_RECURRENCE_MAX_LEVEL } else { 1.0 }, "{name}");
+            assert_eq!(cfg.sampler.recurrence_max_level, if repeated { crate::prior::PRIOR_RECURRENCE_MAX_LEVEL } else { 1.0 }, "{name}");
             if repeated {
                 let nfe = super::super::harness::nfe_estimate(cfg, Some(100)).unwrap();
                 let s = cfg.sampler.steps;
@@ -357,7 +358,7 @@ mod tests {
         assert_eq!(expert_rows.len(), RECURRENCE_STEP_COUNTS.len());
         for (name, _, cfg) in expert_rows {
             let e = cfg.expert.as_ref().unwrap();
-            assert_eq!((e.model.as_path(), e.part, e.below), (std::path::Path::new(crate::plan::DEFAULT_PRIOR_EXPERT), crate::plan::PRIOR_EXPERT_PART, crate::plan::PRIOR_EXPERT_BELOW), "{name}");
+            assert_eq!((e.model.as_path(), e.part, e.below), (std::path::Path::new(crate::prior::DEFAULT_PRIOR_EXPERT), crate::prior::PRIOR_EXPERT_PART, crate::prior::PRIOR_EXPERT_BELOW), "{name}");
         }
         let without = prior_settings(&EvalSettings { prior_expert: None, ..settings });
         assert_eq!(without.len(), rows.len() - RECURRENCE_STEP_COUNTS.len());

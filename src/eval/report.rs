@@ -128,8 +128,8 @@ pub fn prior_markdown(rows: &[PriorSummary]) -> String {
     if rows.iter().any(|r| r.group == super::prior::EXPERT_GROUP) {
         s.push_str(&format!(
             "\n`-expert` rows sample like `rearrange sample`: the expert predicts the {} part of the pose at unit levels up to {}, the DDPM model the rest; each of their network calls runs both networks.\n",
-            format!("{:?}", crate::plan::PRIOR_EXPERT_PART).to_lowercase(),
-            crate::plan::PRIOR_EXPERT_BELOW
+            format!("{:?}", crate::prior::PRIOR_EXPERT_PART).to_lowercase(),
+            crate::prior::PRIOR_EXPERT_BELOW
         ));
     }
     s

@@ -18,9 +18,9 @@
 //! xy projection. Finally the frame is turned so that its x side lies along the longer side of
 //! the rectangle at `ψ`, in `(−π/2, π/2]`.
 //!
-//! The minimum-area rectangle alone was measured first and is worse on partial views: on the
-//! turned boxes of 500 validation scenes it left 57% of target up directions within 2° of a
-//! frame axis, the normals 92% (`examples/footprint_alignment`, docs/results.md, session 18).
+//! The minimum-area rectangle alone is worse on partial views: on the turned boxes of 500
+//! validation scenes it leaves 57% of target up directions within 2° of a frame axis, the
+//! normals 92% (docs/results.md).
 //! The rectangle at angle `θ` has sides along `u = (cos θ, sin θ)` and `v = (−sin θ, cos θ)`;
 //! its area is `A(θ) = (max u·p − min u·p)(max v·p − min v·p)`, minimised on a grid of
 //! [`FOOTPRINT_COARSE_STEPS`] angles over `[0, π/2)` and then on a finer grid of ±one coarse

@@ -1,5 +1,5 @@
-//! The 9-D pose vector of DESIGN.md: translation (3) followed by the first two columns of the
-//! rotation matrix (6). The rotation is recovered by Gram-Schmidt:
+//! The 9-D pose vector (docs/architecture.md): translation (3) followed by the first two
+//! columns of the rotation matrix (6). The rotation is recovered by Gram-Schmidt:
 //! `b1 = a1/|a1|`, `b2 = (a2 - (b1·a2) b1)/|..|`, `b3 = b1 × b2`.
 //!
 //! The transform contract (implemented once, here): an object's pose relative to its observed,
@@ -64,7 +64,7 @@ pub fn gram_schmidt(a1: &Vec3, a2: &Vec3) -> Rotation3<f32> {
 }
 
 /// World-frame matrix `T = [R | t - R c]` moving an observed cloud with centroid `c` so that
-/// its centre lands at `t` rotated by `R` (the DESIGN.md transform contract).
+/// its centre lands at `t` rotated by `R` (the transform contract of docs/architecture.md).
 pub fn observed_to_target(centroid: &Point, rot: &Rotation3<f32>, target_center: &Point) -> Matrix4<f32> {
     let t = target_center.coords - rot * centroid.coords;
     let iso = Iso::from_parts(Translation3::from(t), UnitQuaternion::from_rotation_matrix(rot));

@@ -37,10 +37,8 @@ pub trait GuidanceLoss {
 
 /// Default forward-guidance scale `s₀`.
 pub const DEFAULT_FORWARD_SCALE: f64 = 1.0;
-/// Default number `m` of backward gradient steps: none. On 200 held-out scenes forward
-/// guidance alone beat forward + backward + recurrence 2 (joint success 77.0% vs 73.0%) at
-/// less than half the latency (docs/results.md, recorded guidance ablation), so the planner
-/// defaults to it.
+/// Default number `m` of backward gradient steps: none, because forward guidance alone meets
+/// the most goals at the lowest latency (docs/results.md, guidance ablation).
 pub const DEFAULT_BACKWARD_STEPS: usize = 0;
 /// Default backward learning rate (normalised pose units per unit loss gradient).
 pub const DEFAULT_BACKWARD_LR: f64 = 0.01;

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Which relation holds between the argument objects (DESIGN.md frame, robot's view).
+/// Which relation holds between the argument objects (docs/architecture.md frame, robot's view).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RelationKind {
@@ -158,6 +158,21 @@ pub struct Relation {
 }
 
 impl Relation {
+    /// The arguments as plans and verdicts print them: the object labels, then the level of
+    /// `on_shelf` (`top`, `bottom`, `middle` or the board number).
+    pub fn printed_args(&self) -> Vec<String> {
+        let mut args = self.args.clone();
+        if let Some(level) = self.level {
+            args.push(match level {
+                ShelfLevel::Number(n) => n.to_string(),
+                ShelfLevel::Named(NamedLevel::Top) => "top".to_string(),
+                ShelfLevel::Named(NamedLevel::Bottom) => "bottom".to_string(),
+                ShelfLevel::Named(NamedLevel::Middle) => "middle".to_string(),
+            });
+        }
+        args
+    }
+
     /// A relation without a level.
     pub fn new(relation: RelationKind, args: &[&str]) -> Relation {
         Relation { relation, args: args.iter().map(|s| s.to_string()).collect(), level: None }

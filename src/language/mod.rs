@@ -24,6 +24,7 @@
 pub mod goal;
 pub mod grounding;
 pub mod lexicon;
+pub mod phrase;
 
 pub use goal::{Goal, NamedLevel, Relation, RelationKind, ShelfLevel};
 

@@ -74,7 +74,7 @@ pub struct ModelConfig {
     /// `labels.len()` ("unknown"; see [`super::network`]). Empty (the default, and what files
     /// written before this field existed load with): no label conditioning. Whether an object
     /// may rest upside down is a property of what it is, which a partial cloud shows poorly
-    /// (docs/results.md, session 22: the prior flips a banana in 3 of 10 samples, though no
+    /// (docs/results.md: the prior flips a banana in 3 of 10 samples, though no
     /// banana in the data lies so).
     #[serde(default)]
     pub labels: Vec<String>,
@@ -186,8 +186,8 @@ mod tests {
 
     #[test]
     fn files_written_before_a_switch_existed_load_with_it_off() {
-        // Session 3's model.json (models/pose-ddpm until session 20) predates the pair,
-        // completed-extent, footprint and wall switches.
+        // A model.json written before the pair, completed-extent, footprint and wall switches
+        // existed lacks those fields.
         let text = r#"{"objective": "Ddpm", "train_steps": 100, "d_model": 128, "layers": 4, "heads": 4, "ffn_hidden": 256,
             "shape_widths": [64, 128, 256], "points_per_object": 256, "env_points": 2048, "env_patches": 32,
             "patch_size": 32, "patch_widths": [64, 128], "time_frequencies": 32, "support_features": true}"#;

@@ -111,8 +111,7 @@ pub fn load_model_on(path: &Path, device: &Device) -> Result<(PoseModel, ModelCo
 /// A model whose weights are the element-wise mean of several models' (a "model soup",
 /// Wortsman et al. 2022): `θ = (1/M) Σ_m θ_m`. Fine-tunes of one base model tend to stay in
 /// one basin of the loss, where the averaged weights can denoise as well as each or better, at
-/// one network's cost (session 25's two fine-tunes averaged to a model between the two:
-/// docs/results.md). Every model must share one config (`model.json`), which the result
+/// one network's cost (two fine-tunes averaged to a model between the two: docs/results.md). Every model must share one config (`model.json`), which the result
 /// carries; tensors that are not `f32` (none in [`PoseModel`] today) must be equal and are kept.
 pub fn average_weights(paths: &[PathBuf]) -> Result<(PoseModel, ModelConfig), ModelError> {
     use burn::store::burn_pack::Tensor as PackTensor;

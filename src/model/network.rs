@@ -21,7 +21,7 @@
 //!
 //! With [`ModelConfig::wall_features`] it also gets `MLP_w(w(x_t))`, the gaps of its box to the
 //! shelf's back and side walls (see [`wall_features`]): most objects the prior sinks into the
-//! shelf go into a wall, not a board (docs/results.md, session 19).
+//! shelf go into a wall, not a board (docs/results.md).
 //!
 //! With [`ModelConfig::labels`] it also gets `MLP_l(onehot(l))`, `l` the object's segment
 //! label among the model's labels or "unknown" ([`super::PreparedScene::label_slots`]),

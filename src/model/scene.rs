@@ -1,8 +1,8 @@
 //! CPU-side preparation of one scene into fixed-size network inputs, and batching of several
 //! scenes into tensors.
 //!
-//! * Objects: each observed cloud is centred on its centroid `c` (the DESIGN.md transform
-//!   contract), farthest-point subsampled to `points_per_object` points and scaled by
+//! * Objects: each observed cloud is centred on its centroid `c` (the transform contract of
+//!   docs/architecture.md), farthest-point subsampled to `points_per_object` points and scaled by
 //!   [`LOCAL_SCALE`] (metres -> decimetres). No rotation normalisation: the observed
 //!   orientation is what decides which rotations make the object stand. With
 //!   [`ModelConfig::footprint_frames`] each object also gets the yaw of its footprint

@@ -1,6 +1,6 @@
 //! Exact geometric checks on candidate arrangements.
 //!
-//! A candidate gives one rigid transform per moved object (DESIGN.md contract: observed `p`
+//! A candidate gives one rigid transform per moved object (the transform contract: observed `p`
 //! goes to `T·p`); fixed objects stay where they were observed. Per candidate, in order:
 //!
 //! 1. **Snap.** Moved objects are taken lowest first. An object's *support* is the highest
@@ -52,10 +52,10 @@ pub const SNAP_RANGE_M: f32 = 0.03;
 /// observed objects' proxies are built on the estimated tops, [`SceneModel::build`] raises
 /// every board (its slab and collider) by this much, so the snap, the checks, both settles and
 /// the network's board-gap features all see the raised top. A top seen from below or at a
-/// grazing angle can be estimated up to 7 mm low (`examples/board_tops.rs`); objects put on
-/// such tops sank 5.0-6.5 mm into the true board in 5 of 17 false claims on 200 held-out
-/// scenes × planner seeds 0-2, and with 2 mm none did (docs/results.md, session 12). On the
-/// true board an object then drops at most a few mm, well inside the judge's 1 cm.
+/// grazing angle can be estimated up to 7 mm low (`tools/board_tops.rs`), and objects put on
+/// such tops sank 5-6.5 mm into the true board, which a 2 mm clearance prevents
+/// (docs/results.md). On the true board an object then drops at most a few mm, well inside
+/// the judge's 1 cm.
 pub const PLACEMENT_CLEARANCE_M: f32 = 0.002;
 /// Vertical moves smaller than this (m) do not count as a snap.
 pub const SNAP_EPS_M: f32 = 0.0005;
@@ -84,17 +84,15 @@ pub const RAY_TOP_ABOVE_EDGE_M: f32 = 3.0 * super::env::EDGE_ROW_SPACING_M;
 /// when that lies at most this far (m) below it. With the camera about level with such a
 /// board, its rays reach those objects' bottoms almost horizontally, so depth noise barely
 /// moves them in z: an object's lowest seen point is on the board's top or above it (the
-/// board's front edge may hide a few mm when the camera is lower). On 200 held-out scenes
-/// the edge estimate was up to 10 mm high (`examples/board_tops.rs`), and every object moved
-/// off such a board then sank that much into its new one (session 10).
+/// board's front edge may hide a few mm when the camera is lower). The edge estimate can be
+/// up to 10 mm high (`tools/board_tops.rs`), and an object moved off such a board would sink
+/// that much into its new one.
 pub const STANDING_TOP_BELOW_EDGE_M: f32 = 0.012;
 /// A board seen from above by a camera at most this high (m) above its top gets its top from
 /// the lowest seen point of the objects standing on it (up to [`STANDING_TOP_BELOW_EDGE_M`]
 /// down or [`STANDING_TOP_ABOVE_M`] up), as an edge-only board seen from above does. At such
-/// a grazing view the top's own points are few, and on 500 held-out scenes its estimate was up
-/// to 6.1 mm low and once 9.4 mm high, while the objects' lowest seen points lay −0.3 to
-/// +2.3 mm from the true top on all 49 such boards with objects on them; on edge-only boards
-/// seen from above, −0.8 to +2.7 mm on all 106 (`examples/standing_tops.rs`, session 13).
+/// a grazing view the top's own points are few, and its estimate can be 6 mm low or 9 mm
+/// high, while the objects' lowest seen points lie within −0.8 to +2.7 mm of the true top.
 pub const GRAZING_VIEW_M: f32 = 0.12;
 /// How far (m) the objects standing on a board whose bottoms the camera sees may raise its
 /// top: an edge-only board's top was up to 17.3 mm low where its front edge was all the
@@ -103,10 +101,9 @@ pub const STANDING_TOP_ABOVE_M: f32 = 0.02;
 /// A board seen from below is raised to the lowest top its fitted known objects allow, less
 /// this (m). An object's seen top is at or below its true top (its top face is hidden from
 /// below), so seen top − known height ([`known_bottom_bound`]) bounds its board's top from
-/// below. On 200 + 300 held-out scenes that bound was at most 2.1 mm above the true top (p95
-/// 1.0 mm), while boards seen from below were estimated up to 6.9 mm low; raising to the bound
-/// less 1 mm took such boards more than 3 mm low from 8 and 11 to 0, and none got worse
-/// (`examples/known_tops.rs`).
+/// below. That bound lies at most about 2 mm above the true top (p95 1 mm), while boards seen
+/// from below can be estimated up to 6.9 mm low, so raising to the bound less 1 mm corrects
+/// the low estimates without lifting a board much above its true top.
 pub const KNOWN_TOP_SLACK_M: f32 = 0.001;
 /// ... at most this far (m): a larger disagreement means the fit is wrong, not the board.
 pub const KNOWN_TOP_MAX_RAISE_M: f32 = 0.012;
@@ -276,7 +273,7 @@ impl CheckReport {
 
 /// An object's hull placed in the world.
 #[derive(Clone, Debug)]
-struct Placed {
+struct PlacedHull {
     /// World pose of the centred frame.
     iso: Iso,
     /// The candidate transform (snapped).
@@ -287,13 +284,13 @@ struct Placed {
     aabb: Aabb,
 }
 
-impl Placed {
-    fn new(proxy: &ObjectProxy, transform: &Matrix4<f32>) -> Placed {
+impl PlacedHull {
+    fn new(proxy: &ObjectProxy, transform: &Matrix4<f32>) -> PlacedHull {
         let t_iso = iso_from_matrix(transform);
         let iso = t_iso * Translation3::from(proxy.centroid.coords);
         let verts: Vec<Point> = proxy.hull_points.iter().map(|q| iso.transform_point(q)).collect();
         let aabb = Aabb::from_points(&verts).unwrap_or(Aabb { min: iso.translation.vector.into(), max: iso.translation.vector.into() });
-        Placed { iso, transform: t_iso.to_homogeneous(), verts, aabb }
+        PlacedHull { iso, transform: t_iso.to_homogeneous(), verts, aabb }
     }
 
     fn shift_z(&mut self, dz: f32) {
@@ -333,7 +330,7 @@ pub struct SceneModel {
     /// Indices into `objects` of the moved objects, in candidate order.
     pub moved: Vec<usize>,
     /// Every object at its observed pose.
-    rest: Vec<Placed>,
+    rest: Vec<PlacedHull>,
 }
 
 /// Probes this far (m) below an object's lowest seen points test whether its bottom is hidden.
@@ -458,7 +455,7 @@ impl SceneModel {
         // (EDGE_ROW_SPACING_M); the rays that pass over it to the points behind (objects, back
         // wall) bound it from above, to about a pixel pitch when the camera is level with it.
         // On 200 held-out scenes this took such boards with tops more than 5 mm too low from
-        // 13 of 124 to 0 (examples/board_tops.rs). A bound far below the edge's own rows (a
+        // 13 of 124 to 0 (tools/board_tops.rs). A bound far below the edge's own rows (a
         // ray that passed beside the board) is ignored.
         if let Some(cam) = scene.camera.filter(|_| env.inferred.iter().any(|&b| b)) {
             let all: Vec<Point> = scene.segments.iter().flat_map(|s| s.points.iter().copied()).collect();
@@ -535,7 +532,7 @@ impl SceneModel {
 
     /// Assembles a model from a shelf model and proxies.
     pub fn from_parts(env: EnvModel, objects: Vec<ObjectProxy>, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
-        let rest = objects.iter().map(|o| Placed::new(o, &Matrix4::identity())).collect();
+        let rest = objects.iter().map(|o| PlacedHull::new(o, &Matrix4::identity())).collect();
         let mut m = SceneModel { env, objects, moved: Vec::new(), rest };
         m.set_moved(moved_ids)?;
         Ok(m)
@@ -625,7 +622,7 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
         if let Err(e) = model.validate_transform(i, &transforms[k]) {
             return CheckReport::malformed(transforms, e.to_string());
         }
-        placed[i] = Placed::new(&model.objects[i], &transforms[k]);
+        placed[i] = PlacedHull::new(&model.objects[i], &transforms[k]);
         is_moved[i] = true;
     }
 
@@ -780,7 +777,7 @@ pub fn check_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Check
 /// Whether the placed hull rests on a face: some hull face touching the lowest band has its
 /// world normal within [`RESTING_FACE_DEG`] of −z (otherwise it stands on an edge or a
 /// vertex and would rotate down onto a face).
-fn resting_face_flat(proxy: &ObjectProxy, p: &Placed, cos_face: f32) -> bool {
+fn resting_face_flat(proxy: &ObjectProxy, p: &PlacedHull, cos_face: f32) -> bool {
     let hull = &proxy.hull;
     let pts = hull.points();
     let adj = hull.vertices_adj_to_face();
@@ -804,7 +801,7 @@ fn aabb_near(a: &Aabb, b: &Aabb, d: f32) -> bool {
 /// The support of object `i`: the highest board or placed object (`done`) whose top is at
 /// most [`SNAP_RANGE_M`] above `i`'s lowest point and overlaps its contact footprint, with its
 /// top height; plus the gap to the nearest such support at any distance below (diagnostics).
-fn find_support(model: &SceneModel, placed: &[Placed], done: &[bool], i: usize) -> (Option<(Support, f32)>, Option<f32>) {
+fn find_support(model: &SceneModel, placed: &[PlacedHull], done: &[bool], i: usize) -> (Option<(Support, f32)>, Option<f32>) {
     let p = &placed[i];
     let z_min = p.aabb.min.z;
     let mut contact = p.band_polygon(false, SUPPORT_BAND_M);
@@ -847,7 +844,7 @@ fn find_support(model: &SceneModel, placed: &[Placed], done: &[bool], i: usize) 
 
 /// The board under object `i`: its support board, or the board under the object it rests on
 /// (followed down a stack), or the board under its centre of mass.
-fn board_of(model: &SceneModel, placed: &[Placed], support: &[Option<(Support, f32)>], i: usize, depth: usize) -> Option<usize> {
+fn board_of(model: &SceneModel, placed: &[PlacedHull], support: &[Option<(Support, f32)>], i: usize, depth: usize) -> Option<usize> {
     match support.get(i).copied().flatten() {
         Some((Support::Board(b), _)) => Some(b),
         Some((Support::Object(id), _)) if depth < placed.len() => {
@@ -1068,7 +1065,7 @@ pub(crate) mod tests {
     #[test]
     fn objects_standing_on_an_edge_only_board_bound_its_top() {
         // Held-out scene 7000017: its second board is seen only edge-on, and the edge alone
-        // puts its top 5.2 mm high (examples/board_tops.rs); the orange moved off it sank
+        // puts its top 5.2 mm high (tools/board_tops.rs); the orange moved off it sank
         // 5.2 mm into the bottom board on the truth. The objects standing on it fix the top.
         let seed = 7_000_017;
         let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
@@ -1081,7 +1078,7 @@ pub(crate) mod tests {
     #[test]
     fn fitted_objects_bound_a_board_seen_from_below() {
         // Held-out scene 7000080: its third board is seen from below, and its front edge puts
-        // the top 6.9 mm low (examples/board_tops.rs); the tuna can standing on it then got a
+        // the top 6.9 mm low (tools/board_tops.rs); the tuna can standing on it then got a
         // proxy 6.9 mm too tall and floated 10.8 mm when moved. The can's seen top less its
         // known height raises the board to within 1 mm of the truth.
         let seed = 7_000_080;

@@ -94,9 +94,9 @@ pub const COLLIDER_PAD_M: f32 = 0.1;
 /// wall ends within this distance (m) of its top; above a real top board the walls rise on.
 pub const ROOF_WALL_MARGIN_M: f32 = 0.03;
 /// Points closer than this (m) behind a board's estimated front plane do not bound its top
-/// ([`EnvModel::ray_top_bound`]): at 1 cm, front-face points pushed back by depth noise
-/// (and a front estimated 3 mm too far forward) gave bounds up to 13 mm below the true top
-/// on 200 held-out scenes; at 2.5 cm none did.
+/// ([`EnvModel::ray_top_bound`]): front-face points pushed back by depth noise (and a front
+/// estimated a few mm too far forward) can lie more than 1 cm behind the plane, where they
+/// would bound the top up to 13 mm too low; 2.5 cm leaves them out.
 pub const RAY_BEHIND_FRONT_M: f32 = 0.025;
 /// Points, or rays crossing the front plane, less than this (m) above a board's bottom are
 /// under the board and do not bound its top.
@@ -198,9 +198,8 @@ fn percentile(v: &mut [f32], q: f32) -> f32 {
 /// most [`SHARED_THICKNESS_MAX_RAISE_M`] higher: the boards of one shelf are cut from one
 /// sheet, and from above a board shows its top and its front edge's full height, while from
 /// below only the underside is certain and the top comes from the front edge's highest rows,
-/// which the view can miss. On 500 held-out scenes (7000000-499) this took boards seen from
-/// below more than 5 mm low from 6 to 0 (worst −9.6 → −2.0 mm); one went 5.5 mm high
-/// (`examples/board_tops.rs`, session 13).
+/// which the view can miss. The shared thickness corrects tops of boards seen from below that
+/// are estimated up to about 1 cm low (`tools/board_tops.rs` compares the tops with the truth).
 fn share_thickness_below(slabs: &mut [(Board, f32)], camera_z: f32) {
     let thickness = slabs.iter().filter(|(b, _)| camera_z > b.top_z).map(|(b, bottom)| b.top_z - bottom).fold(f32::NEG_INFINITY, f32::max);
     if !thickness.is_finite() {

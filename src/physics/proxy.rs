@@ -92,10 +92,9 @@ pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
 /// fit ([`SizePrior::fit_solid`]) may veto resting faces ([`faces_clear_of_model`]).
 pub const SOLID_MAX_RMS_M: f32 = 0.005;
 /// How far (m) a known object placed by its fit may reach beyond a proxy face's plane for
-/// the face to stay a resting face ([`faces_clear_of_model`]). On 200 held-out scenes (with
-/// no limit on the fit's RMS) 0 gave the highest precision, 93.0%: 3 mm and 1.5 mm let more
-/// sinking faces through (90.6%, 91.3%), and −2 mm vetoed faces the object truly rests on
-/// (91.4%).
+/// the face to stay a resting face ([`faces_clear_of_model`]): 0, the tolerance that gave the
+/// feasible claims on held-out scenes their highest precision (a positive one lets sinking
+/// faces through, a negative one vetoes faces the object truly rests on).
 pub const MODEL_FACE_TOL_M: f32 = 0.0;
 
 /// The completed cloud and the symmetry estimate behind it.
@@ -433,10 +432,10 @@ impl ObjectProxy {
 /// proxy on a face with outward normal `n` puts the plane `p · n = h`, `h = max_hull p · n`,
 /// on the support; the object itself reaches to `h_model = max_model p · n`, so it would sink
 /// `h_model − h` into the support. Faces with `h_model − h >` [`MODEL_FACE_TOL_M`] are
-/// dropped, except the one the object was seen standing on ([`ObjectProxy::stood_on`]).
-/// On 200 held-out scenes (`rearrange eval --suite default --scenes 200`) this raised the
-/// share of feasible claims that are truly valid from 89.6% to 93.7%, and joint success from
-/// 78.5% to 81.0% (docs/results.md, session 6).
+/// dropped, except the one the object was seen standing on ([`ObjectProxy::stood_on`]):
+/// a plan resting a known object on such a face would sink it into its support, so dropping
+/// them raises both the truly valid share of feasible claims and joint success
+/// (docs/results.md).
 fn faces_clear_of_model(faces: Vec<StableFace>, hull_points: &[Point], model: &[Point]) -> Vec<StableFace> {
     faces
         .into_iter()

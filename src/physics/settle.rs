@@ -13,13 +13,11 @@
 //! length unit), the others as proxies, and every fitted fixed object is a fixed body of its
 //! known shape at its fitted pose; an object also fails when it moves or turns beyond
 //! [`KNOWN_SETTLE_MAX_DISPLACEMENT_M`] or [`KNOWN_SETTLE_MAX_ROTATION_DEG`] there (tighter
-//! than the proxies' limits: the known shape moves much as the true object does). (A fixed proxy can be smaller than the object: with the fixed known
-//! shapes, 5 false claims of 418 on 200 held-out scenes × planner seeds 0-2, against 7 of 418
-//! without; docs/results.md, session 12.) The proxies' convex hulls miss what makes a known
-//! shape rock or roll (a banana's round tube, a bottle's shoulder, the tilt of a face the
-//! camera saw at an angle).
-//! On 200 held-out scenes and planner seeds 0-2, requiring both raised the truly valid share of
-//! feasible claims from 93.9% (414 of 441) to 96.7% (408 of 422) (docs/results.md, session 11).
+//! than the proxies' limits: the known shape moves much as the true object does). The fixed
+//! objects are known shapes too because a fixed proxy can be smaller than the object. The
+//! proxies' convex hulls miss what makes a known shape rock or roll (a banana's round tube, a
+//! bottle's shoulder, the tilt of a face the camera saw at an angle), so requiring both
+//! simulations to pass leaves fewer feasible claims that are truly invalid (docs/results.md).
 //!
 //! Contact generation in parry keeps at most four vertices of a face, so a hull with a
 //! many-sided bottom (a can's lid) would rest on four clustered vertices and rock. A dynamic
@@ -40,24 +38,19 @@ use rapier3d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder};
 /// Simulated time (s).
 pub const SETTLE_DURATION_S: f32 = 1.0;
 /// Time step (s).
-pub const SETTLE_DT_S: f32 = 1.0 / 120.0;
+pub const CANDIDATE_SETTLE_DT_S: f32 = 1.0 / 120.0;
 /// Displacement (m) beyond which an object fails the settle test: 6 mm, inside the truth
-/// judge's 1 cm, because the proxies' settle under-reports the true motion. Over planner seeds
-/// 0-2 on 200 held-out scenes, 6 mm and 4° raised the share of feasible claims that are truly
-/// valid from 90.5% (412 of 455) to 92.5% (405 of 438), and joint success from 75.8% to 76.7%
-/// (docs/results.md, session 7). Of the plans wrongly claimed feasible before, 24 of 43 failed
-/// only the truth's settle.
+/// judge's 1 cm, because the proxies' settle under-reports the true motion: the tighter limit
+/// catches more of the plans that would fail only the truth's settle (docs/results.md).
 pub const SETTLE_MAX_DISPLACEMENT_M: f32 = 0.006;
 /// Rotation (deg) beyond which an object fails the settle test (4°, inside the judge's 5°;
 /// see [`SETTLE_MAX_DISPLACEMENT_M`]).
 pub const SETTLE_MAX_ROTATION_DEG: f32 = 4.0;
 /// Displacement (m) beyond which an object fails the known-shape simulation: 3 mm. The known
 /// shape is the catalogue object at its fitted pose, so it moves much as the true object
-/// does, and a little less (fit error, a coarser step than the judge's). On 200 held-out
-/// scenes × planner seeds 0-2, with the retry round, 3 mm and 2° instead of the proxies' 6 mm
-/// and 4° raised the truly valid share of feasible claims from 98.5% (467 of 474) to 99.6%
-/// (454 of 456), and on 200 fresh scenes (7000200-399) × seeds 0-1 from 98.3% to 99.3%, for
-/// 1.2-2.1 points of delivered plans (`scripts/claim_rules.py`, docs/results.md, session 13).
+/// does, and a little less (fit error, a coarser step than the judge's): limits tighter than
+/// the proxies' 6 mm and 4° make more of the feasible claims truly valid and deliver more
+/// plans (docs/results.md).
 pub const KNOWN_SETTLE_MAX_DISPLACEMENT_M: f32 = 0.003;
 /// Rotation (deg) beyond which an object fails the known-shape simulation (see
 /// [`KNOWN_SETTLE_MAX_DISPLACEMENT_M`]).
@@ -93,7 +86,7 @@ pub struct ObjectSettle {
 
 /// Settle outcome of an arrangement.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
-pub struct SettleReport {
+pub struct CandidateSettle {
     /// Per moved object, in the order of [`SceneModel::moved`].
     pub objects: Vec<ObjectSettle>,
     /// Largest displacement (m) in either simulation.
@@ -108,7 +101,7 @@ pub struct SettleReport {
 /// [`CheckReport`](super::CheckReport)'s snapped transforms) for [`SETTLE_DURATION_S`], with
 /// the proxies and, where a moved object has a known shape, again with the known shapes
 /// (module docs).
-pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleReport, PhysicsError> {
+pub fn settle_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<CandidateSettle, PhysicsError> {
     let proxies = simulate(model, transforms, Bodies::Proxies)?;
     let any_known = model.moved.iter().any(|&i| known_shape(&model.objects[i]).is_some());
     let known = if any_known { Some(simulate(model, transforms, Bodies::Known)?) } else { None };
@@ -135,7 +128,7 @@ pub fn settle(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Result<SettleR
     let max_displacement_m = largest(&|o| o.displacement_m.max(o.known_displacement_m.unwrap_or(0.0)));
     let max_rotation_deg = largest(&|o| o.rotation_deg.max(o.known_rotation_deg.unwrap_or(0.0)));
     let passed = objects.iter().all(|o| !o.failed);
-    Ok(SettleReport { objects, max_displacement_m, max_rotation_deg, passed })
+    Ok(CandidateSettle { objects, max_displacement_m, max_rotation_deg, passed })
 }
 
 /// The fitted world pose and the catalogue object of `o`, when its known shape is trusted.
@@ -163,7 +156,7 @@ fn simulate(model: &SceneModel, transforms: &[Matrix4<f32>], bodies: Bodies) -> 
     }
     let mut world = PhysicsWorld::new();
     world.gravity = parry3d::math::Vector::new(0.0, 0.0, -GRAVITY);
-    world.integration_parameters.dt = SETTLE_DT_S;
+    world.integration_parameters.dt = CANDIDATE_SETTLE_DT_S;
     if bodies == Bodies::Known {
         // The catalogue's colliders, simulated at the scale the generator settles them at.
         world.integration_parameters.length_unit = crate::sim::place::SETTLE_LENGTH_UNIT;
@@ -206,7 +199,7 @@ fn simulate(model: &SceneModel, transforms: &[Matrix4<f32>], bodies: Bodies) -> 
         let (h, _) = world.insert(RigidBodyBuilder::dynamic().pose(to_pose(&start)), collider);
         handles.push((h, start, com));
     }
-    let steps = (SETTLE_DURATION_S / SETTLE_DT_S).round() as usize;
+    let steps = (SETTLE_DURATION_S / CANDIDATE_SETTLE_DT_S).round() as usize;
     for _ in 0..steps {
         world.step();
     }
@@ -271,18 +264,18 @@ mod tests {
         let model = SceneModel::build(&scene, &[1]).unwrap();
         let r = check_candidate(&model, &[translation(0.0, 0.1, 0.0)]);
         assert!(r.passed);
-        let s = settle(&model, &r.transforms).unwrap();
+        let s = settle_candidate(&model, &r.transforms).unwrap();
         assert!(s.passed && s.max_displacement_m < 0.01, "{s:?}");
         // centre of mass 3 cm past the board's front edge: tips over
         let r = check_candidate(&model, &[translation(-0.18, 0.0, 0.0)]);
-        let s = settle(&model, &r.transforms).unwrap();
+        let s = settle_candidate(&model, &r.transforms).unwrap();
         assert!(!s.passed, "{s:?}");
-        assert!(settle(&model, &[]).is_err());
+        assert!(settle_candidate(&model, &[]).is_err());
     }
 
     /// Held-out scene 7000020 with only its mustard bottle moved, and the bottle's index.
-    /// The bottle's catalogue shape is fitted to its seen points (examples/known_fit.rs:
-    /// 6.6 mm, 1.1° from its true pose).
+    /// The bottle's catalogue shape is fitted to its seen points (6.6 mm, 1.1° from its true
+    /// pose).
     fn scene_7000020_mustard_moved() -> (SceneModel, usize) {
         let seed = 7_000_020;
         let g = crate::eval::GeneratedScene::generate(seed, crate::eval::scene_objects(seed)).unwrap();
@@ -297,7 +290,7 @@ mod tests {
     fn a_known_shape_that_would_tip_fails_the_settle_where_its_proxy_stands() {
         let (mut model, i) = scene_7000020_mustard_moved();
         let stay = [Matrix4::identity()];
-        let s = settle(&model, &stay).unwrap();
+        let s = settle_candidate(&model, &stay).unwrap();
         assert!(s.passed, "{s:?}");
         assert!(s.objects[0].known_displacement_m.unwrap() < 0.003, "{s:?}");
         // Tilt the known shape 25° about a horizontal axis, lifted so that it still touches
@@ -309,7 +302,7 @@ mod tests {
         let mut tilted = crate::geometry::Iso::from_parts(pose.translation, turn * pose.rotation);
         tilted.translation.vector.z += lowest(&pose) - lowest(&tilted);
         model.objects[i].known_pose = Some(tilted);
-        let s = settle(&model, &stay).unwrap();
+        let s = settle_candidate(&model, &stay).unwrap();
         assert!(!s.passed, "{s:?}");
         let o = &s.objects[0];
         assert!(o.displacement_m < SETTLE_MAX_DISPLACEMENT_M && o.rotation_deg < SETTLE_MAX_ROTATION_DEG, "{o:?}");
@@ -324,13 +317,13 @@ mod tests {
         let (mut model, i) = scene_7000020_mustard_moved();
         let segment = model.objects[i].segment;
         let stay = [Matrix4::identity()];
-        assert!(settle(&model, &stay).unwrap().passed);
+        assert!(settle_candidate(&model, &stay).unwrap().passed);
         let f = model.objects.iter().position(|o| o.segment != segment && o.known_pose.is_some()).expect("another fitted object");
         let bottle = model.objects[i].known_pose.unwrap();
         let mut pose = model.objects[f].known_pose.unwrap();
         pose.translation = bottle.translation;
         model.objects[f].known_pose = Some(pose);
-        let s = settle(&model, &stay).unwrap();
+        let s = settle_candidate(&model, &stay).unwrap();
         let o = &s.objects[0];
         assert!(o.displacement_m < SETTLE_MAX_DISPLACEMENT_M && o.rotation_deg < SETTLE_MAX_ROTATION_DEG, "{o:?}");
         assert!(!s.passed && o.known_displacement_m.unwrap() > SETTLE_MAX_DISPLACEMENT_M, "{o:?}");

@@ -26,7 +26,7 @@
 //! * [`SizePrior::fit_solid`] scores the best front fits in 3-D: each seen point's distance
 //!   to the object's hull in the fitted pose, bottom on its board. [`SizePrior::placed_pose`]
 //!   then places the whole object, which vetoes the proxy's resting faces it reaches through
-//!   (`proxy::faces_clear_of_model`) and joins the settle as a known shape (`physics::settle`).
+//!   (`proxy::faces_clear_of_model`) and joins the settle as a known shape (`physics::settle_candidate`).
 //!
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
@@ -282,8 +282,7 @@ pub const FIT_SILHOUETTE_TOL_M: f32 = 0.003;
 /// Largest RMS misfit (m) of the seen front at which a rest and yaw is still tried in 3-D by
 /// [`SizePrior::fit_solid`], whose own misfit decides whether the object is placed. A lying
 /// bottle's front is noisier than its whole shape: with only the fits within
-/// [`FIT_MAX_RMS_M`] as candidates, 46% of the bleach bottles of 200 held-out scenes got no
-/// 3-D fit; with these, 4% (`examples/known_coverage.rs`).
+/// [`FIT_MAX_RMS_M`] as candidates, nearly half of the bleach bottles would get no 3-D fit.
 pub const SOLID_FRONT_MAX_RMS_M: f32 = 0.012;
 /// Fewest lateral bins with points for a front-contour fit.
 pub const FIT_MIN_BINS: usize = 6;

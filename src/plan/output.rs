@@ -1,8 +1,13 @@
 //! The plan JSON (docs/formats.md "Plan JSON"): the one output every consumer reads.
 
+use super::{CandidatePool, Choice, PlannerConfig};
 use crate::geometry::pose::{iso_from_matrix, matrix_rows};
+use crate::language::Goal;
+use crate::physics::SceneModel;
+use crate::scene::{Scene, Segment};
 use nalgebra::Matrix4;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 
 /// Plan JSON schema version.
 pub const PLAN_VERSION: u32 = 1;
@@ -100,4 +105,92 @@ pub struct PlanOutput {
     pub grounded: Vec<crate::language::grounding::Resolution>,
     pub config: serde_json::Value,
     pub timing_ms: std::collections::BTreeMap<String, f64>,
+}
+
+/// What [`describe`] turns into the plan document.
+pub(crate) struct Described<'a> {
+    pub scene: &'a Scene,
+    pub goal_text: &'a str,
+    pub goal: &'a Goal,
+    pub grounded: Vec<crate::language::grounding::Resolution>,
+    pub config: &'a PlannerConfig,
+    pub pool: &'a CandidatePool,
+    pub order: &'a [usize],
+    pub choice: &'a Choice,
+    pub moved: &'a [bool],
+    pub rounds: usize,
+    pub feasible: bool,
+    pub timing_ms: BTreeMap<String, f64>,
+}
+
+/// The plan document of the chosen candidate: its relations, objects, checks, the pool's
+/// counts and the `top_k - 1` next-ranked alternatives. `scene` is left empty.
+pub(crate) fn describe(d: Described) -> PlanOutput {
+    let (pool, chosen) = (d.pool, d.choice.chosen);
+    let objects: Vec<&Segment> = d.scene.objects().collect();
+    let outcomes = |ts: &[Matrix4<f32>]| -> Vec<ObjectOutcome> { objects.iter().zip(d.moved).zip(ts).map(|((s, m), t)| ObjectOutcome::new(s.id, &s.label, *m, t)).collect() };
+    let relations = d
+        .goal
+        .relations
+        .iter()
+        .zip(&pool.relations_met[chosen])
+        .map(|(r, ok)| RelationOutcome { relation: r.relation.name().to_string(), args: r.printed_args(), satisfied: *ok })
+        .collect();
+    let rc = &pool.reports[chosen];
+    let checks = ChecksOutcome {
+        max_penetration_m: rc.max_penetration_m,
+        supported: rc.supported,
+        stable: rc.stable,
+        in_bounds: rc.in_bounds,
+        snapped: rc.snapped,
+        settle_displacement_m: d.choice.settle.as_ref().map(|s| s.max_displacement_m),
+    };
+    PlanOutput {
+        version: PLAN_VERSION,
+        scene: String::new(),
+        goal: d.goal_text.to_string(),
+        feasible: d.feasible,
+        relations,
+        objects: outcomes(&pool.full[chosen]),
+        checks,
+        candidates: CandidateCounts::of(pool, d.choice.settle_failures, d.rounds),
+        alternatives: d.order.iter().skip(1).take(d.config.top_k.saturating_sub(1)).map(|&i| outcomes(&pool.full[i])).collect(),
+        grounded: d.grounded,
+        config: serde_json::to_value(d.config).unwrap_or(serde_json::Value::Null),
+        timing_ms: d.timing_ms,
+    }
+}
+
+impl CandidateCounts {
+    /// Counts over every candidate of `pool`: passed (checks and goal), failed per check,
+    /// snapped, what the projection did, and the settle failures and rounds of the plan.
+    pub fn of(pool: &CandidatePool, failed_settle: usize, rounds: usize) -> CandidateCounts {
+        let mut counts = CandidateCounts { sampled: pool.len(), rounds, failed_settle, ..CandidateCounts::default() };
+        for (r, g) in pool.reports.iter().zip(&pool.goal_met) {
+            counts.passed_checks += (r.passed && *g) as usize;
+            counts.failed_penetration += (!r.collision_free) as usize;
+            counts.failed_support += (!r.supported) as usize;
+            counts.failed_stability += (!r.stable) as usize;
+            counts.failed_bounds += (!r.in_bounds) as usize;
+            counts.failed_goal += (!g) as usize;
+            counts.snapped += r.snapped as usize;
+        }
+        counts.projected_rotated = pool.projections.iter().map(|p| p.rotated).sum();
+        counts.projected_dropped = pool.projections.iter().map(|p| p.dropped).sum();
+        counts
+    }
+}
+
+/// Labels of the moved objects that `full` (every object's transform) rests on a side the
+/// camera did not see ([`crate::physics::ObjectProxy::rests_on_seen_side`]).
+pub(crate) fn unseen_rests(model: &SceneModel, full: &[Matrix4<f32>]) -> Vec<String> {
+    model
+        .moved
+        .iter()
+        .filter_map(|&i| {
+            let rot = iso_from_matrix(full.get(i)?).rotation.to_rotation_matrix();
+            let proxy = &model.objects[i];
+            (!proxy.rests_on_seen_side(&rot)).then(|| proxy.label.clone())
+        })
+        .collect()
 }

@@ -108,7 +108,7 @@ pub fn rotation_columns(x: &Tensor<3>) -> (Tensor<3>, Tensor<3>, Tensor<3>) {
 }
 
 /// Holds relations, per-object local points, boards and the pose normaliser; its loss is
-/// the relational guidance loss of DESIGN.md.
+/// the relational guidance loss (docs/planning.md).
 #[derive(Clone, Debug)]
 pub struct RelationalLoss {
     relations: Vec<BoundRelation>,

@@ -2,7 +2,7 @@
 //! the transformed objects ([`holds`]) and a differentiable loss in burn tensors batched over
 //! candidates ([`loss::RelationalLoss`]).
 //!
-//! Frame (DESIGN.md, REP-103): x from the robot into the shelf, y to the robot's left, z up.
+//! Frame (docs/architecture.md, REP-103): x from the robot into the shelf, y to the robot's left, z up.
 //! "left of" = larger y, "in front of" = smaller x, "above" = larger z.
 //!
 //! Predicates, with `A`, `B` the objects' world AABBs and `c` centres of mass

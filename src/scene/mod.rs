@@ -1,4 +1,4 @@
-//! Segmented single-view scenes: the `Scene` type and its PLY form (DESIGN.md "Scene PLY").
+//! Segmented single-view scenes: the `Scene` type and its PLY form (docs/formats.md "Scene PLY").
 
 mod ply;
 

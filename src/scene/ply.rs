@@ -1,4 +1,4 @@
-//! PLY reading and writing for segmented scenes (DESIGN.md "Scene PLY").
+//! PLY reading and writing for segmented scenes (docs/formats.md "Scene PLY").
 //!
 //! A hand-written reader rather than a generic PLY crate: the body is parsed with a fixed
 //! per-vertex layout straight from one buffer, which loads 5 million points in well under

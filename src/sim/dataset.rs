@@ -2,7 +2,8 @@
 //!
 //! An example holds the environment cloud, each object's cloud as observed in an initial
 //! arrangement, and the object's target pose in a second valid arrangement. The target is
-//! expressed by the DESIGN.md transform contract relative to the observed centred cloud:
+//! expressed by the transform contract (docs/architecture.md) relative to the observed
+//! centred cloud:
 //! target points = `target_rotation · (p - centroid(p)) + target_center`.
 
 use crate::geometry::Point;

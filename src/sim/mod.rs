@@ -1,7 +1,7 @@
 //! Simulated shelf scenes: object catalog, stable poses, procedural shelves, placement,
 //! depth camera, ground-truth sidecars and training datasets.
 //!
-//! World frame as in DESIGN.md (REP-103: x into the shelf, y left, z up, metres). See
+//! World frame as in docs/architecture.md (REP-103: x into the shelf, y left, z up, metres). See
 //! `shelf` for where the shelf stands and `camera` for where the camera looks from.
 
 pub mod camera;

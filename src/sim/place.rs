@@ -34,10 +34,10 @@ pub const CONTACT_LIFT: f32 = 0.001;
 /// Settle: simulated time (s).
 pub const SETTLE_TIME: f32 = 1.0;
 /// Settle: time step (s) of the generator's placement settle. Its placements start exactly at
-/// rest, where 1/60 s gives the same verdicts as 1/480 s (`examples/settle_step.rs`: 0 of 200
-/// held-out arrangements unstable at every rate). It is *not* converged for objects released
+/// rest, where 1/60 s gives the same verdicts as 1/480 s (0 of 200 held-out arrangements
+/// unstable at any rate). It is *not* converged for objects released
 /// a few mm above their support; the truth judge uses [`crate::eval::judge::JUDGE_SETTLE_DT`].
-pub const SETTLE_DT: f32 = 1.0 / 60.0;
+pub const GENERATOR_SETTLE_DT: f32 = 1.0 / 60.0;
 /// Settle: rapier's length unit (m), the typical object size.
 pub const SETTLE_LENGTH_UNIT: f32 = 0.1;
 /// Settle: maximum translation (m) of any object.
@@ -201,7 +201,7 @@ pub fn place_once<R: Rng + ?Sized>(rng: &mut R, shelf: &Shelf, objects: &[usize]
 /// Result of a settle: the largest translation (m) and rotation (rad) of any object, and
 /// whether it passes the thresholds.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct SettleReport {
+pub struct PlacementSettle {
     /// Largest translation of any object (m).
     pub max_shift: f32,
     /// Largest rotation of any object (rad).
@@ -216,16 +216,12 @@ pub struct SettleReport {
     pub worst: Option<usize>,
 }
 
-/// Simulates the objects on the shelf for up to `SETTLE_TIME` under gravity and reports how
-/// far they moved. Rejects as soon as a threshold is exceeded; accepts early once all
-/// bodies are nearly at rest after `SETTLE_EARLY_TIME`.
-pub fn settle(shelf: &Shelf, placed: &[Placed]) -> SettleReport {
-    settle_with_step(shelf, placed, SETTLE_DT)
-}
-
-/// [`settle`] with an explicit integration step `dt` (s); the number of steps is
-/// `SETTLE_TIME / dt`, so the simulated time is the same.
-pub fn settle_with_step(shelf: &Shelf, placed: &[Placed], dt: f32) -> SettleReport {
+/// Simulates the objects on the shelf for up to `SETTLE_TIME` under gravity with
+/// integration step `dt` (s; the number of steps is `SETTLE_TIME / dt`) and reports how far
+/// they moved. Rejects as soon as a threshold is exceeded; accepts early once all bodies are
+/// nearly at rest after `SETTLE_EARLY_TIME`. The generator settles at
+/// [`GENERATOR_SETTLE_DT`], the truth judge at [`crate::eval::judge::JUDGE_SETTLE_DT`].
+pub fn settle_placements(shelf: &Shelf, placed: &[Placed], dt: f32) -> PlacementSettle {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -9.81);
     world.integration_parameters.dt = dt;
@@ -249,7 +245,7 @@ pub fn settle_with_step(shelf: &Shelf, placed: &[Placed], dt: f32) -> SettleRepo
         bodies.push((h, pose));
     }
     let steps = (SETTLE_TIME / dt).round() as usize;
-    let mut report = SettleReport { max_shift: 0.0, max_turn: 0.0, time: 0.0, stable: true, worst: None };
+    let mut report = PlacementSettle { max_shift: 0.0, max_turn: 0.0, time: 0.0, stable: true, worst: None };
     let mut worst_motion = f32::NEG_INFINITY;
     for step in 1..=steps {
         world.step();
@@ -287,7 +283,7 @@ pub fn arrange<R: Rng + ?Sized>(rng: &mut R, shelf: &Shelf, objects: &[usize], f
         let Some(new) = place_once(rng, shelf, objects, fixed) else { continue };
         let mut all: Vec<Placed> = fixed.to_vec();
         all.extend(new.iter().cloned());
-        if settle(shelf, &all).stable {
+        if settle_placements(shelf, &all, GENERATOR_SETTLE_DT).stable {
             return Ok(new);
         }
     }
@@ -339,7 +335,7 @@ mod tests {
                     assert!(!objects_intersect(a, c));
                 }
             }
-            assert!(settle(&shelf, &placed).stable);
+            assert!(settle_placements(&shelf, &placed, GENERATOR_SETTLE_DT).stable);
         }
     }
 
@@ -352,7 +348,7 @@ mod tests {
         let rot = UnitQuaternion::from_axis_angle(&Vec3::y_axis(), th);
         // Lowest point of the rotated box: hx cos θ + hz sin θ below its centre.
         let pose = Iso::from_parts(Translation3::new(0.7, 0.0, 0.1 + 0.0425 * th.cos() + 0.1 * th.sin()), rot);
-        let r = settle(&shelf, &[Placed { object: obj, pose, board: 0 }]);
+        let r = settle_placements(&shelf, &[Placed { object: obj, pose, board: 0 }], GENERATOR_SETTLE_DT);
         assert!(!r.stable, "{r:?}");
     }
 

@@ -9,7 +9,7 @@
 //! retrieval test that asks whether ψ tells the two apart.
 
 use crate::diffusion::objective::{prepare_example, TrainingScene};
-use crate::eval::goals::phrase_goal;
+use crate::language::phrase::phrase_goal;
 use crate::geometry::{Iso, Point};
 use crate::language::{Relation, RelationKind, ShelfLevel};
 use crate::model::{ModelConfig, ModelError};

@@ -161,7 +161,7 @@ pub fn record_scene(target: &Target, scene: &Scene, truth: Option<&Truth>) -> Re
     rec.finish()
 }
 
-/// Records a finished plan (made with `PlanConfig::trace`) on `scene` to `target`.
+/// Records a finished plan (made with `PlannerConfig::trace`) on `scene` to `target`.
 pub fn record_plan(target: &Target, scene: &Scene, plan: &Plan) -> Result<(), VizError> {
     let rec = Recording::open(target)?;
     log_scene(&rec.stream, scene)?;

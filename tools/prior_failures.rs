@@ -25,7 +25,8 @@ use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::prior::{centre_ys, scene_spread};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};
-use rearrange::plan::{sample_prior, GuidanceMode, PlanConfig};
+use rearrange::plan::{GuidanceMode, PlannerConfig};
+use rearrange::prior::sample_prior;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -46,20 +47,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "cubic" => (SamplerKind::Ddim, Spacing::Cubic),
         _ => (SamplerKind::Ddim, Spacing::Uniform),
     };
-    let config = PlanConfig {
+    let config = PlannerConfig {
         model,
         samples: 32,
         sampler: SamplerConfig { kind, steps, spacing, recurrence, eta, last_step_mean, recurrence_max_level, ..SamplerConfig::default() },
         guidance: GuidanceMode::None,
         // EXPERT_MODEL=path [EXPERT_BELOW=unit level] [EXPERT_PART=all|translation|rotation]: a
         // second model mixed in (`plan::PoseExpert`); the defaults are `rearrange sample`'s
-        // (`plan::PRIOR_EXPERT_BELOW`, `plan::PRIOR_EXPERT_PART`; until session 20, 0.05 and all).
+        // (`prior::PRIOR_EXPERT_BELOW`, `prior::PRIOR_EXPERT_PART`).
         expert: std::env::var_os("EXPERT_MODEL").map(|m| rearrange::plan::PoseExpert {
             model: m.into(),
-            below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(rearrange::plan::PRIOR_EXPERT_BELOW),
-            part: std::env::var("EXPERT_PART").ok().and_then(|p| clap::ValueEnum::from_str(&p, false).ok()).unwrap_or(rearrange::plan::PRIOR_EXPERT_PART),
+            below: std::env::var("EXPERT_BELOW").ok().and_then(|b| b.parse().ok()).unwrap_or(rearrange::prior::PRIOR_EXPERT_BELOW),
+            part: std::env::var("EXPERT_PART").ok().and_then(|p| clap::ValueEnum::from_str(&p, false).ok()).unwrap_or(rearrange::prior::PRIOR_EXPERT_PART),
         }),
-        ..PlanConfig::default()
+        ..PlannerConfig::default()
     };
     let (mut objects, mut shelf_hit, mut object_hit, mut supported) = (0usize, 0usize, 0usize, 0usize);
     let (mut samples, mut any_shelf, mut any_object, mut any_unsupported) = (0usize, 0usize, 0usize, 0usize);

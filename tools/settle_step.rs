@@ -4,7 +4,7 @@
 //!
 //! `cargo run --release --example settle_step -- [SCENES] [LIFT_MM...]`
 use rearrange::eval::{scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
-use rearrange::sim::place::settle_with_step;
+use rearrange::sim::place::settle_placements;
 
 const RATES_HZ: [f32; 4] = [60.0, 120.0, 240.0, 480.0];
 
@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 for p in &mut placed {
                     p.pose.translation.vector.z += lift;
                 }
-                let r = settle_with_step(&g.judge.shelf, &placed, 1.0 / hz);
+                let r = settle_placements(&g.judge.shelf, &placed, 1.0 / hz);
                 unstable += (!r.stable) as usize;
                 shifts.push(r.max_shift);
             }
