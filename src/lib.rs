@@ -18,31 +18,35 @@
 //!
 //! # Layers
 //!
-//! From the bottom up: `geometry` and `scene` (points, poses, PLY); `sim` (the shelf
-//! simulator and object catalogue); `physics` (collision proxies, the shelf model, checks,
-//! settle); `language` and `relations` (goals and their predicates and losses); `model`,
-//! `diffusion`, `guidance` and `textmap` (the network, its sampler and the guidance losses);
-//! `plan` ([`Planner`]) and `prior` (unguided samples), which compose everything below;
-//! `eval` and `viz`; `cli`, which only parses and prints. `plotting` and `progress` are
-//! leaves any layer may use. docs/architecture.md lists the imports that still cross these
-//! layers upward.
+//! From the bottom up: `geometry` and `scene` (points, poses, PLY); `catalog` (the known
+//! objects' shapes); `sim` (the shelf simulator: shelves, placement, the depth camera);
+//! `perception` (collision proxies and the shelf model from a cloud); `physics` (checks,
+//! projection, settle); `language` and `relations` (goals, their predicates and losses);
+//! `model`, `diffusion`, `guidance` and `textmap` (the network, its sampler and the guidance
+//! losses); `dataset` (training scenes); `plan` ([`Planner`]) and `prior` (unguided
+//! samples), which compose everything below; `eval` and `viz`; `cli`, which only parses and
+//! prints. `plotting` and `progress` are leaves any layer may use. docs/architecture.md lists
+//! the imports that still cross these layers upward.
 
 pub mod geometry;
 pub mod scene;
+pub mod plotting;
+pub mod progress;
+pub mod catalog;
 pub mod sim;
+pub mod perception;
+pub mod physics;
 pub mod language;
 pub mod relations;
 pub mod model;
 pub mod diffusion;
 pub mod guidance;
 pub mod textmap;
-pub mod physics;
+pub mod dataset;
 pub mod plan;
 pub mod prior;
-pub mod plotting;
-pub mod progress;
-pub mod viz;
 pub mod eval;
+pub mod viz;
 pub mod cli;
 
 pub use language::{Goal, Relation, RelationKind, ShelfLevel};

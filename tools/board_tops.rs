@@ -7,7 +7,7 @@
 //! `cargo run --release --example board_tops -- [SCENES] [FIRST_SEED]` (default 200 from seed 7000000).
 use rearrange::eval::{quantile, scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
 use rearrange::physics::check::PLACEMENT_CLEARANCE_M;
-use rearrange::physics::{EnvModel, SceneModel};
+use rearrange::{perception::EnvModel, physics::SceneModel};
 
 /// Estimates further than this (m) from every truth board count as missed.
 const MATCH_M: f32 = 0.05;

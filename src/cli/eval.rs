@@ -39,7 +39,7 @@ pub struct EvalArgs {
     /// Held-out scenes.
     #[arg(long, default_value_t = 50)]
     pub scenes: usize,
-    /// First held-out scene seed (training uses sim::dataset seeds from 1000000).
+    /// First held-out scene seed (training uses dataset seeds from 1000000).
     #[arg(long, default_value_t = HELD_OUT_SEED_BASE)]
     pub seed_base: u64,
     /// Candidates per plan (prior suite: samples per scene).

@@ -2,7 +2,8 @@
 
 use super::CliError;
 use crate::scene::{write_ply, PlyEncoding};
-use crate::sim::{dataset::write_dataset, generate_scene, generate_scene_of, CameraConfig};
+use crate::dataset::write_dataset;
+use crate::sim::{generate_scene, generate_scene_of, CameraConfig};
 use std::path::PathBuf;
 
 /// Flags of `rearrange gen-scene`.

@@ -2,7 +2,7 @@
 
 use super::CliError;
 use crate::diffusion::{train, Objective, TrainConfig};
-use crate::sim::dataset::read_examples;
+use crate::dataset::read_examples;
 use std::path::PathBuf;
 
 /// Flags of `rearrange train`.
@@ -178,7 +178,7 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
         config.model.wall_features = w;
     }
     if let Some(l) = args.label_conditioning {
-        config.model.labels = if l { crate::sim::catalog::catalog().iter().map(|o| o.name.to_string()).collect() } else { Vec::new() };
+        config.model.labels = if l { crate::catalog::catalog().iter().map(|o| o.name.to_string()).collect() } else { Vec::new() };
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;

@@ -2,7 +2,7 @@
 
 use super::CliError;
 use crate::model::sentence::{SentenceEncoder, DEFAULT_MINILM_DIR};
-use crate::sim::dataset::{read_examples, TRAIN_FILE, VAL_FILE};
+use crate::dataset::{read_examples, TRAIN_FILE, VAL_FILE};
 use crate::textmap::{train_text_map, TextMapConfig, TextMapTrainConfig, DEFAULT_TEXTMAP_DIR};
 use std::path::PathBuf;
 

@@ -27,7 +27,7 @@ use super::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
 use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, rotation_columns, wall_gaps, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
-use crate::sim::dataset::Example;
+use crate::dataset::Example;
 use burn::prelude::*;
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
@@ -491,7 +491,7 @@ fn wall_of(support: &SupportInputs, estimate: &BoxGeometry, data: &BoxGeometry, 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::sim::dataset::ExampleObject;
+    use crate::dataset::ExampleObject;
     use nalgebra::Rotation3;
 
     /// A synthetic example: two boards, `n` objects, the first `n-1` moved to fixed targets.

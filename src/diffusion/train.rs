@@ -15,7 +15,7 @@ use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, P
 use super::CosineSchedule;
 use crate::model::io::{load_weights_adding, load_weights_into};
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
-use crate::sim::dataset::Example;
+use crate::dataset::Example;
 use burn::module::{ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::optim::{AdamWConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;

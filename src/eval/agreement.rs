@@ -1,5 +1,5 @@
 //! Agreement of the proxy-based checks (`physics::check_candidate`, what the planner uses)
-//! with the truth verdict ([`super::judge`]).
+//! with the truth verdict ([`super::judge`](mod@super::judge)).
 //!
 //! Candidates per held-out scene, every object moved: the truth arrangement itself, perturbed
 //! truth poses (small and large drops, lifts, sideways shifts into neighbours, tilts, yaw
@@ -165,7 +165,7 @@ pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: 
                 inside.push(super::shape_fit::surface_inside_share(proxy, &p.catalog().mesh, &p.pose) as f64);
                 for face in &proxy.stable_faces {
                     if let Some(sink) = super::shape_fit::resting_sink_m(proxy, &p.catalog().mesh, &p.pose, &face.normal) {
-                        let list = if crate::physics::ObjectProxy::stood_on(&face.normal) {
+                        let list = if crate::perception::ObjectProxy::stood_on(&face.normal) {
                             &mut sink_observed
                         } else if proxy.side_seen(&face.normal) {
                             &mut sink_seen

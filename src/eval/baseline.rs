@@ -254,11 +254,11 @@ pub fn optimise_plan(scene: &Scene, goal_text: &str, cfg: &OptimConfig) -> Resul
                 let p = &model.objects[i];
                 // The observed orientation is a known resting pose (exact, no hull error);
                 // the proxy's other stable faces give the alternatives.
-                let others: Vec<&crate::physics::StableFace> = p.stable_faces.iter().filter(|f| f.normal.dot(&-Vec3::z()) < OBSERVED_FACE_COS).collect();
+                let others: Vec<&crate::perception::StableFace> = p.stable_faces.iter().filter(|f| f.normal.dot(&-Vec3::z()) < OBSERVED_FACE_COS).collect();
                 let down = if others.is_empty() || rng.random_bool(OBSERVED_POSE_PROBABILITY) {
                     Rotation3::identity()
                 } else {
-                    crate::sim::stable::rotation_to_down(&others[rng.random_range(0..others.len())].normal)
+                    crate::catalog::stable::rotation_to_down(&others[rng.random_range(0..others.len())].normal)
                 };
                 let yaw = Rotation3::from_axis_angle(&Vec3::z_axis(), rng.random_range(0.0..std::f32::consts::TAU));
                 let rot = yaw * down;

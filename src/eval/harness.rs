@@ -3,7 +3,7 @@
 //!
 //! Metrics per configuration (each over the scenes where a goal could be generated):
 //! - goal success: every goal relation holds on the true meshes of the emitted plan;
-//! - physical validity: the emitted plan is physically valid on the truth ([`super::judge`]);
+//! - physical validity: the emitted plan is physically valid on the truth ([`super::judge`](mod@super::judge));
 //! - joint success: both;
 //! - feasible-claimed precision: of the plans the planner emitted as feasible, the share
 //!   that is truly physically valid (and, separately, truly jointly successful);

@@ -25,7 +25,7 @@ use crate::geometry::{Aabb, Board, Iso, Point};
 use crate::language::Relation;
 use crate::plan::ObjectOutcome;
 use crate::relations::{bind, sorted_boards, ObjectGeometry};
-use crate::sim::catalog::{catalog, index_of};
+use crate::catalog::{catalog, index_of};
 use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;

@@ -1,6 +1,6 @@
 //! Benchmark harness: held-out generated scenes judged by ground truth.
 //!
-//! - [`judge`]: the truth verdict of an arrangement (exact interpenetration of catalog
+//! - [`judge`](mod@judge): the truth verdict of an arrangement (exact interpenetration of catalog
 //!   colliders, support, rapier settle, relations on the true meshes).
 //! - [`goals`]: random satisfiable goals of one to three relations, phrased in English.
 //! - [`harness`]: runs the planner (or a baseline) in named configurations and aggregates
@@ -10,10 +10,10 @@
 //! - [`prior`]: quality of unguided prior samples against a random stable-pose baseline.
 //! - [`agreement`]: agreement of the proxy-based checks with the truth verdict.
 //! - [`report`]: Markdown, JSON and PNG plots.
-//! - [`bench`]: hot-path and end-to-end timings (`rearrange bench`).
+//! - [`bench`](mod@bench): hot-path and end-to-end timings (`rearrange bench`).
 //!
 //! Held-out scenes use generator seeds from [`HELD_OUT_SEED_BASE`] (7 000 000) upwards;
-//! training data uses `sim::dataset` seeds from 1 000 000 (`scene_seed`), so the two ranges
+//! training data uses `dataset` seeds from 1 000 000 (`scene_seed`), so the two ranges
 //! are disjoint for any dataset of fewer than six million scenes.
 
 pub mod agreement;

@@ -6,8 +6,8 @@
 //! mesh that lie inside the proxy or within [`SURFACE_TOL_M`] of it.
 
 use crate::geometry::{Aabb, Iso, Point, Vec3};
-use crate::physics::convert::{to_glam, to_pose};
-use crate::physics::ObjectProxy;
+use crate::geometry::convert::{to_glam, to_pose};
+use crate::perception::ObjectProxy;
 use crate::sim::Mesh;
 use nalgebra::Rotation3;
 use parry3d::query::PointQuery;
@@ -107,7 +107,7 @@ pub(crate) mod tests {
     use super::*;
     use crate::physics::check::SceneModel;
     use crate::scene::{Scene, Segment};
-    use crate::sim::catalog::catalog;
+    use crate::catalog::catalog;
     use crate::sim::place::{arrange, Placed};
     use crate::sim::shelf::Shelf;
     use crate::sim::camera::{render, Camera, CameraConfig};
@@ -180,14 +180,14 @@ pub(crate) mod tests {
 #[cfg(test)]
 mod sink_tests {
     use super::*;
-    use crate::physics::proxy::tests::visible_box_points;
+    use crate::perception::proxy::tests::visible_box_points;
 
     #[test]
     fn resting_sink_is_zero_for_an_exact_proxy_and_the_missing_height_for_a_short_one() {
         // A 6 x 4 x 10 cm box standing at z = 0 (its centre at 5 cm), seen from in front and above.
         let (min, max) = (Point::new(0.97, -0.02, 0.0), Point::new(1.03, 0.02, 0.10));
         let cam = Point::new(0.0, 0.0, 0.6);
-        let mesh = crate::sim::mesh::cuboid(0.06, 0.04, 0.10);
+        let mesh = crate::catalog::mesh::cuboid(0.06, 0.04, 0.10);
         let pose = Iso::translation(1.0, 0.0, 0.05);
         let seen = visible_box_points(min, max, cam, 0.004);
         let proxy = ObjectProxy::from_cloud(1, "box", &seen, Some(&cam), Some(0.0), None).unwrap();

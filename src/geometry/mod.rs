@@ -1,12 +1,15 @@
 //! Project pose math (nalgebra, f32): 9-D pose vectors, rigid transforms, axis-aligned
 //! bounds, support boards, footprint yaws and point-cloud sampling (farthest-point, random
-//! subsets, k-nearest neighbours). Conversions to parry/rapier's glam types live at the physics boundary.
+//! subsets, k-nearest neighbours), 2-D convex polygons, and the one conversion to parry/rapier's
+//! glam types (`convert`).
 
 pub mod pose;
 pub mod bounds;
 pub mod support;
 pub mod footprint;
 pub mod pointcloud;
+pub mod polygon;
+pub(crate) mod convert;
 
 pub use bounds::Aabb;
 pub use support::Board;

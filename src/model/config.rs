@@ -168,7 +168,7 @@ impl ModelConfig {
     /// second mug) reads as its kind when only that is known.
     pub fn label_slot(&self, label: &str) -> usize {
         let position = |l: &str| self.labels.iter().position(|known| known == l);
-        crate::sim::label_lookups(label).find_map(position).unwrap_or(self.labels.len())
+        crate::catalog::label_lookups(label).find_map(position).unwrap_or(self.labels.len())
     }
 
     /// Network time input in `[0, 1]` from a denoiser level: DDPM `t / T`, flow `t` itself.

@@ -38,7 +38,7 @@
 //! the yaw was.
 
 use super::scene::SceneBatch;
-use crate::physics::env::WallSide;
+use crate::perception::env::WallSide;
 use super::ModelConfig;
 use burn::nn::{Initializer, LayerNorm, LayerNormConfig, Linear, LinearConfig};
 use burn::prelude::*;

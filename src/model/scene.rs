@@ -21,7 +21,7 @@ use crate::geometry::pointcloud::{farthest_point_indices, nearest_indices, rando
 use super::{ModelConfig, ModelError, PoseNormalizer};
 use crate::geometry::footprint::footprint_yaw;
 use crate::geometry::{Point, Pose9};
-use crate::physics::env::{EnvModel, WallSide};
+use crate::perception::env::{EnvModel, WallSide};
 use burn::prelude::*;
 use nalgebra::Rotation3;
 use rand::SeedableRng;
@@ -35,8 +35,8 @@ pub const PAD_BIAS: f32 = -1.0e4;
 /// Board tops given to the network per scene (the simulator's shelves have 2 to 4 boards).
 pub const MAX_SUPPORTS: usize = 8;
 /// Points per object of the completed shape ([`PreparedScene::completed_points`]): the
-/// proxies' vertex budget ([`crate::physics::proxy::PROXY_POINTS_MAX`]).
-pub const COMPLETED_POINTS: usize = crate::physics::proxy::PROXY_POINTS_MAX;
+/// proxies' vertex budget ([`crate::perception::proxy::PROXY_POINTS_MAX`]).
+pub const COMPLETED_POINTS: usize = crate::perception::proxy::PROXY_POINTS_MAX;
 
 /// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) that the
 /// network conditions on; empty when no board can be found in `env`.
@@ -419,7 +419,7 @@ pub(crate) mod tests {
 
     #[test]
     fn wall_faces_are_the_detected_inner_faces_in_slot_order() {
-        let faces = wall_faces(&crate::physics::env::tests::synthetic_shelf());
+        let faces = wall_faces(&crate::perception::env::tests::synthetic_shelf());
         for (face, want) in faces.iter().zip([0.80, 0.40, -0.40]) {
             let face = face.expect("the synthetic shelf has all three walls");
             assert!((face - want).abs() < 0.011, "face {face}, want {want}");
@@ -427,7 +427,7 @@ pub(crate) mod tests {
         let (open, _) = synthetic_clouds(1, 0);
         assert_eq!(wall_faces(&open), [None; 3], "two bare boards have no walls");
         // Only a model that reads the walls prepares them.
-        let (env, objs) = (crate::physics::env::tests::synthetic_shelf(), synthetic_clouds(1, 0).1);
+        let (env, objs) = (crate::perception::env::tests::synthetic_shelf(), synthetic_clouds(1, 0).1);
         let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
         let cfg = ModelConfig::tiny();
         assert_eq!(PreparedScene::new(&env, &refs, &cfg, 0).unwrap().wall_faces, [None; 3]);

@@ -8,7 +8,7 @@
 //!    lowest point and whose top region overlaps the object's contact footprint in xy. If the
 //!    gap (lowest point − support top) is within ±[`SNAP_RANGE_M`] the object is moved
 //!    vertically by −gap onto it (the returned transforms include this shift). A board's top
-//!    here is its estimate plus [`PLACEMENT_CLEARANCE_M`] ([`SceneModel::build`]).
+//!    here is its estimate plus [`PLACEMENT_CLEARANCE_M`] ([`crate::perception::perceive`]).
 //! 2. **Support.** After the snap, `|gap| ≤ `[`SUPPORT_TOL_M`].
 //! 3. **Stability.** The contact polygon is the xy hull of the hull vertices within
 //!    [`SUPPORT_BAND_M`] of the lowest one, clipped by the support's region (the board rectangle
@@ -27,11 +27,13 @@
 //! The ranking margin of a candidate is the smallest, over moved objects, of the stability
 //! margin and the clearance to non-supporting neighbours (capped at [`MARGIN_CAP_M`]).
 
-use super::convert::{to_glam, to_pose};
-use super::env::{ColliderKind, EnvModel};
 use super::error::PhysicsError;
-use super::polygon::{self, P2};
-use super::proxy::{ObjectProxy, MAX_BOTTOM_EXTENSION_M, STABLE_MARGIN_M, SUPPORT_BAND_M};
+use crate::geometry::convert::{to_glam, to_pose};
+use crate::geometry::polygon::{self, P2};
+use crate::perception::env::{ColliderKind, EnvModel};
+use crate::perception::proxy::{ObjectProxy, STABLE_MARGIN_M, SUPPORT_BAND_M};
+use crate::perception::{perceive, PerceivedScene};
+pub use crate::perception::{PLACEMENT_CLEARANCE_M, SNAP_RANGE_M, SUPPORT_TOL_M};
 use crate::geometry::pose::iso_from_matrix;
 use crate::geometry::{Aabb, Iso, Point};
 use crate::scene::Scene;
@@ -44,19 +46,6 @@ pub const PENETRATION_TOL_M: f32 = 0.005;
 /// Proxy interpenetration deeper than this (m) fails a candidate: tighter than
 /// [`PENETRATION_TOL_M`] because proxies can be a few mm smaller than the true object.
 pub const PROXY_PENETRATION_TOL_M: f32 = 0.003;
-/// After the snap, an object must be within this (m) of its support.
-pub const SUPPORT_TOL_M: f32 = 0.01;
-/// Objects floating or sunk by less than this (m) are snapped onto their support.
-pub const SNAP_RANGE_M: f32 = 0.03;
-/// Height (m) above a board's estimated top at which moved objects are set down: once the
-/// observed objects' proxies are built on the estimated tops, [`SceneModel::build`] raises
-/// every board (its slab and collider) by this much, so the snap, the checks, both settles and
-/// the network's board-gap features all see the raised top. A top seen from below or at a
-/// grazing angle can be estimated up to 7 mm low (`tools/board_tops.rs`), and objects put on
-/// such tops sank 5-6.5 mm into the true board, which a 2 mm clearance prevents
-/// (docs/results.md). On the true board an object then drops at most a few mm, well inside
-/// the judge's 1 cm.
-pub const PLACEMENT_CLEARANCE_M: f32 = 0.002;
 /// Vertical moves smaller than this (m) do not count as a snap.
 pub const SNAP_EPS_M: f32 = 0.0005;
 /// Vertices within this of the top form an object's top (support) polygon.
@@ -70,43 +59,6 @@ pub const MARGIN_CAP_M: f32 = 0.05;
 pub const RESTING_FACE_DEG: f32 = 4.0;
 /// Tolerance on `RᵀR = I`, `det R = 1` and the bottom row of a transform.
 pub const RIGID_TOL: f32 = 1e-3;
-/// Lateral slack (m) when deciding whether an observed object already stands on a seen board
-/// or object (otherwise a hidden board is inferred under it).
-pub const INFER_BOARD_SLACK_M: f32 = 0.05;
-/// An edge-only board's top is moved down to the ray bound ([`EnvModel::ray_top_bound`])
-/// when that lies at most this far (m) below it: the estimate sits 0.75 ·
-/// `EDGE_ROW_SPACING_M` above the edge's highest row, and depth noise put that row up to a
-/// row spacing above the true top on 200 held-out scenes; plus 1 mm of slack.
-pub const RAY_TOP_BELOW_EDGE_M: f32 = 1.75 * super::env::EDGE_ROW_SPACING_M + 0.001;
-/// ... and up to it when it lies at most this far (m) above it (three pixel rows).
-pub const RAY_TOP_ABOVE_EDGE_M: f32 = 3.0 * super::env::EDGE_ROW_SPACING_M;
-/// An edge-only board's top is lowered to the lowest seen point of the objects standing on it
-/// when that lies at most this far (m) below it. With the camera about level with such a
-/// board, its rays reach those objects' bottoms almost horizontally, so depth noise barely
-/// moves them in z: an object's lowest seen point is on the board's top or above it (the
-/// board's front edge may hide a few mm when the camera is lower). The edge estimate can be
-/// up to 10 mm high (`tools/board_tops.rs`), and an object moved off such a board would sink
-/// that much into its new one.
-pub const STANDING_TOP_BELOW_EDGE_M: f32 = 0.012;
-/// A board seen from above by a camera at most this high (m) above its top gets its top from
-/// the lowest seen point of the objects standing on it (up to [`STANDING_TOP_BELOW_EDGE_M`]
-/// down or [`STANDING_TOP_ABOVE_M`] up), as an edge-only board seen from above does. At such
-/// a grazing view the top's own points are few, and its estimate can be 6 mm low or 9 mm
-/// high, while the objects' lowest seen points lie within −0.8 to +2.7 mm of the true top.
-pub const GRAZING_VIEW_M: f32 = 0.12;
-/// How far (m) the objects standing on a board whose bottoms the camera sees may raise its
-/// top: an edge-only board's top was up to 17.3 mm low where its front edge was all the
-/// camera saw of it (7000333, seen from 43 cm above).
-pub const STANDING_TOP_ABOVE_M: f32 = 0.02;
-/// A board seen from below is raised to the lowest top its fitted known objects allow, less
-/// this (m). An object's seen top is at or below its true top (its top face is hidden from
-/// below), so seen top − known height ([`known_bottom_bound`]) bounds its board's top from
-/// below. That bound lies at most about 2 mm above the true top (p95 1 mm), while boards seen
-/// from below can be estimated up to 6.9 mm low, so raising to the bound less 1 mm corrects
-/// the low estimates without lifting a board much above its true top.
-pub const KNOWN_TOP_SLACK_M: f32 = 0.001;
-/// ... at most this far (m): a larger disagreement means the fit is wrong, not the board.
-pub const KNOWN_TOP_MAX_RAISE_M: f32 = 0.012;
 /// Floor of reported margins (m), keeping them finite.
 pub const MARGIN_FLOOR_M: f32 = -1.0;
 
@@ -333,200 +285,12 @@ pub struct SceneModel {
     rest: Vec<PlacedHull>,
 }
 
-/// Probes this far (m) below an object's lowest seen points test whether its bottom is hidden.
-pub const BOTTOM_PROBE_DROP_M: f32 = 0.02;
-/// Lowest seen points: within this band (m) of the lowest.
-pub const BOTTOM_PROBE_BAND_M: f32 = 0.01;
-/// A probe is hidden by another object's point within this angle (rad) of its ray...
-pub const BOTTOM_PROBE_ANGLE_RAD: f32 = 0.01;
-/// ... that is at least this much (m) nearer the camera.
-pub const BOTTOM_PROBE_GAP_M: f32 = 0.02;
-/// Lowest seen points probed per object (evenly picked).
-pub const BOTTOM_PROBES: usize = 40;
-
-/// Whether object `k` of `objects` (lowest seen height `z_min`) has its bottom hidden behind
-/// another object: for most of its lowest seen points, the camera ray to a point
-/// [`BOTTOM_PROBE_DROP_M`] below passes through another object's points nearer the camera.
-/// Such an object can reach far below what it shows (a bottle behind a can), so it is not
-/// taken to stand on an unseen board at its lowest seen point.
-fn bottom_hidden_by_object(objects: &[&crate::scene::Segment], k: usize, z_min: f32, cam: &Point) -> bool {
-    let Some(seg) = objects.get(k) else { return false };
-    let low: Vec<&Point> = seg.points.iter().filter(|p| p.coords.iter().all(|v| v.is_finite()) && p.z <= z_min + BOTTOM_PROBE_BAND_M).collect();
-    if low.is_empty() {
-        return false;
-    }
-    let step = low.len().div_ceil(BOTTOM_PROBES).max(1);
-    let cos_max = BOTTOM_PROBE_ANGLE_RAD.cos();
-    let probes: Vec<&Point> = low.iter().copied().step_by(step).collect();
-    let hidden = probes
-        .iter()
-        .filter(|p| {
-            let q = Point::new(p.x, p.y, p.z - BOTTOM_PROBE_DROP_M);
-            let (u, rq) = ((q - cam).normalize(), (q - cam).norm());
-            objects.iter().enumerate().any(|(j, o)| {
-                j != k && o.points.iter().any(|r| {
-                    let d = r - cam;
-                    let n = d.norm();
-                    n < rq - BOTTOM_PROBE_GAP_M && n > 0.0 && d.dot(&u) >= cos_max * n
-                })
-            })
-        })
-        .count();
-    2 * hidden >= probes.len()
-}
-
-/// The height below which an object's bottom cannot lie, from its known shape: its highest
-/// seen point less the height of its catalogue object at the fitted pose (None without a
-/// trusted fit, [`ObjectProxy::known_pose`]).
-pub fn known_bottom_bound(o: &ObjectProxy, points: &[Point]) -> Option<f32> {
-    let pose = o.known_pose?;
-    let prior = super::size_prior::for_label(&o.label)?;
-    let (lo, hi) = prior.hull_at(&pose).iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), p| (lo.min(p.z), hi.max(p.z)));
-    let seen_top = points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::NEG_INFINITY, f32::max);
-    (seen_top.is_finite() && hi > lo).then(|| seen_top - (hi - lo))
-}
-
 impl SceneModel {
-    /// Builds the shelf model and the proxies of a scene; `moved_ids` (segment ids) are the
-    /// objects candidates move, in candidate order. Each proxy is extended down to the board
-    /// under it when its lowest points were hidden.
+    /// Perceives `scene` ([`crate::perception::perceive`]: the shelf model and one proxy per
+    /// object) and assembles the model; `moved_ids` (segment ids) are the objects candidates
+    /// move, in candidate order.
     pub fn build(scene: &Scene, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
-        let mut env = EnvModel::from_points_seen_from(&scene.env_points(), scene.camera.as_ref())?;
-        let segments: Vec<&crate::scene::Segment> = scene.objects().collect();
-        // Boards seen edge-on leave no horizontal layer; an object standing with nothing seen
-        // under it (no board within the snap range, no other object below) marks one.
-        let lows: Vec<(Point, f32)> = segments
-            .iter()
-            .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
-            .collect();
-        // Objects seen standing on another object (its points right below their lowest).
-        let stacked: Vec<bool> = lows
-            .iter()
-            .enumerate()
-            .map(|(k, (c, z_min))| {
-                segments.iter().enumerate().any(|(j, o)| {
-                    j != k && o.points.iter().any(|p| (p.x - c.x).abs() < INFER_BOARD_SLACK_M && (p.y - c.y).abs() < INFER_BOARD_SLACK_M && p.z < *z_min && p.z > z_min - SNAP_RANGE_M)
-                })
-            })
-            .collect();
-        // An observed object stands on the highest seen board below its lowest seen point
-        // within MAX_BOTTOM_EXTENSION_M (its bottom may be hidden by the board's front edge or
-        // by objects in front), at any depth when its bottom is hidden behind another object;
-        // otherwise on an unseen board at its lowest point.
-        let near_board = |env: &EnvModel, c: &Point, z_min: f32| {
-            env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M).filter(|&b| z_min - env.boards[b].top_z <= MAX_BOTTOM_EXTENSION_M)
-        };
-        // Whether the bottom is hidden behind another object only matters for an object not
-        // stacked and with no board within reach, so the ray probes run only for those.
-        let hidden_bottom: Vec<bool> = match &scene.camera {
-            Some(cam) => lows
-                .iter()
-                .enumerate()
-                .map(|(k, (c, z_min))| z_min.is_finite() && !stacked[k] && near_board(&env, c, *z_min).is_none() && bottom_hidden_by_object(&segments, k, *z_min, cam))
-                .collect(),
-            None => vec![false; lows.len()],
-        };
-        let support_of = |env: &EnvModel, k: usize, c: &Point, z_min: f32| {
-            if hidden_bottom[k] {
-                env.board_under(c.x, c.y, z_min, SNAP_RANGE_M, -INFER_BOARD_SLACK_M)
-            } else {
-                near_board(env, c, z_min)
-            }
-        };
-        // The board an observed object stands on, for objects seen on no other object.
-        let stands_on = |env: &EnvModel, k: usize| {
-            let (c, z_min) = &lows[k];
-            (z_min.is_finite() && !stacked[k]).then(|| support_of(env, k, c, *z_min)).flatten()
-        };
-        let mut hidden: Vec<f32> = Vec::new();
-        for (k, (c, z_min)) in lows.iter().enumerate() {
-            if !z_min.is_finite() || hidden_bottom[k] {
-                continue;
-            }
-            let on_board = support_of(&env, k, c, *z_min).is_some();
-            if !on_board && !stacked[k] && !hidden.iter().any(|h| (h - z_min).abs() <= SUPPORT_TOL_M) {
-                hidden.push(*z_min);
-            }
-        }
-        for h in hidden {
-            env.add_inferred_board(h);
-        }
-        // A board seen edge-on has its top somewhere in its front edge's highest pixel row
-        // (EDGE_ROW_SPACING_M); the rays that pass over it to the points behind (objects, back
-        // wall) bound it from above, to about a pixel pitch when the camera is level with it.
-        // On 200 held-out scenes this took such boards with tops more than 5 mm too low from
-        // 13 of 124 to 0 (tools/board_tops.rs). A bound far below the edge's own rows (a
-        // ray that passed beside the board) is ignored.
-        if let Some(cam) = scene.camera.filter(|_| env.inferred.iter().any(|&b| b)) {
-            let all: Vec<Point> = scene.segments.iter().flat_map(|s| s.points.iter().copied()).collect();
-            for b in 0..env.boards.len() {
-                if !env.inferred.get(b).copied().unwrap_or(false) {
-                    continue;
-                }
-                let top = env.boards[b].top_z;
-                if let Some(bound) = env.ray_top_bound(b, &all, &cam) {
-                    if bound >= top - RAY_TOP_BELOW_EDGE_M && bound <= top + RAY_TOP_ABOVE_EDGE_M {
-                        env.set_board_top(b, bound);
-                    }
-                }
-            }
-        }
-        // Objects standing on an edge-only board bound its top from above
-        // (STANDING_TOP_BELOW_EDGE_M); seen from above, they give it (STANDING_TOP_ABOVE_M),
-        // as they do for a board seen from just above (GRAZING_VIEW_M).
-        for b in 0..env.boards.len() {
-            let top = env.boards[b].top_z;
-            let edge_only = env.inferred.get(b).copied().unwrap_or(false);
-            let above = scene.camera.map(|c| c.z - top).filter(|h| *h > 0.0);
-            let bottoms_seen = above.is_some_and(|h| edge_only || h <= GRAZING_VIEW_M);
-            if !edge_only && !bottoms_seen {
-                continue;
-            }
-            let lowest = (0..lows.len()).filter(|&k| stands_on(&env, k) == Some(b)).map(|k| lows[k].1).fold(f32::INFINITY, f32::min);
-            let within = lowest >= top - STANDING_TOP_BELOW_EDGE_M && (lowest < top || (bottoms_seen && lowest <= top + STANDING_TOP_ABOVE_M));
-            if within {
-                env.set_board_top(b, lowest);
-            }
-        }
-        let build_proxies = |env: &EnvModel| -> Result<Vec<ObjectProxy>, PhysicsError> {
-            let interior = env.interior();
-            segments
-                .iter()
-                .enumerate()
-                .map(|(k, seg)| {
-                    let (c, z_min) = lows[k];
-                    let support_z = support_of(env, k, &c, z_min).map(|i| env.boards[i].top_z);
-                    ObjectProxy::from_cloud(seg.id, &seg.label, &seg.points, scene.camera.as_ref(), support_z, Some(&interior))
-                })
-                .collect()
-        };
-        let mut objects = build_proxies(&env)?;
-        // A board seen from below is bounded from below by the fitted known objects standing
-        // on it (KNOWN_TOP_SLACK_M); raised boards get their objects' proxies rebuilt.
-        if let Some(cam) = &scene.camera {
-            let mut bound = vec![f32::NEG_INFINITY; env.boards.len()];
-            for (k, o) in objects.iter().enumerate() {
-                if let Some((b, z)) = stands_on(&env, k).zip(known_bottom_bound(o, &segments[k].points)) {
-                    bound[b] = bound[b].max(z);
-                }
-            }
-            let raised: Vec<(usize, f32)> = bound
-                .iter()
-                .enumerate()
-                .map(|(b, z)| (b, env.boards[b].top_z, z - KNOWN_TOP_SLACK_M))
-                .filter(|&(_, top, z)| cam.z < top && z > top && z <= top + KNOWN_TOP_MAX_RAISE_M)
-                .map(|(b, _, z)| (b, z))
-                .collect();
-            if !raised.is_empty() {
-                // Raising by a few mm keeps the boards' order, so the indices stay valid.
-                for (b, bound) in raised {
-                    env.set_board_top(b, bound);
-                }
-                objects = build_proxies(&env)?;
-            }
-        }
-        // The proxies stand on the estimated tops; what is placed is set down a little above.
-        env.raise_boards(PLACEMENT_CLEARANCE_M);
+        let PerceivedScene { env, objects } = perceive(scene)?;
         SceneModel::from_parts(env, objects, moved_ids)
     }
 
@@ -867,10 +631,12 @@ fn board_of(model: &SceneModel, placed: &[PlacedHull], support: &[Option<(Suppor
 pub(crate) mod tests {
     use super::*;
     use crate::geometry::Vec3;
-    use crate::physics::env::tests::synthetic_shelf;
-    use crate::physics::proxy::tests::{iou_with_box, visible_box_points};
+    use crate::perception::env::tests::synthetic_shelf;
+    use crate::perception::proxy::tests::{iou_with_box, visible_box_points};
     use crate::scene::Segment;
     use nalgebra::{Rotation3, UnitQuaternion};
+    use crate::perception::perceive::GRAZING_VIEW_M;
+    use crate::perception::proxy::MAX_BOTTOM_EXTENSION_M;
 
     /// The test camera: in front of the shelf, above the middle board.
     pub(crate) fn cam() -> Point {

@@ -26,10 +26,10 @@
 //! triangle. Every piece face is a triangle, and the union is exactly that hull.
 
 use super::check::SceneModel;
-use super::convert::{to_glam, to_iso, to_pose};
+use crate::geometry::convert::{to_glam, to_iso, to_pose};
 use super::error::PhysicsError;
-use super::proxy::{ObjectProxy, SUPPORT_BAND_M};
-use crate::sim::catalog::lookup;
+use crate::perception::proxy::{ObjectProxy, SUPPORT_BAND_M};
+use crate::catalog::lookup;
 use crate::geometry::pose::iso_from_matrix;
 use nalgebra::{Matrix4, Translation3};
 use parry3d::shape::SharedShape;
@@ -132,7 +132,7 @@ pub fn settle_candidate(model: &SceneModel, transforms: &[Matrix4<f32>]) -> Resu
 }
 
 /// The fitted world pose and the catalogue object of `o`, when its known shape is trusted.
-fn known_shape(o: &ObjectProxy) -> Option<(crate::geometry::Iso, &'static crate::sim::catalog::CatalogObject)> {
+fn known_shape(o: &ObjectProxy) -> Option<(crate::geometry::Iso, &'static crate::catalog::CatalogObject)> {
     o.known_pose.zip(lookup(&o.label))
 }
 
@@ -223,7 +223,7 @@ fn simulate(model: &SceneModel, transforms: &[Matrix4<f32>], bodies: Bodies) -> 
 fn settle_collider(o: &ObjectProxy, down_local: &crate::geometry::Vec3) -> SharedShape {
     let mut local = o.proxy_points();
     // Keep the whole resting face: every vertex within the support band of the lowest one.
-    let h = super::proxy::support_height(&o.hull_points, down_local);
+    let h = crate::perception::proxy::support_height(&o.hull_points, down_local);
     local.extend(o.hull_points.iter().filter(|p| p.coords.dot(down_local) >= h - SUPPORT_BAND_M));
     let pts: Vec<parry3d::math::Vector> = local.iter().map(to_glam).collect();
     let Ok((verts, tris)) = parry3d::transformation::try_convex_hull(&pts) else {

@@ -91,7 +91,7 @@ pub struct Plan {
     /// Whether the sampler moved each object, scene object order.
     pub moved: Vec<bool>,
     /// Labels of the moved objects that the chosen candidate rests on a side the camera did not
-    /// see ([`crate::physics::ObjectProxy::rests_on_seen_side`]); for diagnosing claims.
+    /// see ([`crate::perception::ObjectProxy::rests_on_seen_side`]); for diagnosing claims.
     pub unseen_rests: Vec<String>,
 }
 

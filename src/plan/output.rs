@@ -182,7 +182,7 @@ impl CandidateCounts {
 }
 
 /// Labels of the moved objects that `full` (every object's transform) rests on a side the
-/// camera did not see ([`crate::physics::ObjectProxy::rests_on_seen_side`]).
+/// camera did not see ([`crate::perception::ObjectProxy::rests_on_seen_side`]).
 pub(crate) fn unseen_rests(model: &SceneModel, full: &[Matrix4<f32>]) -> Vec<String> {
     model
         .moved

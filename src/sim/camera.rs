@@ -10,7 +10,7 @@
 //! are cast), keeping only rays whose first hit is that object. So every visible object gets
 //! a useful number of points whatever its size or distance, while occlusion stays exact.
 
-use super::catalog::catalog;
+use crate::catalog::catalog;
 use super::place::Placed;
 use super::shelf::{Shelf, SHELF_FRONT_X};
 use super::{iso_to_pose, to_glam, vec_to_glam};
@@ -301,7 +301,7 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::catalog::index_of;
+    use crate::catalog::index_of;
     use crate::sim::place::arrange;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;

@@ -5,17 +5,12 @@
 //! `shelf` for where the shelf stands and `camera` for where the camera looks from.
 
 pub mod camera;
-pub mod catalog;
-pub mod dataset;
-pub mod mesh;
 pub mod place;
 pub mod shelf;
-pub mod stable;
 pub mod truth;
 
 pub use camera::{Camera, CameraConfig, Observation};
-pub use catalog::{catalog, lookup, CatalogObject};
-pub use mesh::Mesh;
+pub use crate::catalog::{catalog, lookup, CatalogObject, Mesh};
 pub use place::Placed;
 pub use shelf::Shelf;
 pub use truth::Truth;
@@ -55,20 +50,8 @@ pub fn choose_objects<R: Rng + ?Sized>(rng: &mut R, n: usize) -> Vec<usize> {
     }
 }
 
-/// The kind a numbered repeat's label names, the inverse of [`unique_labels`]' suffix:
-/// `mug_2` -> `mug`; `None` for a label without a `_<digits>` suffix.
-pub fn repeat_kind(label: &str) -> Option<&str> {
-    label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind)
-}
-
-/// The names a segment label is looked up under, most specific first: the label itself,
-/// then the kind of a numbered repeat ([`repeat_kind`]: `mug_2`, then `mug`). One rule for
-/// every table keyed by catalogue name (size priors, a model's label slots).
-pub fn label_lookups(label: &str) -> impl Iterator<Item = &str> {
-    std::iter::once(label).chain(repeat_kind(label))
-}
-
-/// Segment labels for objects: the catalog name, with `_2`, `_3`... for repeats.
+/// Segment labels for objects: the catalog name, with `_2`, `_3`... for repeats (the
+/// inverse of [`crate::catalog::repeat_kind`]).
 pub fn unique_labels(objects: &[usize]) -> Vec<String> {
     let mut seen = std::collections::HashMap::<usize, usize>::new();
     objects
@@ -138,7 +121,7 @@ pub fn generate_scene_of(seed: u64, names: &[String], cfg: &CameraConfig) -> Res
     }
     let objects = names
         .iter()
-        .map(|n| catalog::index_of(n).ok_or_else(|| SimError::UnknownObject(n.clone())))
+        .map(|n| crate::catalog::index_of(n).ok_or_else(|| SimError::UnknownObject(n.clone())))
         .collect::<Result<Vec<usize>, SimError>>()?;
     observe_objects(seed, rng_for(seed), &objects, cfg)
 }
@@ -295,6 +278,7 @@ pub(crate) fn iso_to_pose(iso: &Iso) -> Pose {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::catalog::repeat_kind;
 
     #[test]
     fn generated_scene_is_valid_and_deterministic() {

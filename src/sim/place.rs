@@ -2,7 +2,7 @@
 //! below the board above, no interpenetration (exact parry3d test), then a rapier3d settle
 //! that rejects arrangements in which anything moves more than 1 cm or 5° in 1 s.
 
-use super::catalog::{catalog, CatalogObject};
+use crate::catalog::{catalog, CatalogObject};
 use super::shelf::Shelf;
 use super::{iso_to_pose, SimError};
 use crate::geometry::{Iso, Point, Vec3};
@@ -22,7 +22,7 @@ pub const HEADROOM: f32 = 0.02;
 pub const MIN_TIP_ANGLE: f32 = 8.0 * std::f32::consts::PI / 180.0;
 
 /// Whether a stable pose is robust enough to place objects in.
-pub fn usable_pose(p: &super::stable::StablePose) -> bool {
+pub fn usable_pose(p: &crate::catalog::stable::StablePose) -> bool {
     p.height > 0.0 && (p.margin / p.height).atan() >= MIN_TIP_ANGLE
 }
 /// Random candidates tried per object before the arrangement attempt is abandoned.
@@ -293,7 +293,7 @@ pub fn arrange<R: Rng + ?Sized>(rng: &mut R, shelf: &Shelf, objects: &[usize], f
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::catalog::index_of;
+    use crate::catalog::index_of;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 

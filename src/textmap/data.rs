@@ -13,9 +13,9 @@ use crate::language::phrase::phrase_goal;
 use crate::geometry::{Iso, Point};
 use crate::language::{Relation, RelationKind, ShelfLevel};
 use crate::model::{ModelConfig, ModelError};
-use crate::physics::env::EnvModel;
+use crate::perception::env::EnvModel;
 use crate::relations::{self, sorted_boards, ObjectGeometry};
-use crate::sim::dataset::Example;
+use crate::dataset::Example;
 use nalgebra::Translation3;
 use rand::seq::IndexedRandom;
 use rand::Rng;
@@ -178,7 +178,7 @@ mod tests {
         let config = ModelConfig::tiny();
         let mut described = 0;
         for seed in 0..6 {
-            let ex = crate::sim::dataset::generate_example(seed).unwrap();
+            let ex = crate::dataset::generate_example(seed).unwrap();
             let Some(d) = describe_example(&ex, &config).unwrap() else { continue };
             described += 1;
             assert!(d.true_relations.iter().all(|r| r.args.iter().all(|a| d.labels.contains(a))));

@@ -17,7 +17,7 @@ use crate::diffusion::train::cosine_warmup_lr;
 use crate::language::grounding::TextEmbedder;
 use crate::model::io::save_module_with_config;
 use crate::model::ModelConfig;
-use crate::sim::dataset::Example;
+use crate::dataset::Example;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::grad_clipping::GradientClippingConfig;
 use burn::prelude::*;

@@ -13,7 +13,7 @@
 //!    facet.
 
 use super::mesh::Mesh;
-use super::to_glam;
+use crate::geometry::convert::to_glam;
 use crate::geometry::{Point, Vec3};
 use nalgebra::{Rotation3, Vector3};
 use std::collections::HashMap;
@@ -227,7 +227,7 @@ fn solid_angle(a: &Vector3<f64>, b: &Vector3<f64>, c: &Vector3<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::mesh::{cuboid, loft, ring};
+    use crate::catalog::mesh::{cuboid, loft, ring};
 
     #[test]
     fn cube_has_six_equal_poses() {

@@ -32,9 +32,9 @@
 //! the object stands on when its lowest points were hidden), in the *centred frame* (world
 //! axes, origin at the observed centroid).
 
-use super::convert::{to_glam, to_point};
-use super::error::PhysicsError;
-use super::polygon;
+use crate::geometry::convert::{to_glam, to_point};
+use super::error::PerceptionError;
+use crate::geometry::polygon;
 use super::size_prior::{FrontFit, SizePrior, FIT_MAX_RMS_M, SOLID_FRONT_MAX_RMS_M};
 use crate::geometry::{Aabb, Iso, Point, Vec3};
 use nalgebra::Rotation3;
@@ -89,10 +89,10 @@ pub const OBSERVED_FACE_DEG: f32 = 30.0;
 /// can hide that much); behind another object the gap is not limited (`SceneModel::build`).
 pub const MAX_BOTTOM_EXTENSION_M: f32 = 0.12;
 /// Largest RMS hull distance (m) of the seen points at which a known object placed by its
-/// fit ([`SizePrior::fit_solid`]) may veto resting faces ([`faces_clear_of_model`]).
+/// fit ([`SizePrior::fit_solid`]) may veto resting faces (`faces_clear_of_model`).
 pub const SOLID_MAX_RMS_M: f32 = 0.005;
 /// How far (m) a known object placed by its fit may reach beyond a proxy face's plane for
-/// the face to stay a resting face ([`faces_clear_of_model`]): 0, the tolerance that gave the
+/// the face to stay a resting face (`faces_clear_of_model`): 0, the tolerance that gave the
 /// feasible claims on held-out scenes their highest precision (a positive one lets sinking
 /// faces through, a negative one vetoes faces the object truly rests on).
 pub const MODEL_FACE_TOL_M: f32 = 0.0;
@@ -302,10 +302,10 @@ impl ObjectProxy {
         camera: Option<&Point>,
         support_z: Option<f32>,
         interior: Option<&Aabb>,
-    ) -> Result<ObjectProxy, PhysicsError> {
+    ) -> Result<ObjectProxy, PerceptionError> {
         let finite: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
         if finite.len() < MIN_PROXY_POINTS {
-            return Err(PhysicsError::TooFewPoints { label: label.to_string(), count: finite.len(), min: MIN_PROXY_POINTS });
+            return Err(PerceptionError::TooFewPoints { label: label.to_string(), count: finite.len(), min: MIN_PROXY_POINTS });
         }
         let n = finite.len() as f32;
         let centroid = Point::from(finite.iter().fold(Vec3::zeros(), |a, p| a + p.coords) / n);
@@ -337,7 +337,7 @@ impl ObjectProxy {
         }
         let thinned = voxel_thin(&cloud, HULL_VOXEL_M);
         let local: Vec<parry3d::math::Vector> = thinned.iter().map(|p| to_glam(&Point::from(p - centroid))).collect();
-        let degenerate = |reason: String| PhysicsError::DegenerateHull { label: label.to_string(), reason };
+        let degenerate = |reason: String| PerceptionError::DegenerateHull { label: label.to_string(), reason };
         let hull_result = std::panic::catch_unwind(|| parry3d::transformation::try_convex_hull(&local));
         let (verts, tris) = match hull_result {
             Ok(Ok(h)) => h,
@@ -790,7 +790,7 @@ pub(crate) mod tests {
     #[test]
     fn too_few_points_is_an_error() {
         let err = ObjectProxy::from_cloud(1, "tiny", &[Point::origin(); 3], None, None, None).unwrap_err();
-        assert!(matches!(err, PhysicsError::TooFewPoints { .. }));
+        assert!(matches!(err, PerceptionError::TooFewPoints { .. }));
         let flat: Vec<Point> = (0..10).map(|i| Point::new(0.0, i as f32 * 0.01, 0.0)).collect();
         assert!(ObjectProxy::from_cloud(1, "line", &flat, None, None, None).is_err());
     }

@@ -23,7 +23,7 @@
 //! **Colliders.** One cuboid per board slab (the lowest extended [`COLLIDER_PAD_M`] down as a
 //! floor) and one per wall, extended outward by [`COLLIDER_PAD_M`] so nothing passes through.
 
-use super::error::PhysicsError;
+use super::error::PerceptionError;
 use crate::geometry::{Aabb, Board, Point, Vec3};
 use parry3d::shape::Cuboid;
 use std::collections::{BTreeMap, HashSet};
@@ -65,7 +65,7 @@ pub const FRONT_EDGE_INSET_M: f32 = 0.05;
 pub const OPEN_TOP_CLEARANCE_M: f32 = 1.0;
 /// Lower/upper fraction of points ignored when reading extents (outlier guard).
 pub const EDGE_PERCENTILE: f32 = 0.005;
-/// Slack (m) of the shared board thickness ([`share_thickness_below`]).
+/// Slack (m) of the shared board thickness (`share_thickness_below`).
 pub const SHARED_THICKNESS_SLACK_M: f32 = 0.001;
 /// Largest raise (m) of a board seen from below by the shared thickness: further off, the
 /// underside or the boards seen from above are wrong, not the top.
@@ -227,15 +227,15 @@ impl EnvModel {
 
     /// Estimates boards, walls and colliders from the environment points (module docs),
     /// without knowing the viewpoint: a board seen as a single surface is taken as a top.
-    pub fn from_points(points: &[Point]) -> Result<EnvModel, PhysicsError> {
+    pub fn from_points(points: &[Point]) -> Result<EnvModel, PerceptionError> {
         EnvModel::from_points_seen_from(points, None)
     }
 
     /// As [`EnvModel::from_points`], knowing the camera: a board seen as a single surface
     /// above the camera is its underside, so its top is [`DEFAULT_BOARD_THICKNESS_M`] higher.
-    pub fn from_points_seen_from(points: &[Point], camera: Option<&Point>) -> Result<EnvModel, PhysicsError> {
+    pub fn from_points_seen_from(points: &[Point], camera: Option<&Point>) -> Result<EnvModel, PerceptionError> {
         let pts: Vec<Point> = points.iter().copied().filter(|p| p.coords.iter().all(|x| x.is_finite())).collect();
-        let bounds = Aabb::from_points(&pts).ok_or(PhysicsError::EmptyEnvironment)?;
+        let bounds = Aabb::from_points(&pts).ok_or(PerceptionError::EmptyEnvironment)?;
         let layers = horizontal_layers(&pts);
         // Merge layers into boards: (z_lo, z_hi, member points, interior-cell heights).
         let mut groups: Vec<Layer> = Vec::new();
@@ -250,7 +250,7 @@ impl EnvModel {
             }
         }
         if groups.is_empty() {
-            return Err(PhysicsError::NoBoards { points: pts.len() });
+            return Err(PerceptionError::NoBoards { points: pts.len() });
         }
         let mut slabs: Vec<(Board, f32)> = Vec::new();
         for g in &mut groups {
@@ -788,8 +788,8 @@ pub(crate) mod tests {
 
     #[test]
     fn empty_or_flat_walls_only_env_is_an_error() {
-        assert_eq!(EnvModel::from_points(&[]), Err(PhysicsError::EmptyEnvironment));
+        assert_eq!(EnvModel::from_points(&[]), Err(PerceptionError::EmptyEnvironment));
         let wall: Vec<Point> = (0..100).flat_map(|i| (0..100).map(move |j| Point::new(1.0, i as f32 * 0.01, j as f32 * 0.01))).collect();
-        assert!(matches!(EnvModel::from_points(&wall), Err(PhysicsError::NoBoards { .. })));
+        assert!(matches!(EnvModel::from_points(&wall), Err(PerceptionError::NoBoards { .. })));
     }
 }

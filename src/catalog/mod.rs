@@ -1,13 +1,21 @@
-//! The object catalog: YCB-like household objects as closed meshes built in code, with
-//! names, synonyms, categories, density, mass, a parry collider and stable poses.
+//! The object catalogue: YCB-like household objects as closed meshes built in code, with
+//! names, synonyms, categories, density, mass, a parry collider and stable poses. The
+//! simulator places them, perception fits their shapes to seen objects, and the pose model
+//! gives each catalogue name a label slot; segment labels map to catalogue names by
+//! [`label_lookups`].
 //!
 //! Object frame: origin at the centre of mass, z up in the object's canonical upright pose
 //! (boxes and bottles standing, the banana lying flat), x the object's depth and y its width as
 //! listed in the issue (e.g. cracker_box 60 x 158 x 210 mm = x · y · z).
 
-use super::mesh::{cuboid, ering, loft, ring, swept_tube, LoftLayout, Mesh, Ring};
-use super::stable::{stable_poses, StablePose};
-use super::to_glam;
+pub mod mesh;
+pub mod stable;
+
+pub use mesh::Mesh;
+
+use mesh::{cuboid, ering, loft, ring, swept_tube, LoftLayout, Ring};
+use stable::{stable_poses, StablePose};
+use crate::geometry::convert::to_glam;
 use crate::geometry::{Point, Vec3};
 use parry3d::mass_properties::MassProperties;
 use parry3d::math::{Pose, Vector};
@@ -427,6 +435,19 @@ fn banana() -> Shape {
         pieces.push(points_of(&mesh, &p));
     }
     Shape { mesh, pieces: Some(pieces), physics: None }
+}
+
+/// The kind a numbered repeat's label names, the inverse of [`crate::sim::unique_labels`]' suffix:
+/// `mug_2` -> `mug`; `None` for a label without a `_<digits>` suffix.
+pub fn repeat_kind(label: &str) -> Option<&str> {
+    label.rsplit_once('_').filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit())).map(|(kind, _)| kind)
+}
+
+/// The names a segment label is looked up under, most specific first: the label itself,
+/// then the kind of a numbered repeat ([`repeat_kind`]: `mug_2`, then `mug`). One rule for
+/// every table keyed by catalogue name (size priors, a model's label slots).
+pub fn label_lookups(label: &str) -> impl Iterator<Item = &str> {
+    std::iter::once(label).chain(repeat_kind(label))
 }
 
 #[cfg(test)]

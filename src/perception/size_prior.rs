@@ -30,9 +30,9 @@
 //!
 //! Labels outside the catalogue get no prior and keep the plain completion.
 
-use super::convert::{to_glam, to_point};
+use crate::geometry::convert::{to_glam, to_point};
 use crate::geometry::{Iso, Point, Vec3};
-use crate::sim::catalog::catalog;
+use crate::catalog::catalog;
 use nalgebra::{Rotation3, UnitQuaternion};
 use parry3d::shape::ConvexPolyhedron;
 use std::sync::OnceLock;
@@ -191,7 +191,7 @@ impl SizePrior {
                 let verts: Vec<Point> = hull.iter().map(|v| rotation * v).collect();
                 let (lo, hi) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| (lo.min(v.z), hi.max(v.z)));
                 let xy: Vec<[f32; 2]> = verts.iter().map(|v| [v.x, v.y]).collect();
-                Rest { height_m: hi - lo, footprint: super::polygon::convex_hull(&xy), rotation, z_lo: lo, robust }
+                Rest { height_m: hi - lo, footprint: crate::geometry::polygon::convex_hull(&xy), rotation, z_lo: lo, robust }
             })
             .collect();
         Some(SizePrior { rests, hull, planes, turned: OnceLock::new() })
@@ -228,7 +228,7 @@ impl SizePrior {
 }
 
 /// The prior of the catalogue object named `label` (its snake_case name, or a numbered repeat
-/// of it such as `mug_2`: [`crate::sim::label_lookups`]), if there is one.
+/// of it such as `mug_2`: [`crate::catalog::label_lookups`]), if there is one.
 pub fn for_label(label: &str) -> Option<&'static SizePrior> {
     static PRIORS: OnceLock<Vec<(&'static str, SizePrior)>> = OnceLock::new();
     let priors = PRIORS.get_or_init(|| {
@@ -238,7 +238,7 @@ pub fn for_label(label: &str) -> Option<&'static SizePrior> {
             .collect()
     });
     let find = |label: &str| priors.iter().find(|(name, _)| *name == label).map(|(_, p)| p);
-    crate::sim::label_lookups(label).find_map(find)
+    crate::catalog::label_lookups(label).find_map(find)
 }
 
 impl SizePrior {

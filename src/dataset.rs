@@ -23,7 +23,7 @@ pub struct ExampleObject {
     /// Moved objects are generated; fixed objects keep their pose (rotation = I, centre = centroid).
     pub moved: bool,
     /// The perceived whole object: the vertices of its collision proxy
-    /// ([`crate::physics::ObjectProxy::proxy_points`], completed from the single view the way
+    /// ([`crate::perception::ObjectProxy::proxy_points`], completed from the single view the way
     /// plans complete theirs, from the dataset camera's cloud), relative to the centroid of
     /// `points` (metres). Empty in version-1 and -2 files, and when the scene's proxies could
     /// not be built.
@@ -48,10 +48,10 @@ pub struct Example {
 // ---------------------------------------------------------------------------------------------
 // Generation and the binary file format (docs/formats.md "Training dataset").
 
-use super::camera::CameraConfig;
-use super::place::{arrange, Placed};
-use super::shelf::Shelf;
-use super::{choose_objects, observe_arrangement, rng_for, SimError};
+use crate::sim::camera::CameraConfig;
+use crate::sim::place::{arrange, Placed};
+use crate::sim::shelf::Shelf;
+use crate::sim::{choose_objects, observe_arrangement, rng_for, SimError};
 use byteorder::{LittleEndian, ReadBytesExt, WriteBytesExt};
 use rand::seq::index::sample;
 use rand::Rng;
@@ -159,7 +159,7 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
         };
         let completed = completed_proxies(&obs);
         let env_points = subsample(&mut rng, &obs.observation.env, MAX_ENV_POINTS);
-        let labels = super::unique_labels(&objects);
+        let labels = crate::sim::unique_labels(&objects);
         let mut out = Vec::with_capacity(n);
         for k in 0..n {
             let points = subsample(&mut rng, &obs.observation.objects[k], MAX_OBJECT_POINTS);
@@ -178,11 +178,11 @@ pub fn generate_example(seed: u64) -> Result<Example, SimError> {
 }
 
 /// Each object's collision proxy in the observed scene, built the way plans build theirs
-/// ([`crate::physics::SceneModel::build`] on the whole segmented cloud of the dataset camera,
+/// ([`crate::perception::perceive`] on the whole segmented cloud of the dataset camera,
 /// with that camera). Empty when the proxies cannot be built (the network then falls back to
 /// the seen points).
-fn completed_proxies(obs: &super::Observed) -> Vec<crate::physics::ObjectProxy> {
-    crate::physics::SceneModel::build(&super::observed_scene(obs), &[]).map(|model| model.objects).unwrap_or_default()
+fn completed_proxies(obs: &crate::sim::Observed) -> Vec<crate::perception::ObjectProxy> {
+    crate::perception::perceive(&crate::sim::observed_scene(obs)).map(|p| p.objects).unwrap_or_default()
 }
 
 /// The target arrangement: fixed objects stay, the others are re-placed around them.
@@ -504,7 +504,7 @@ mod tests {
     fn examples_store_the_completed_proxy_of_each_object() {
         let ex = generate_example(5).unwrap();
         for o in &ex.objects {
-            assert!(o.completed.len() >= 4 && o.completed.len() <= crate::physics::proxy::PROXY_POINTS_MAX, "{} has {} completed points", o.label, o.completed.len());
+            assert!(o.completed.len() >= 4 && o.completed.len() <= crate::perception::proxy::PROXY_POINTS_MAX, "{} has {} completed points", o.label, o.completed.len());
             // Seen from one side, the completed shape covers the seen one across the floor plan
             // (relative to the same centroid, up to the proxy's voxel thinning; heights may
             // differ, as the proxy's bottom is laid on the board it stands on).
