@@ -18,15 +18,19 @@
 //!
 //! # Layers
 //!
-//! From the bottom up: `geometry` and `scene` (points, poses, PLY); `catalog` (the known
-//! objects' shapes); `sim` (the shelf simulator: shelves, placement, the depth camera);
-//! `perception` (collision proxies and the shelf model from a cloud); `physics` (checks,
-//! projection, settle); `language` and `relations` (goals, their predicates and losses);
-//! `model`, `diffusion`, `guidance` and `textmap` (the network, its sampler and the guidance
-//! losses); `dataset` (training scenes); `plan` ([`Planner`]) and `prior` (unguided
-//! samples), which compose everything below; `eval` and `viz`; `cli`, which only parses and
-//! prints. `plotting` and `progress` are leaves any layer may use. docs/architecture.md lists
-//! the imports that still cross these layers upward.
+//! From the bottom up (a module uses only the layers below it; `tests/layers.rs` checks):
+//! 0. `geometry`, `scene` (points, poses, PLY), `plotting`, `progress`;
+//! 1. `catalog`: the known objects' shapes, masses, stable poses;
+//! 2. `sim`: the shelf simulator (shelves, placement, the depth camera);
+//! 3. `perception`: collision proxies and the shelf model from a cloud;
+//! 4. `physics`: checks, projection onto supports, settle;
+//! 5. `dataset`: training scenes;
+//! 6. `language`: the goal grammar and grounding;
+//! 7. `model`, `diffusion`, `guidance`: the network, its schedules, samplers and training,
+//!    Universal Guidance;
+//! 8. `relations`, `textmap`: the goal losses (relational, learned ψ);
+//! 9. `plan` ([`Planner`]) and `prior` (unguided samples), which compose everything below;
+//! 10. `eval`, `viz`; 11. `cli`, which only parses and prints.
 
 pub mod geometry;
 pub mod scene;
@@ -36,13 +40,13 @@ pub mod catalog;
 pub mod sim;
 pub mod perception;
 pub mod physics;
+pub mod dataset;
 pub mod language;
-pub mod relations;
 pub mod model;
 pub mod diffusion;
 pub mod guidance;
+pub mod relations;
 pub mod textmap;
-pub mod dataset;
 pub mod plan;
 pub mod prior;
 pub mod eval;

@@ -1,0 +1,98 @@
+//! Noun phrases grounded to scene labels: words, synonyms, categories, plurals and quantifiers.
+
+use super::*;
+
+/// A grounded noun phrase.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) enum Grounded {
+    /// One or more object labels.
+    Objects(Vec<String>),
+    /// "it", "them": refers back.
+    Pronoun,
+    /// "each other", "one another".
+    EachOther,
+    /// A shelf phrase with its level (None: "the shelf").
+    Shelf(Option<ShelfLevel>),
+    /// Only ignorable words.
+    Nothing,
+}
+
+/// Matches noun phrases against the scene's objects.
+pub(super) struct Grounder<'a> {
+    pub(super) labels: Vec<String>,
+    pub(super) vocab: Vec<BTreeSet<String>>,
+    pub(super) all_words: BTreeSet<String>,
+    /// Noun phrases already resolved (by [`grounding`]) to a label.
+    pub(super) overrides: &'a BTreeMap<String, String>,
+}
+
+impl<'a> Grounder<'a> {
+    pub(super) fn new(objects: &[ObjectInfo], overrides: &'a BTreeMap<String, String>) -> Grounder<'a> {
+        let vocab: Vec<BTreeSet<String>> = objects.iter().map(ObjectInfo::vocabulary).collect();
+        let all_words = vocab.iter().flatten().cloned().collect();
+        Grounder { labels: objects.iter().map(|o| o.label.clone()).collect(), vocab, all_words, overrides }
+    }
+
+    pub(super) fn missing(&self, phrase: &str, what: &str) -> LanguageError {
+        LanguageError::MissingArgument { phrase: phrase.to_string(), what: what.to_string(), objects: self.labels.clone() }
+    }
+
+    pub(super) fn ground(&self, np: &[String]) -> Result<Grounded, LanguageError> {
+        let phrase = np.join(" ");
+        if let Some(label) = self.overrides.get(&phrase) {
+            return Ok(Grounded::Objects(vec![label.clone()]));
+        }
+        if np.windows(2).any(|w| (w[0] == "each" && w[1] == "other") || (w[0] == "one" && w[1] == "another")) {
+            return Ok(Grounded::EachOther);
+        }
+        let content: Vec<&String> = np.iter().filter(|w| !is_in(lexicon::NP_IGNORED, w) && !is_in(lexicon::QUANTIFIERS, w)).collect();
+        // Shelf phrases: only level and shelf words (and "from top/bottom" which is refused).
+        if !content.is_empty() && content.iter().any(|w| is_in(lexicon::SHELF_WORDS, w)) && content.iter().all(|w| is_shelf_token(w) || w.as_str() == "from") {
+            return shelf_level(&phrase, &content).map(Grounded::Shelf);
+        }
+        if !content.is_empty() && content.iter().all(|w| is_level_word(w)) && !content.iter().any(|w| self.all_words.contains(w.as_str())) {
+            return shelf_level(&phrase, &content).map(Grounded::Shelf);
+        }
+        let mut group = np.iter().any(|w| is_in(lexicon::QUANTIFIERS, w));
+        let mut words: Vec<String> = Vec::new();
+        for w in &content {
+            if is_in(lexicon::PRONOUNS, w) {
+                continue;
+            }
+            if self.all_words.contains(w.as_str()) {
+                words.push(w.to_string());
+            } else if let Some(stem) = plural_stem(w, &self.all_words) {
+                group = true;
+                words.push(stem);
+            } else {
+                words.push(w.to_string());
+            }
+        }
+        if words.is_empty() {
+            return Ok(if content.iter().any(|w| is_in(lexicon::PRONOUNS, w)) { Grounded::Pronoun } else { Grounded::Nothing });
+        }
+        let counts: Vec<usize> = self.vocab.iter().map(|v| words.iter().filter(|w| v.contains(w.as_str())).count()).collect();
+        let best = counts.iter().copied().max().unwrap_or(0);
+        if best == 0 {
+            return Err(LanguageError::UnknownObject { phrase, objects: self.labels.clone() });
+        }
+        let cands: Vec<String> = counts.iter().zip(&self.labels).filter(|(c, _)| **c == best).map(|(_, l)| l.clone()).collect();
+        if cands.len() == 1 || group {
+            Ok(Grounded::Objects(cands))
+        } else {
+            Err(LanguageError::Ambiguous { phrase, candidates: cands, objects: self.labels.clone() })
+        }
+    }
+}
+
+/// The singular of a plural word, if it is in the vocabulary.
+pub(super) fn plural_stem(w: &str, vocab: &BTreeSet<String>) -> Option<String> {
+    for suffix in ["es", "s"] {
+        if let Some(stem) = w.strip_suffix(suffix) {
+            if vocab.contains(stem) {
+                return Some(stem.to_string());
+            }
+        }
+    }
+    None
+}
