@@ -3,7 +3,9 @@
 //! does with the malformed corpus (tests/malformed) and the fuzzers' PLY regressions
 //! (tests/fuzz_corpus/ply_reader). The `ply-rs-bw` path reads the header and the vertex
 //! element with a typed element (its fast path, no per-vertex maps), then groups points by
-//! segment and takes labels from the header comments, as the project's reader does.
+//! segment and takes labels from the header comments, as the project's reader does. The
+//! corpus table compares the readers alone; its last line counts the files each accepts once
+//! the scene is also validated as a plan would (`Scene::validate`).
 //!
 //! `cargo run --release --example ply_compare -- [POINTS] [REPEATS]` (default 5000000, 3)
 
@@ -84,9 +86,7 @@ fn read_with_ply_rs(bytes: &[u8]) -> Result<Scene, String> {
             Segment { id, label, is_env, points, colors: None }
         })
         .collect();
-    let scene = Scene { segments, camera, warnings: Vec::new() };
-    scene.validate().map_err(|e| e.to_string())?;
-    Ok(scene)
+    Ok(Scene { segments, camera, warnings: Vec::new() })
 }
 
 /// A synthetic scene of `n` points: a shelf segment and four objects.
@@ -136,11 +136,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         files.extend(found);
     }
     println!("\n| file | scene::read_ply_bytes | ply-rs-bw |\n|---|---|---|");
-    let (mut both_reject, mut only_ours, mut only_theirs, mut panics) = (0, 0, 0, 0);
+    let (mut both_reject, mut only_ours, mut only_theirs, mut panics, mut valid_ours, mut valid_theirs) = (0, 0, 0, 0, 0, 0);
     for f in &files {
         let data = std::fs::read(f)?;
-        let ours = read_ply_bytes(&data).map(|_| ()).map_err(|e| e.to_string());
-        let theirs = std::panic::catch_unwind(|| read_with_ply_rs(&data).map(|_| ())).unwrap_or_else(|_| Err("PANIC".to_string()));
+        let ours = read_ply_bytes(&data).map_err(|e| e.to_string());
+        let theirs_scene = std::panic::catch_unwind(|| read_with_ply_rs(&data)).unwrap_or_else(|_| Err("PANIC".to_string()));
+        let valid = |r: &Result<Scene, String>| r.as_ref().is_ok_and(|s| s.validate().is_ok());
+        valid_ours += valid(&ours) as usize;
+        valid_theirs += valid(&theirs_scene) as usize;
+        let ours = ours.map(|_| ());
+        let theirs = theirs_scene.map(|_| ());
         panics += theirs.as_ref().err().is_some_and(|e| e == "PANIC") as usize;
         match (&ours, &theirs) {
             (Err(_), Err(_)) => both_reject += 1,
@@ -151,6 +156,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let show = |r: &Result<(), String>| r.as_ref().map_or_else(|e| format!("error: {}", first_line(e)), |_| "accepted".to_string());
         println!("| {} | {} | {} |", f.strip_prefix(&root).unwrap_or(f).display(), show(&ours), show(&theirs));
     }
-    println!("\n{} files: both reject {both_reject}, only ours rejects {only_ours}, only ply-rs-bw rejects {only_theirs}, ply-rs-bw panics {panics}", files.len());
+    println!("\n{} files: both readers reject {both_reject}, only ours rejects {only_ours}, only ply-rs-bw rejects {only_theirs}, ply-rs-bw panics on {panics}; valid scenes after Scene::validate: ours {valid_ours}, ply-rs-bw {valid_theirs}", files.len());
     Ok(())
 }

@@ -1,8 +1,9 @@
 //! PLY reading and writing for segmented scenes (docs/formats.md "Scene PLY").
 //!
-//! A hand-written reader rather than a generic PLY crate: the body is parsed with a fixed
-//! per-vertex layout straight from one buffer, which loads 5 million points in well under
-//! 2 s, and every malformed case maps to one precise [`SceneError`].
+//! A reader written for the scene format rather than a generic PLY crate: the body is parsed
+//! with a fixed per-vertex layout straight from one buffer, and every malformed case maps to
+//! one precise [`SceneError`]. Against `ply-rs-bw` it is faster and refuses what it should
+//! (docs/architecture.md, "Reading PLY"; `tools/ply_compare.rs`).
 
 use super::{Scene, SceneError, Segment};
 use crate::geometry::Point;
