@@ -3,7 +3,7 @@
 //!
 //!     cargo run --release --example sample_prior -- scenes/shelf.ply 4
 
-use rearrange::diffusion::sampler::SamplerKind;
+use rearrange::sampler::SamplerKind;
 use rearrange::plan::DEFAULT_PLAN_STEPS;
 use rearrange::prior::{PriorPreset, PriorSampler};
 use rearrange::read_ply;

@@ -18,19 +18,24 @@
 //!
 //! # Layers
 //!
-//! From the bottom up (a module uses only the layers below it; `tests/layers.rs` checks):
-//! 0. `geometry`, `scene` (points, poses, PLY), `plotting`, `progress`;
-//! 1. `catalog`: the known objects' shapes, masses, stable poses;
-//! 2. `sim`: the shelf simulator (shelves, placement, the depth camera);
-//! 3. `perception`: collision proxies and the shelf model from a cloud;
-//! 4. `physics`: checks, projection onto supports, settle;
-//! 5. `dataset`: training scenes;
-//! 6. `language`: the goal grammar and grounding;
-//! 7. `model`, `diffusion`, `guidance`: the network, its schedules, samplers and training,
-//!    Universal Guidance;
-//! 8. `relations`, `textmap`: the goal losses (relational, learned ψ);
-//! 9. `plan` ([`Planner`]) and `prior` (unguided samples), which compose everything below;
-//! 10. `eval`, `viz`; 11. `cli`, which only parses and prints.
+//! From the bottom up; a module uses only modules of lower layers, so there are no import
+//! cycles (`tests/layers.rs` checks):
+//! 0. `geometry` (poses, the transform contract, bounds, polygons), `plotting`, `progress`;
+//! 1. `scene`: segmented clouds and PLY;
+//! 2. `catalog`: the known objects' shapes, masses, stable poses;
+//! 3. `sim`: the shelf simulator (shelves, placement, the depth camera);
+//! 4. `perception`: collision proxies and the shelf model from a cloud;
+//! 5. `physics`: checks, projection onto supports, settle;
+//! 6. `dataset`: training scenes;
+//! 7. `language`: the goal grammar and grounding;
+//! 8. `diffusion`: the noise schedule, the network seam (`Denoiser`), the held objects;
+//! 9. `model`, `guidance`: the network (burn modules, MiniLM) and Universal Guidance;
+//! 10. `sampler`: DDPM, DDIM and flow samplers, guided or not;
+//! 11. `relations`, `training`: the relational goal losses; the network's training;
+//! 12. `textmap`: the learned pose → Sentence-BERT map ψ and its loss;
+//! 13. `plan`: the [`Planner`], which composes everything below;
+//! 14. `prior`: unguided samples of the learned prior with the planner's network;
+//! 15. `eval`, `viz`; 16. `cli`, which only parses and prints.
 
 pub mod geometry;
 pub mod scene;
@@ -45,8 +50,10 @@ pub mod language;
 pub mod model;
 pub mod diffusion;
 pub mod guidance;
+pub mod sampler;
 pub mod relations;
 pub mod textmap;
+pub mod training;
 pub mod plan;
 pub mod prior;
 pub mod eval;

@@ -9,7 +9,7 @@
 //! rotation comes from the footprint-frame model and the translation from the wall-aware
 //! model ([`crate::diffusion::ExpertMix`]). Its measured validity is in docs/results.md.
 
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
+use crate::sampler::{SamplerConfig, SamplerKind, Spacing};
 use crate::diffusion::PosePart;
 use crate::plan::{BoundScene, LoadedModels, ObjectOutcome, PlanError, PlannerConfig, PoseExpert};
 use crate::scene::Scene;
@@ -30,7 +30,7 @@ pub const PRIOR_EXPERT_BELOW: f64 = 1.0;
 /// Step spacing of unguided samples: quadratic, so the last level is `t = 1` and a raw
 /// sample, the clean estimate there, is nearly noise-free.
 pub const PRIOR_SPACING: Spacing = Spacing::Quadratic;
-/// Self-recurrence `k` of unguided samples ([`crate::diffusion::sampler`] module docs): 48
+/// Self-recurrence `k` of unguided samples ([`crate::sampler`] module docs): 48
 /// repeats of each step at or below [`PRIOR_RECURRENCE_MAX_LEVEL`]. It costs `k` network
 /// calls per repeated step, so it is for sampling the prior, not for guided plans.
 pub const PRIOR_RECURRENCE: usize = 48;

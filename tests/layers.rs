@@ -1,14 +1,16 @@
-//! The module layers of `src/lib.rs` hold: outside unit tests, no module imports one in a
-//! higher layer.
+//! The module layers of `src/lib.rs` hold: outside unit tests, a module imports only
+//! modules of lower layers.
 
 use std::path::Path;
 
-/// Layer of each top-level module, bottom up (src/lib.rs, docs/architecture.md).
-const LAYERS: [(&str, usize); 20] = [
-    ("geometry", 0), ("scene", 0), ("plotting", 0), ("progress", 0),
-    ("catalog", 1), ("sim", 2), ("perception", 3), ("physics", 4), ("dataset", 5),
-    ("language", 6), ("model", 7), ("diffusion", 7), ("guidance", 7), ("relations", 8), ("textmap", 8),
-    ("plan", 9), ("prior", 9), ("eval", 10), ("viz", 10), ("cli", 11),
+/// Layer of each top-level module, bottom up (src/lib.rs, docs/architecture.md). A module
+/// may use modules of lower layers only, so modules of one layer are independent.
+const LAYERS: [(&str, usize); 22] = [
+    ("geometry", 0), ("plotting", 0), ("progress", 0), ("scene", 1),
+    ("catalog", 2), ("sim", 3), ("perception", 4), ("physics", 5), ("dataset", 6), ("language", 7),
+    ("diffusion", 8), ("model", 9), ("guidance", 9), ("sampler", 10),
+    ("relations", 11), ("training", 11), ("textmap", 12),
+    ("plan", 13), ("prior", 14), ("eval", 15), ("viz", 15), ("cli", 16),
 ];
 
 fn layer(module: &str) -> Option<usize> {
@@ -29,7 +31,7 @@ fn upward(file: &Path, module: &str, out: &mut Vec<String>) {
         let code = line.split("//").next().unwrap_or("");
         for (k, _) in code.match_indices("crate::") {
             let target: String = code[k + 7..].chars().take_while(|c| c.is_ascii_lowercase() || *c == '_').collect();
-            if layer(&target).is_some_and(|l| l > own) {
+            if target != module && layer(&target).is_some_and(|l| l >= own) {
                 out.push(format!("{}:{}: {module} -> {target}", file.display(), i + 1));
             }
         }
@@ -48,7 +50,7 @@ fn walk(dir: &Path, module: &str, out: &mut Vec<String>) {
 }
 
 #[test]
-fn no_module_imports_a_higher_layer() {
+fn every_module_imports_only_lower_layers() {
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
     let mut found = Vec::new();
     for entry in std::fs::read_dir(&src).unwrap() {
@@ -63,7 +65,7 @@ fn no_module_imports_a_higher_layer() {
             upward(&path, &name, &mut found);
         }
     }
-    assert!(found.is_empty(), "imports that cross the layers upward:\n{}", found.join("\n"));
+    assert!(found.is_empty(), "imports that do not go down the layers:\n{}", found.join("\n"));
 }
 
 #[test]

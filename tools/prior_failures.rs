@@ -21,7 +21,7 @@
 //! stderr. `PROJECT=1` first puts every
 //! sample through the planner's projection, `physics::rest_on_support`: not raw samples, but
 //! how many would be valid if only the contact were exact.)
-use rearrange::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
+use rearrange::sampler::{SamplerConfig, SamplerKind, Spacing};
 use rearrange::eval::judge::{judge_physics, GeneratedScene};
 use rearrange::eval::prior::{centre_ys, scene_spread};
 use rearrange::eval::{scene_objects, HELD_OUT_SEED_BASE};

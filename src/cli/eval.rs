@@ -5,7 +5,7 @@ use crate::eval::agreement::run_agreement;
 use crate::eval::harness::{default_config, run_suite, EvalSettings, Suite, DEFAULT_DDPM_MODEL, DEFAULT_FLOW_MODEL};
 use crate::eval::prior::run_prior;
 use crate::eval::report::{agreement_markdown, prior_markdown, prior_plots, push_plot_links, suite_markdown, suite_plots, write_json, write_text};
-use crate::diffusion::sampler::Spacing;
+use crate::sampler::Spacing;
 use crate::eval::HELD_OUT_SEED_BASE;
 use std::path::PathBuf;
 
@@ -124,7 +124,7 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
         }
         SuiteArg::Agreement => {
             let pc = default_config(&settings);
-            let prior_cfg = crate::plan::PlannerConfig { sampler: crate::diffusion::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
+            let prior_cfg = crate::plan::PlannerConfig { sampler: crate::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
             let a = run_agreement(args.seed_base, args.scenes, args.agreement_prior, prior_cfg.model.exists().then_some(&prior_cfg), !args.no_progress).map_err(fail)?;
             write_json(&out.join("agreement.json"), &a).map_err(fail)?;
             ("agreement".to_string(), agreement_markdown(&a))

@@ -80,6 +80,14 @@ impl CliError {
     }
 }
 
+/// A recording target's error, with the flags that fix it.
+pub fn viz_error(e: crate::viz::VizError) -> CliError {
+    match e {
+        crate::viz::VizError::NoViewer => CliError::input(format!("--rerun-spawn: {e}; --rerun FILE.rrd saves one without a viewer")),
+        other => CliError::input(other),
+    }
+}
+
 /// Parses `std::env::args`, runs the command and returns the process exit status.
 pub fn run() -> i32 {
     let cli = match Cli::try_parse() {

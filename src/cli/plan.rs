@@ -1,7 +1,7 @@
 //! `rearrange --scene FILE --goal TEXT`: plan, print a summary, write JSON / PLY.
 
 use super::{CliError, EXIT_INFEASIBLE, EXIT_INPUT};
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
+use crate::sampler::{SamplerConfig, SamplerKind, Spacing};
 use crate::plan::{GuidanceMode, Plan, PlanError, Planner, PlannerConfig, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use crate::scene::{ply_bytes, read_ply, write_atomically, PlyEncoding, Scene};
 use std::path::{Path, PathBuf};
@@ -158,7 +158,7 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
     };
     let config = args.config()?;
     let target = args.rerun_target();
-    target.check().map_err(CliError::input)?;
+    target.check().map_err(super::viz_error)?;
     let scene = read_ply(scene_path).map_err(|e| CliError::input(format!("{}: {e}", scene_path.display())))?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");
@@ -188,6 +188,7 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
 fn plan_error(e: PlanError, scene: &Path) -> CliError {
     match e {
         PlanError::Scene(e) => CliError::input(format!("{}: {e}", scene.display())),
+        e @ PlanError::TextGuidance(_) => CliError::input(format!("{e} (train a map with `rearrange train-textmap` and give its folder with --textmap)")),
         other => CliError { code: EXIT_INPUT, message: other.to_string() },
     }
 }

@@ -23,7 +23,7 @@ pub struct SampleArgs {
     pub sampler: Option<super::plan::SamplerArg>,
     /// Spacing of the DDIM / flow steps (default quadratic: `prior::PRIOR_SPACING`).
     #[arg(long, value_enum, default_value_t = crate::prior::PRIOR_SPACING)]
-    pub spacing: crate::diffusion::sampler::Spacing,
+    pub spacing: crate::sampler::Spacing,
     /// Self-recurrence k per step: re-noise and repeat each step k times (default
     /// `prior::PRIOR_RECURRENCE`; 1 = plain DDIM / flow). Costs k network calls per step.
     #[arg(long, default_value_t = crate::prior::PRIOR_RECURRENCE)]

@@ -1,7 +1,8 @@
 //! `rearrange train`: trains the pose model on a dataset written by `gen-data`.
 
 use super::CliError;
-use crate::diffusion::{train, Objective, TrainConfig};
+use crate::diffusion::Objective;
+use crate::training::{train, TrainConfig};
 use crate::dataset::read_examples;
 use std::path::PathBuf;
 
@@ -166,19 +167,19 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
         config.model.train_steps = t;
     }
     if let Some(p) = args.pair_features {
-        config.model.pair_features = p;
+        config.model.inputs.pair_features = p;
     }
     if let Some(c) = args.completed_extents {
-        config.model.completed_extents = c;
+        config.model.inputs.completed_extents = c;
     }
     if let Some(f) = args.footprint_frames {
-        config.model.footprint_frames = f;
+        config.model.inputs.footprint_frames = f;
     }
     if let Some(w) = args.wall_features {
-        config.model.wall_features = w;
+        config.model.inputs.wall_features = w;
     }
     if let Some(l) = args.label_conditioning {
-        config.model.labels = if l { crate::catalog::catalog().iter().map(|o| o.name.to_string()).collect() } else { Vec::new() };
+        config.model.inputs.labels = if l { crate::catalog::catalog().iter().map(|o| o.name.to_string()).collect() } else { Vec::new() };
     }
     if let Some(w) = args.overlap_weight {
         config.overlap_weight = w;
@@ -204,7 +205,7 @@ pub fn run(args: &TrainArgs) -> Result<i32, CliError> {
     if let Some(p) = args.wall_power {
         config.wall_power = p;
     }
-    if config.model.completed_extents {
+    if config.model.inputs.completed_extents {
         // Objects whose scene's proxies could not be built read their seen points instead.
         let objects = || train_set.iter().chain(&val_set).flat_map(|e| &e.objects);
         let missing = objects().filter(|o| o.completed.is_empty()).count();

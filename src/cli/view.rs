@@ -25,7 +25,7 @@ pub struct ViewArgs {
 /// Logs the scene to the viewer or file.
 pub fn run(args: &ViewArgs) -> Result<i32, CliError> {
     let target = Target { file: args.rerun.clone(), spawn: args.rerun_spawn || args.rerun.is_none() };
-    target.check().map_err(CliError::input)?;
+    target.check().map_err(super::viz_error)?;
     let scene = read_ply(&args.file).map_err(|e| CliError::input(format!("{}: {e}", args.file.display())))?;
     for w in &scene.warnings {
         eprintln!("warning: {w}");

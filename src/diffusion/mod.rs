@@ -1,11 +1,15 @@
-//! Diffusion and flow-matching objectives, noise schedules and samplers.
+//! Diffusion and flow matching, the parts every sampler and trainer shares: the noise
+//! schedule, the network seam ([`Denoiser`], with its objective) and the objects a sampler
+//! holds fixed ([`Hold`]). The samplers are in [`crate::sampler`], training in
+//! [`crate::training`].
 
 pub mod denoiser;
-pub mod objective;
-pub mod sampler;
+pub mod hold;
 pub mod schedule;
-pub mod train;
 
 pub use denoiser::{Denoiser, ExpertMix, ExpertMixError, Objective, PosePart};
+pub use hold::{Hold, HoldShapeError};
 pub use schedule::CosineSchedule;
-pub use train::{train, TrainConfig, TrainError, TrainReport};
+
+/// Pose vector length: translation (3) and the first two rotation columns (6).
+pub const POSE_DIM: usize = 9;

@@ -143,7 +143,7 @@ fn perturbation<R: Rng + ?Sized>(rng: &mut R, com: &Vector3<f32>) -> (Matrix4<f3
 /// many unguided prior samples per scene (configuration `prior_config`).
 pub fn run_agreement(seed_base: u64, scenes: usize, prior: usize, prior_config: Option<&PlannerConfig>, progress: bool) -> Result<AgreementSummary, EvalError> {
     if scenes == 0 {
-        return Err(EvalError::Config("--scenes must be at least 1".into()));
+        return Err(EvalError::Config("the number of scenes must be at least 1".into()));
     }
     let pb = bar(scenes as u64, "agreement", progress);
     let mut details = Vec::new();

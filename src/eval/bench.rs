@@ -32,7 +32,7 @@ use super::goals::{generate_goal, phrase_goal, GeneratedGoal};
 use super::harness::{bar, default_config, planner_config, research_baseline, run_episode, RESEARCH_BASELINE_NAME, summarise, EpisodeResult, EvalSettings, Episode, Method, NamedConfig};
 use super::judge::{GeneratedScene, TruthScene};
 use super::{peak_rss_mib, quantile, EvalError, GOAL_SEED_SALT, HELD_OUT_SEED_BASE};
-use crate::diffusion::sampler::{Hold, SamplerKind};
+use crate::sampler::{Hold, SamplerKind};
 use crate::diffusion::{CosineSchedule, Denoiser, Objective};
 use crate::guidance::{guided_prediction, Guidance, Param};
 use crate::language::{Relation, RelationKind};
@@ -314,12 +314,12 @@ fn file_problem(settings: &BenchSettings, path: &std::path::Path) -> Result<Prob
                     GeneratedGoal { text: text.clone(), relations, parses_as_intended: true, witness_moved: Vec::new() }
                 }
                 None => goal_with_relations(&judge, truth.seed, BENCH_GOAL_RELATIONS)
-                    .ok_or_else(|| EvalError::Goal(format!("no {BENCH_GOAL_RELATIONS}-relation goal found for {}; give --goal", path.display())))?,
+                    .ok_or_else(|| EvalError::Goal(format!("no {BENCH_GOAL_RELATIONS}-relation goal found for {}; give a goal", path.display())))?,
             };
             Ok(Problem::Judged(Episode { scene: GeneratedScene { seed: truth.seed, scene, truth, judge }, goal }, name))
         }
         (None, Some(goal)) => Ok(Problem::Plain { scene, name, goal: goal.clone() }),
-        (None, None) => Err(EvalError::Config(format!("{} has no truth sidecar to draw a goal from: give --goal", path.display()))),
+        (None, None) => Err(EvalError::Config(format!("{} has no truth sidecar to draw a goal from: give a goal", path.display()))),
     }
 }
 
@@ -603,7 +603,7 @@ fn target_rows(report: &BenchReport) -> Vec<TargetCheck> {
 pub fn run_bench(settings: &BenchSettings) -> Result<BenchReport, EvalError> {
     let t0 = Instant::now();
     if settings.reps == 0 || settings.runs == 0 || settings.samples == 0 {
-        return Err(EvalError::Config("--reps, --runs and --samples must be at least 1".into()));
+        return Err(EvalError::Config("the numbers of repetitions, runs and samples must be at least 1".into()));
     }
     let model_config = crate::model::io::load_config(&settings.model)?;
     let eval_settings = EvalSettings {

@@ -9,7 +9,7 @@
 //!   that is truly physically valid (and, separately, truly jointly successful);
 //! - network evaluations: *estimated* from the settings (no counter is exposed by the
 //!   sampler): per candidate batch, DDPM `T`, DDIM `min(steps, T)`, flow Euler `steps`, Heun
-//!   `2 steps - 1`, times the self-recurrence `k` (`diffusion::sampler::recurrence_of`: the
+//!   `2 steps - 1`, times the self-recurrence `k` (`sampler::recurrence_of`: the
 //!   guidance's when guided, the sampler's otherwise); per candidate, times the
 //!   number of samples. Guided forward evaluations also back-propagate through the network;
 //! - diversity: mean pairwise distance (m) between the moved objects' centres over the
@@ -21,7 +21,7 @@ use super::baseline::{optimise_plan, OptimConfig};
 use super::goals::{generate_goal, GeneratedGoal};
 use super::judge::{GeneratedScene, Verdict};
 use super::{peak_rss_mib, quantile, scene_objects, EvalError, GOAL_SEED_SALT, HELD_OUT_SEED_BASE};
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
+use crate::sampler::{SamplerConfig, SamplerKind};
 use crate::guidance::GuidanceConfig;
 use crate::plan::{GuidanceMode, Planner, PlannerConfig};
 use serde::{Deserialize, Serialize};
@@ -104,7 +104,7 @@ pub struct EvalSettings {
     /// Spacing of the DDIM / flow steps of every configuration; `None`: the planner's
     /// ([`crate::plan::PLAN_SPACING`]) in planning suites, `rearrange sample`'s
     /// ([`crate::prior::PRIOR_SPACING`]) in the prior suite.
-    pub spacing: Option<crate::diffusion::sampler::Spacing>,
+    pub spacing: Option<crate::sampler::Spacing>,
     /// The prior suite's expert ([`crate::plan::PoseExpert`] weights): its `-expert` rows
     /// sample like `rearrange sample`, the DDPM model mixed with this one
     /// ([`crate::prior::PRIOR_EXPERT_PART`] at levels up to [`crate::prior::PRIOR_EXPERT_BELOW`]);
@@ -176,11 +176,11 @@ fn train_steps(model: &std::path::Path) -> Option<usize> {
 }
 
 /// Network evaluations per candidate batch (see the module docs):
-/// `diffusion::sampler::network_calls` at the recurrence the run applies.
+/// `sampler::network_calls` at the recurrence the run applies.
 pub fn nfe_estimate(config: &PlannerConfig, t_max: Option<usize>) -> Option<usize> {
     let guidance = (config.guidance != GuidanceMode::None).then_some(&config.guidance_config);
-    let k = crate::diffusion::sampler::recurrence_of(&config.sampler, guidance);
-    crate::diffusion::sampler::network_calls(&config.sampler, t_max, k)
+    let k = crate::sampler::recurrence_of(&config.sampler, guidance);
+    crate::sampler::network_calls(&config.sampler, t_max, k)
 }
 
 /// A planner configuration as a named entry.
@@ -643,7 +643,7 @@ pub struct SuiteReport {
 /// (sequentially over scenes: the planner itself uses rayon).
 pub fn run_suite(suite: Suite, settings: &EvalSettings) -> Result<SuiteReport, EvalError> {
     if settings.scenes == 0 {
-        return Err(EvalError::Config("--scenes must be at least 1".into()));
+        return Err(EvalError::Config("the number of scenes must be at least 1".into()));
     }
     let t0 = Instant::now();
     let configs = suite_configs(suite, settings);

@@ -15,7 +15,7 @@
 use super::harness::{bar, planner_config, EvalSettings, STEP_COUNTS};
 use super::judge::{judge_physics, GeneratedScene, SupportKind, Verdict};
 use super::{scene_objects, EvalError};
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind};
+use crate::sampler::{SamplerConfig, SamplerKind};
 use crate::plan::PlannerConfig;
 use crate::prior::sample_prior;
 use serde::{Deserialize, Serialize};
@@ -42,7 +42,7 @@ pub struct PriorSummary {
     pub group: String,
     /// Sampler steps (0 for the baseline).
     pub steps: usize,
-    /// Self-recurrence `k` per step (1 = none; `diffusion::sampler` module docs).
+    /// Self-recurrence `k` per step (1 = none; `sampler` module docs).
     #[serde(default = "one")]
     pub recurrence: usize,
     /// Samples judged.
@@ -265,7 +265,7 @@ pub fn select_rows(rows: Vec<PriorRow>, wanted: &[String]) -> Result<Vec<PriorRo
 pub fn run_prior(eval: &EvalSettings) -> Result<Vec<PriorSummary>, EvalError> {
     let (seed_base, scenes, samples, progress) = (eval.seed_base, eval.scenes, eval.samples, eval.progress);
     if scenes == 0 || samples == 0 {
-        return Err(EvalError::Config("--scenes and --samples must be at least 1".into()));
+        return Err(EvalError::Config("the numbers of scenes and of samples must be at least 1".into()));
     }
     let settings: Vec<PriorRow> = select_rows(prior_settings(eval), &eval.prior_rows)?.into_iter().filter(|(_, _, c)| c.model.exists() && c.expert.as_ref().is_none_or(|e| e.model.exists())).collect();
     let gens: Vec<GeneratedScene> = (0..scenes as u64).filter_map(|i| GeneratedScene::generate(seed_base + i, scene_objects(seed_base + i)).ok()).collect();

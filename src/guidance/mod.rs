@@ -24,8 +24,7 @@
 
 pub mod analytic;
 
-use crate::diffusion::sampler::Hold;
-use crate::diffusion::Denoiser;
+use crate::diffusion::{Denoiser, Hold};
 use burn::tensor::Tensor;
 use serde::{Deserialize, Serialize};
 

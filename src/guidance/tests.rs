@@ -3,7 +3,7 @@
 
 use super::analytic::GaussianMixturePrior;
 use super::*;
-use crate::diffusion::sampler::{sample, SampleOptions, SamplerConfig, SamplerKind};
+use crate::sampler::{sample, SampleOptions, SamplerConfig, SamplerKind};
 use crate::diffusion::{CosineSchedule, Objective};
 use crate::geometry::Point;
 use crate::language::{Goal, Relation, RelationKind};

@@ -260,7 +260,7 @@ mod tests {
         let (same, _) = average_weights(&[a.clone(), a.clone()]).unwrap();
         assert_eq!(output(&same, &cfg), output(&ma, &cfg));
         // Another architecture is refused, as is an empty list.
-        let (_c, c) = tiny_model_file(&ModelConfig { pair_features: !cfg.pair_features, ..cfg.clone() }, 3);
+        let (_c, c) = tiny_model_file(&cfg.clone().with_inputs(|i| i.pair_features = !cfg.inputs.pair_features), 3);
         assert!(matches!(average_weights(&[a, c]), Err(ModelError::Config(_))));
         assert!(matches!(average_weights(&[]), Err(ModelError::Config(_))));
     }

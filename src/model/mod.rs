@@ -13,7 +13,7 @@ pub mod scene;
 pub mod sentence;
 
 pub use bound::SceneDenoiser;
-pub use config::ModelConfig;
+pub use config::{InputFeatures, ModelConfig};
 pub use io::{load_model, load_model_on, save_model};
 pub use network::{PoseModel, SceneEncoding};
 pub use normalize::PoseNormalizer;

@@ -532,10 +532,10 @@ struct FeatureBranch {
 
 /// The optional feature branches, in the order the forward pass adds them.
 const FEATURE_BRANCHES: [FeatureBranch; 4] = [
-    FeatureBranch { path: "label_mlp", enabled: |c| !c.labels.is_empty(), field: |m| &mut m.label_mlp },
-    FeatureBranch { path: "support_mlp", enabled: |c| c.support_features, field: |m| &mut m.support_mlp },
-    FeatureBranch { path: "pair_mlp", enabled: |c| c.pair_features, field: |m| &mut m.pair_mlp },
-    FeatureBranch { path: "wall_mlp", enabled: |c| c.wall_features, field: |m| &mut m.wall_mlp },
+    FeatureBranch { path: "label_mlp", enabled: |c| !c.inputs.labels.is_empty(), field: |m| &mut m.label_mlp },
+    FeatureBranch { path: "support_mlp", enabled: |c| c.inputs.support_features, field: |m| &mut m.support_mlp },
+    FeatureBranch { path: "pair_mlp", enabled: |c| c.inputs.pair_features, field: |m| &mut m.pair_mlp },
+    FeatureBranch { path: "wall_mlp", enabled: |c| c.inputs.wall_features, field: |m| &mut m.wall_mlp },
 ];
 
 /// The pose diffusion network (see the module docs for the equations).
@@ -576,12 +576,12 @@ impl PoseModel {
             flag_proj: LinearConfig::new(1, d).init(device),
             pose_mlp: Mlp::new(9, d, d, device),
             time_mlp: Mlp::new(2 * config.time_frequencies, d, d, device),
-            label_mlp: (!config.labels.is_empty()).then(|| Mlp::new(config.labels.len() + 1, d, d, device)),
+            label_mlp: (!config.inputs.labels.is_empty()).then(|| Mlp::new(config.inputs.labels.len() + 1, d, d, device)),
             support_mlp: config
-                .support_features
+                .inputs.support_features
                 .then(|| Mlp::new((SUPPORT_GAP_SCALES_M.len() + 1) * super::scene::MAX_SUPPORTS, d, d, device)),
-            pair_mlp: config.pair_features.then(|| Mlp::new(PAIR_FEATURES, d, d, device)),
-            wall_mlp: config.wall_features.then(|| Mlp::new(WALL_FEATURES, d, d, device)),
+            pair_mlp: config.inputs.pair_features.then(|| Mlp::new(PAIR_FEATURES, d, d, device)),
+            wall_mlp: config.inputs.wall_features.then(|| Mlp::new(WALL_FEATURES, d, d, device)),
             blocks: (0..config.layers).map(|_| Block::new(config, device)).collect(),
             out_norm: LayerNormConfig::new(d).init(device),
             head: LinearConfig::new(d, 9).init(device),

@@ -166,7 +166,7 @@ impl PreparedScene {
                 })
                 .collect();
             let subset = farthest_point_indices(&centred, config.points_per_object);
-            if config.footprint_frames {
+            if config.inputs.footprint_frames {
                 let seen: Vec<[f32; 3]> = subset.iter().map(|&i| centred[i]).collect();
                 footprint_yaws.push(footprint_yaw(&seen));
             } else {
@@ -175,7 +175,7 @@ impl PreparedScene {
             for i in subset {
                 object_points.extend_from_slice(&centred[i]);
             }
-            if config.completed_extents {
+            if config.inputs.completed_extents {
                 let whole: Vec<[f32; 3]> = match completed.get(k).filter(|c| !c.is_empty() && c.iter().all(|p| p.coords.iter().all(|v| v.is_finite()))) {
                     Some(c) => c.iter().map(|p| [p.x * LOCAL_SCALE, p.y * LOCAL_SCALE, p.z * LOCAL_SCALE]).collect(),
                     None => centred.clone(),
@@ -189,18 +189,18 @@ impl PreparedScene {
             centroids.push(centroid);
         }
         // One shelf detection serves the board tops (when none are given) and the walls.
-        let detect_tops = config.support_features && tops.is_empty();
-        let detected = (detect_tops || config.wall_features).then(|| EnvModel::from_points(env).ok()).flatten();
-        let support_tops = match (config.support_features, tops.is_empty()) {
+        let detect_tops = config.inputs.support_features && tops.is_empty();
+        let detected = (detect_tops || config.inputs.wall_features).then(|| EnvModel::from_points(env).ok()).flatten();
+        let support_tops = match (config.inputs.support_features, tops.is_empty()) {
             (false, _) => Vec::new(),
             (true, true) => detected.as_ref().map_or_else(Vec::new, detected_tops),
             (true, false) => sorted_tops(tops.iter().copied()),
         };
-        let wall_faces = match (&detected, config.wall_features) {
+        let wall_faces = match (&detected, config.inputs.wall_features) {
             (Some(model), true) => detected_wall_faces(model),
             _ => [None; WALL_SLOTS.len()],
         };
-        let label_slots = vec![config.labels.len(); objects.len()];
+        let label_slots = vec![config.inputs.labels.len(); objects.len()];
         Ok(PreparedScene { normalizer, env_centres, env_offsets, object_points, centroids, observed_poses, support_tops, completed_points, footprint_yaws, wall_faces, label_slots })
     }
 
@@ -304,8 +304,8 @@ impl SceneBatch {
         let mut wall_valid = Vec::with_capacity(s_count * WALL_SLOTS.len());
         let mut turns = Vec::new();
         let mut cos_sin = Vec::new();
-        let label_width = config.labels.len() + 1;
-        let labelled = !config.labels.is_empty();
+        let label_width = config.inputs.labels.len() + 1;
+        let labelled = !config.inputs.labels.is_empty();
         let mut one_hot = vec![0.0f32; if labelled { s_count * n_max * label_width } else { 0 }];
         let total: usize = scenes.iter().map(|s| s.num_objects()).sum();
         let mut row = 0i64;
@@ -318,7 +318,7 @@ impl SceneBatch {
                 return Err(ModelError::InvalidInput("prepared scene does not match the model's input sizes".into()));
             }
             points.extend_from_slice(&scene.object_points);
-            if config.completed_extents {
+            if config.inputs.completed_extents {
                 if scene.completed_points.len() != n * COMPLETED_POINTS * 3 {
                     return Err(ModelError::InvalidInput("prepared scene lacks the completed shapes the model reads".into()));
                 }
@@ -337,7 +337,7 @@ impl SceneBatch {
                 walls.push(face.map_or(0.0, |v| v - scene.normalizer.center[axis]));
                 wall_valid.push(if face.is_some() { 1.0f32 } else { 0.0 });
             }
-            if config.footprint_frames && scene.footprint_yaws.len() != n {
+            if config.inputs.footprint_frames && scene.footprint_yaws.len() != n {
                 return Err(ModelError::InvalidInput("prepared scene lacks the footprint frames the model reads".into()));
             }
             if labelled && (scene.label_slots.len() != n || scene.label_slots.iter().any(|&l| l >= label_width)) {
@@ -347,7 +347,7 @@ impl SceneBatch {
                 if labelled && i < n {
                     one_hot[(si * n_max + i) * label_width + scene.label_slots[i]] = 1.0;
                 }
-                if config.footprint_frames {
+                if config.inputs.footprint_frames {
                     let (s, c) = scene.footprint_yaws.get(i).copied().unwrap_or(0.0).sin_cos();
                     cos_sin.extend_from_slice(&[c, s]);
                     if i < n {
@@ -381,9 +381,9 @@ impl SceneBatch {
             wall_valid: Tensor::from_data(TensorData::new(wall_valid, [s_count, WALL_SLOTS.len()]), device),
             half_extent: Tensor::from_data(TensorData::new(half, [s_count, 3]), device),
             slot_valid: Tensor::from_data(TensorData::new(slot_valid, [s_count, n_max]), device),
-            completed_points: config.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
-            footprint_turns: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(turns, [total, 3, 3]), device)),
-            footprint_cos_sin: config.footprint_frames.then(|| Tensor::from_data(TensorData::new(cos_sin, [s_count, n_max, 2]), device)),
+            completed_points: config.inputs.completed_extents.then(|| Tensor::from_data(TensorData::new(whole, [total, COMPLETED_POINTS, 3]), device)),
+            footprint_turns: config.inputs.footprint_frames.then(|| Tensor::from_data(TensorData::new(turns, [total, 3, 3]), device)),
+            footprint_cos_sin: config.inputs.footprint_frames.then(|| Tensor::from_data(TensorData::new(cos_sin, [s_count, n_max, 2]), device)),
             label_one_hot: labelled.then(|| Tensor::from_data(TensorData::new(one_hot, [s_count, n_max, label_width]), device)),
             scenes: s_count,
             objects: n_max,
@@ -431,7 +431,7 @@ pub(crate) mod tests {
         let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
         let cfg = ModelConfig::tiny();
         assert_eq!(PreparedScene::new(&env, &refs, &cfg, 0).unwrap().wall_faces, [None; 3]);
-        let walls = PreparedScene::new(&env, &refs, &ModelConfig { wall_features: true, ..cfg }, 0).unwrap();
+        let walls = PreparedScene::new(&env, &refs, &cfg.with_inputs(|i| i.wall_features = true), 0).unwrap();
         assert_eq!(walls.wall_faces, faces);
     }
 
@@ -446,7 +446,7 @@ pub(crate) mod tests {
         assert_eq!(known.support_tops, vec![0.1, 0.45, 0.8], "finite, ascending");
         assert_eq!(PreparedScene { support_tops: detected.support_tops.clone(), ..known }, detected, "only the tops differ");
         assert_eq!(PreparedScene::with_perception(&env, &refs, &cfg, 3, &[], &[]).unwrap(), detected, "no known tops: detected");
-        let plain = ModelConfig { support_features: false, ..cfg.clone() };
+        let plain = cfg.clone().with_inputs(|i| i.support_features = false);
         assert!(PreparedScene::with_perception(&env, &refs, &plain, 3, &[0.2], &[]).unwrap().support_tops.is_empty(), "unused without the feature");
     }
 
@@ -454,7 +454,7 @@ pub(crate) mod tests {
     fn completed_shapes_are_resampled_to_a_fixed_count_or_fall_back_to_the_seen_cloud() {
         let (env, objs) = synthetic_clouds(2, 4);
         let refs: Vec<&[Point]> = objs.iter().map(|o| o.as_slice()).collect();
-        let cfg = ModelConfig { completed_extents: true, ..ModelConfig::tiny() };
+        let cfg = ModelConfig::tiny().with_inputs(|i| i.completed_extents = true);
         // Object 0: a 5-point shape (cycled up to COMPLETED_POINTS); object 1: none given.
         let small: Vec<Point> = (0..5).map(|i| Point::new(0.01 * i as f32, 0.0, -0.02)).collect();
         let s = PreparedScene::with_perception(&env, &refs, &cfg, 4, &[], &[small.as_slice(), &[]]).unwrap();

@@ -3,7 +3,7 @@
 //! inputs, and a sampler entry that draws candidates.
 
 use super::{PlanError, PlannerConfig, PoseExpert};
-use crate::diffusion::sampler::{sample, Hold, SampleOptions, Trace};
+use crate::sampler::{sample, Hold, SampleOptions, Trace};
 use crate::diffusion::{Denoiser, ExpertMix};
 use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
@@ -189,7 +189,7 @@ impl BoundScene {
 pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
     let objects: Vec<&Segment> = scene.objects().collect();
     let clouds: Vec<&[Point]> = objects.iter().map(|s| s.points.as_slice()).collect();
-    let completed: Vec<Vec<Point>> = if config.completed_extents {
+    let completed: Vec<Vec<Point>> = if config.inputs.completed_extents {
         scene_model.objects.iter().zip(&objects).map(|(proxy, seg)| proxy.proxy_points_relative_to(&seg.centroid())).collect()
     } else {
         Vec::new()

@@ -1,7 +1,7 @@
 //! [`PlannerConfig`]: everything that decides a plan besides the scene and the goal, with the
 //! shipped defaults.
 
-use crate::diffusion::sampler::{SamplerConfig, SamplerKind, Spacing};
+use crate::sampler::{SamplerConfig, SamplerKind, Spacing};
 use crate::diffusion::{Objective, PosePart};
 use crate::guidance::GuidanceConfig;
 use serde::{Deserialize, Serialize};

@@ -28,7 +28,7 @@ pub use goal::{moved_labels, parse_goal, parse_goal_grounded, MAX_GOAL_BYTES};
 pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
 pub use pool::{project_and_check, CandidatePool, GoalScore};
 
-use crate::diffusion::sampler::Trace;
+use crate::sampler::Trace;
 use crate::geometry::pose::observed_to_target;
 use crate::geometry::Point;
 use crate::language::grounding::GroundedGoal;
@@ -239,7 +239,7 @@ impl Planner {
 impl TextGuidance {
     fn load(config: &PlannerConfig, device: &Device) -> Result<TextGuidance, PlanError> {
         let encoder = SentenceEncoder::load_shared(&config.sentence_encoder).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
-        let (mapper, config) = load_text_map(&config.textmap, device).map_err(|e| PlanError::TextGuidance(format!("{e} (train one with `rearrange train-textmap`)")))?;
+        let (mapper, config) = load_text_map(&config.textmap, device).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
         Ok(TextGuidance { encoder, mapper, config })
     }
 
@@ -261,12 +261,12 @@ pub fn plan(scene: &Scene, scene_name: &str, goal_text: &str, config: &PlannerCo
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::diffusion::sampler::SamplerConfig;
+    use crate::sampler::SamplerConfig;
     use crate::model::ModelConfig;
 
     #[test]
     fn a_model_reading_completed_extents_is_given_the_plans_own_proxies() {
-        let cfg = ModelConfig { train_steps: 6, completed_extents: true, ..ModelConfig::tiny() };
+        let cfg = ModelConfig { train_steps: 6, ..ModelConfig::tiny() }.with_inputs(|i| i.completed_extents = true);
         let (_dir, path) = crate::model::io::tiny_model_file(&cfg, 3);
         let (scene, _) = crate::sim::generate_scene(11, 3).unwrap();
         let labels = scene.object_labels();

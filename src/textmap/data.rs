@@ -8,7 +8,7 @@
 //! does not hold (left <-> right, front <-> behind, next to <-> far from, another board), for the
 //! retrieval test that asks whether ψ tells the two apart.
 
-use crate::diffusion::objective::{prepare_example, TrainingScene};
+use crate::training::objective::{prepare_example, TrainingScene};
 use crate::language::phrase::phrase_goal;
 use crate::geometry::{Iso, Point};
 use crate::language::{Relation, RelationKind, ShelfLevel};

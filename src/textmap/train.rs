@@ -13,7 +13,7 @@
 use super::data::{contrast_description, describe, describe_example, draw_descriptions, DescribedScene};
 use super::network::{TextMapConfig, TextMapper};
 use super::TextMapError;
-use crate::diffusion::train::cosine_warmup_lr;
+use crate::training::train::cosine_warmup_lr;
 use crate::language::grounding::TextEmbedder;
 use crate::model::io::save_module_with_config;
 use crate::model::ModelConfig;

@@ -44,7 +44,7 @@ pub const SAMPLE_CLOUD_POINTS: usize = 256;
 #[derive(Debug, Error)]
 pub enum VizError {
     /// No viewer to spawn.
-    #[error("--rerun-spawn: no `rerun` viewer on PATH; install the matching one with pip install \"rerun-sdk==0.36.*\" (the viewer's version must match the SDK's 0.36), or save a file with --rerun FILE.rrd and open it later")]
+    #[error("no `rerun` viewer on PATH to stream to; install the matching one with pip install \"rerun-sdk==0.36.*\" (the viewer's version must match the SDK's 0.36), or save the recording to an .rrd file and open it later")]
     NoViewer,
     /// The rerun SDK failed (sink, serialisation, spawn).
     #[error("rerun: {0}")]

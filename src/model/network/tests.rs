@@ -13,7 +13,7 @@ fn scene(n: usize, seed: u64, cfg: &ModelConfig) -> PreparedScene {
 
 #[test]
 fn label_conditioning_reads_each_objects_label_and_starts_silent() {
-    let cfg = ModelConfig { labels: vec!["banana".into(), "mug".into()], ..ModelConfig::tiny() };
+    let cfg = ModelConfig::tiny().with_inputs(|i| i.labels = vec!["banana".into(), "mug".into()]);
     let device = Device::flex();
     let base = scene(2, 1, &cfg);
     assert_eq!(base.label_slots, vec![2, 2], "unnamed objects read unknown");
@@ -38,7 +38,7 @@ fn label_conditioning_reads_each_objects_label_and_starts_silent() {
 #[test]
 fn padding_does_not_change_real_outputs() {
     for pair_features in [false, true] {
-        padding_leaves_real_outputs(ModelConfig { pair_features, ..ModelConfig::tiny() });
+        padding_leaves_real_outputs(ModelConfig::tiny().with_inputs(|i| i.pair_features = pair_features));
     }
 }
 
@@ -59,7 +59,7 @@ fn padding_leaves_real_outputs(cfg: ModelConfig) {
     let out_both: Vec<f32> = model.denoise(&model.encode(&both), x_both, tau.clone()).into_data().iter::<f32>().collect();
     let out_alone: Vec<f32> = model.denoise(&model.encode(&alone), x_alone, tau.slice([0..1])).into_data().iter::<f32>().collect();
     for i in 0..18 {
-        assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "pairs {}: slot {i}: {} vs {}", cfg.pair_features, out_both[i], out_alone[i]);
+        assert!((out_both[i] - out_alone[i]).abs() < 1e-4, "pairs {}: slot {i}: {} vs {}", cfg.inputs.pair_features, out_both[i], out_alone[i]);
     }
 }
 
@@ -81,7 +81,7 @@ fn footprint_frames_make_predictions_independent_of_the_observed_yaw() {
     // map; without, they do not.
     let alpha = 25.0f32.to_radians();
     for (frames, completed_extents) in [(true, false), (true, true), (false, false)] {
-        let cfg = ModelConfig { footprint_frames: frames, pair_features: true, completed_extents, ..ModelConfig::tiny() };
+        let cfg = ModelConfig::tiny().with_inputs(|i| { i.footprint_frames = frames; i.pair_features = true; i.completed_extents = completed_extents; });
         let device = Device::flex();
         device.seed(3);
         let model = PoseModel::new(&cfg, &device);
@@ -130,7 +130,7 @@ fn footprint_frame_maps_are_inverse_and_turn_the_rotation() {
 #[test]
 fn object_order_is_equivariant() {
     for pair_features in [false, true] {
-        permuting_objects_permutes_outputs(ModelConfig { pair_features, ..ModelConfig::tiny() });
+        permuting_objects_permutes_outputs(ModelConfig::tiny().with_inputs(|i| i.pair_features = pair_features));
     }
 }
 
@@ -166,7 +166,7 @@ fn support_features_match_the_lowest_point_over_each_board() {
 
 #[test]
 fn support_features_read_the_completed_shape_when_configured() {
-    support_features_match_the_lowest_point(ModelConfig { completed_extents: true, ..ModelConfig::tiny() });
+    support_features_match_the_lowest_point(ModelConfig::tiny().with_inputs(|i| i.completed_extents = true));
 }
 
 /// The board-gap features are the gaps of the lowest point of the cloud they read: the seen
@@ -189,7 +189,7 @@ fn support_features_match_the_lowest_point(cfg: ModelConfig) {
         .collect();
     let whole_refs: Vec<&[Point]> = whole.iter().map(|o| o.as_slice()).collect();
     let sc = PreparedScene::with_perception(&env, &refs, &cfg, 3, &[], &whole_refs).unwrap();
-    let (points, p) = if cfg.completed_extents {
+    let (points, p) = if cfg.inputs.completed_extents {
         assert_eq!(sc.completed_points.len(), 2 * crate::model::scene::COMPLETED_POINTS * 3);
         let low = |k: usize| sc.completed_points[k * crate::model::scene::COMPLETED_POINTS * 3..(k + 1) * crate::model::scene::COMPLETED_POINTS * 3].chunks(3).map(|q| q[2]).fold(f32::INFINITY, f32::min);
         assert!((0..2).all(|k| (low(k) + 1.2).abs() < 1e-5), "the completed shape's extra point is kept (decimetres)");
@@ -305,7 +305,7 @@ fn pair_features_are_the_gaps_between_turned_boxes() {
 fn wall_features_are_the_gaps_of_turned_boxes_to_the_walls() {
     use crate::geometry::Pose9;
     use nalgebra::{Rotation3, Vector3};
-    let cfg = ModelConfig { wall_features: true, ..ModelConfig::tiny() };
+    let cfg = ModelConfig::tiny().with_inputs(|i| i.wall_features = true);
     let device = Device::flex();
     let base = scene(2, 5, &cfg);
     let (cx, cy) = (base.normalizer.center[0], base.normalizer.center[1]);

@@ -23,7 +23,7 @@
 //! walls than in the data ([`wall_loss`]): `+ κ·L_wall`. Most raw samples that sink an object
 //! into the shelf sink it into a wall, not a board (docs/results.md).
 
-use super::{CosineSchedule, Objective};
+use crate::diffusion::{CosineSchedule, Objective};
 use crate::geometry::{Pose9, Point};
 use crate::model::network::{box_pairs, pose_boxes, repeat_scenes, rotation_columns, wall_gaps, SupportInputs};
 use crate::model::{ModelConfig, ModelError, PoseModel, PreparedScene, SceneBatch};
@@ -67,7 +67,7 @@ pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<Traini
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
     let completed: Vec<&[Point]> = example.objects.iter().map(|o| o.completed.as_slice()).collect();
     let mut scene = PreparedScene::with_perception(&example.env_points, &clouds, config, example.seed, &example.board_tops, &completed)?;
-    if !config.labels.is_empty() {
+    if !config.inputs.labels.is_empty() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(example.seed ^ UNKNOWN_LABEL_STREAM);
         // "" is never one of a model's labels (`ModelConfig::validate`), so it reads "unknown".
         let labels: Vec<&str> = example.objects.iter().map(|o| if rng.random_bool(UNKNOWN_LABEL_RATE) { "" } else { o.label.as_str() }).collect();

@@ -35,7 +35,8 @@
 //! Randomness: all noise comes from a ChaCha8 generator seeded with `seed`, drawn in a fixed
 //! order, so the same inputs and seed give the same samples.
 
-use super::{CosineSchedule, Denoiser, Objective};
+pub use crate::diffusion::{Hold, HoldShapeError, POSE_DIM};
+use crate::diffusion::{CosineSchedule, Denoiser, Objective};
 use crate::guidance::{guided_prediction, renoise_ddpm, renoise_flow, Guidance, Param};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::SeedableRng;
@@ -44,8 +45,6 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
-/// Pose vector length.
-pub const POSE_DIM: usize = 9;
 /// Bound on DDPM/DDIM clean-pose estimates (normalised units: translations span [-1, 1]
 /// over the environment's bounds, rotation entries lie in [-1, 1]).
 pub const X0_CLIP: f32 = 1.5;
@@ -218,42 +217,6 @@ pub enum SamplerError {
     /// Shapes that do not fit `[B, N, 9]`.
     #[error("shape error: {0}")]
     Shape(String),
-}
-
-/// Fixed objects: `moved` `[B, N, 1]` (1 = sampled, 0 = held) and their poses `[B, N, 9]`.
-#[derive(Clone, Debug)]
-pub struct Hold {
-    /// 1 for objects the sampler moves, 0 for held ones, `[B, N, 1]`.
-    pub moved: Tensor<3>,
-    /// Poses of the held objects (normalised), `[B, N, 9]`.
-    pub poses: Tensor<3>,
-}
-
-impl Hold {
-    /// Hold from per-object flags and one `[N, 9]` pose set, broadcast to `batch` candidates.
-    pub fn new(moved: &[bool], poses: &[[f32; POSE_DIM]], batch: usize, device: &Device) -> Result<Hold, SamplerError> {
-        let n = moved.len();
-        if poses.len() != n {
-            return Err(SamplerError::Shape(format!("{n} moved flags but {} poses", poses.len())));
-        }
-        let m: Vec<f32> = (0..batch).flat_map(|_| moved.iter().map(|&f| if f { 1.0 } else { 0.0 })).collect();
-        let p: Vec<f32> = (0..batch).flat_map(|_| poses.iter().flatten().copied()).collect();
-        Ok(Hold {
-            moved: Tensor::from_data(TensorData::new(m, [batch, n, 1]), device),
-            poses: Tensor::from_data(TensorData::new(p, [batch, n, POSE_DIM]), device),
-        })
-    }
-
-    /// `x ⊙ moved + poses ⊙ (1 - moved)`.
-    pub fn apply(&self, x: Tensor<3>) -> Tensor<3> {
-        let keep = self.moved.clone().neg().add_scalar(1.0);
-        x * self.moved.clone() + self.poses.clone() * keep
-    }
-
-    /// Zeroes the rows of held objects (for gradients and Δ).
-    pub fn mask_moved(&self, g: Tensor<3>) -> Tensor<3> {
-        g * self.moved.clone()
-    }
 }
 
 /// One recorded step.

@@ -28,7 +28,7 @@ pub(crate) fn synthetic_example(n: usize, seed: u64) -> Example {
 
 #[test]
 fn a_labelled_model_is_given_each_objects_label_or_now_and_then_unknown() {
-    let cfg = ModelConfig { labels: vec!["obj0".into(), "obj1".into(), "obj2".into()], ..ModelConfig::tiny() };
+    let cfg = ModelConfig::tiny().with_inputs(|i| i.labels = vec!["obj0".into(), "obj1".into(), "obj2".into()]);
     let examples: Vec<Example> = (0..100).map(|seed| synthetic_example(3, seed)).collect();
     let slots: Vec<usize> = prepare_examples(&examples, &cfg).unwrap().iter().flat_map(|t| t.scene.label_slots.clone()).collect();
     let unknown = slots.iter().filter(|&&l| l == 3).count() as f64 / slots.len() as f64;

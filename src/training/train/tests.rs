@@ -1,7 +1,7 @@
 //! Unit tests of `train`.
 
 use super::*;
-use crate::diffusion::objective::tests::synthetic_example;
+use crate::training::objective::tests::synthetic_example;
 use crate::diffusion::Objective;
 
 fn tiny_config(objective: Objective) -> TrainConfig {
@@ -120,7 +120,7 @@ fn a_fine_tune_adding_wall_features_starts_at_the_base_model() {
     let config = TrainConfig { epochs: 4, batch_size: 1, ..tiny_config(Objective::Ddpm) };
     let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     let base = train(&config, &data, &[ex.clone()], a.path()).unwrap();
-    let walls = ModelConfig { wall_features: true, ..config.model.clone() };
+    let walls = config.model.clone().with_inputs(|i| i.wall_features = true);
     assert_eq!(PoseModel::added_branches(&walls, &config.model), vec!["wall_mlp"]);
     assert!(PoseModel::added_branches(&config.model, &walls).is_empty());
     let scenes = prepare_examples(&[ex.clone()], &walls).unwrap();
@@ -130,7 +130,7 @@ fn a_fine_tune_adding_wall_features_starts_at_the_base_model() {
     let still = TrainConfig { model: walls.clone(), init_weights: Some(base.weights.clone()), max_steps: Some(1), lr: 1e-9, ..config.clone() };
     let rb = train(&still, &data, &[ex.clone()], b.path()).unwrap();
     let (wb, cb) = crate::model::load_model(&rb.weights).unwrap();
-    assert!(cb.wall_features);
+    assert!(cb.inputs.wall_features);
     let lb = evaluate(&wb, &scenes, &at_walls).unwrap();
     assert!((la - lb).abs() < 1e-4 * la.abs().max(1e-3), "the added branch starts silent: {la} vs {lb}");
     // A branch loaded strictly from a file without it is still an architecture mismatch.
@@ -161,7 +161,7 @@ fn bad_config_and_empty_data_are_errors() {
         assert!(matches!(bad_tilt.validate(), Err(TrainError::Config(m)) if m.contains(&tilt_field)), "tilt {weight} {power}");
     }
     for (weight, power, field) in [(-0.1, 1.0, "wall_weight"), (0.1, f64::NAN, "wall_power")] {
-        let walls = crate::model::ModelConfig { wall_features: true, ..tiny_config(Objective::Ddpm).model };
+        let walls = tiny_config(Objective::Ddpm).model.with_inputs(|i| i.wall_features = true);
         let bad = TrainConfig { wall_weight: weight, wall_power: power, model: walls, ..tiny_config(Objective::Ddpm) };
         assert!(matches!(bad.validate(), Err(TrainError::Config(m)) if m.contains(field)), "wall {weight} {power}");
     }

@@ -12,7 +12,7 @@
 //! from an epoch checkpoint) is reproducible — except when a time budget stops it.
 
 use super::objective::{batch_loss, noisy_batch, prepare_examples, scene_batch, PoseLossWeights, TrainingScene, DEFAULT_TILT_POWER, DEFAULT_WALL_POWER};
-use super::CosineSchedule;
+use crate::diffusion::CosineSchedule;
 use crate::model::io::{load_weights_adding, load_weights_into};
 use crate::model::{save_model, ModelConfig, ModelError, PoseModel};
 use crate::dataset::Example;
@@ -215,7 +215,7 @@ impl TrainConfig {
                 return Err(TrainError::Config(format!("`{field}` must be >= 0")));
             }
         }
-        if self.wall_weight > 0.0 && !self.model.wall_features {
+        if self.wall_weight > 0.0 && !self.model.inputs.wall_features {
             return Err(TrainError::Config("`wall_weight` needs a model with `wall_features` (only it is given the walls)".into()));
         }
         if self.weight_decay < 0.0 {
