@@ -268,16 +268,6 @@ pub(crate) fn write_example_as<W: Write>(w: &mut W, ex: &Example, version: u32) 
     Ok(())
 }
 
-/// Writes `examples` to a new file at `path` (through a temporary file).
-pub fn write_examples(path: impl AsRef<Path>, examples: &[Example]) -> Result<(), SimError> {
-    let path = path.as_ref();
-    let mut w = DatasetWriter::create(path)?;
-    for ex in examples {
-        w.push(ex)?;
-    }
-    w.finish()
-}
-
 /// Streams examples into a dataset file; the file appears only on `finish`.
 pub struct DatasetWriter {
     path: std::path::PathBuf,

@@ -62,9 +62,6 @@ pub struct PlanArgs {
     /// Write the rearranged scene as a segmented PLY.
     #[arg(long)]
     pub out_ply: Option<PathBuf>,
-    /// Confirm the plan with a 1 s rapier3d simulation (the default; kept for scripts).
-    #[arg(long, conflicts_with = "no_settle")]
-    pub settle: bool,
     /// Skip the rapier3d settle of the chosen plan (faster, less safe: see docs/results.md).
     #[arg(long)]
     pub no_settle: bool,

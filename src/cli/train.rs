@@ -59,23 +59,23 @@ pub struct TrainArgs {
     #[arg(long)]
     pub train_steps: Option<usize>,
     /// Give each object token its box gaps to the other objects
-    /// (`ModelConfig::pair_features`; default: the config's default).
+    /// (`InputFeatures::pair_features`; default: the config's default).
     #[arg(long)]
     pub pair_features: Option<bool>,
     /// Read the board-gap (and pair-gap) features' object extents from the completed proxy shapes stored in
-    /// version-3 datasets (`ModelConfig::completed_extents`; default: the config's default).
+    /// version-3 datasets (`InputFeatures::completed_extents`; default: the config's default).
     #[arg(long)]
     pub completed_extents: Option<bool>,
-    /// Read each object's cloud and pose in its footprint frame (`ModelConfig::footprint_frames`;
+    /// Read each object's cloud and pose in its footprint frame (`InputFeatures::footprint_frames`;
     /// default: the config's default, off).
     #[arg(long)]
     pub footprint_frames: Option<bool>,
     /// Give each object token its box gaps to the shelf's back and side walls
-    /// (`ModelConfig::wall_features`; default: the config's default, off).
+    /// (`InputFeatures::wall_features`; default: the config's default, off).
     #[arg(long)]
     pub wall_features: Option<bool>,
     /// Condition each object token on its segment label, among the simulator catalogue's
-    /// object names (`ModelConfig::labels`; other labels read "unknown"; default off).
+    /// object names (`InputFeatures::labels`; other labels read "unknown"; default off).
     #[arg(long)]
     pub label_conditioning: Option<bool>,
     /// Weight of the overlap loss (objects' boxes overlapping more than in the data, on the

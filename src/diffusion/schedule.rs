@@ -45,12 +45,6 @@ impl CosineSchedule {
         self.alpha_bar[t.min(self.steps())]
     }
 
-    /// Per-step `alpha_t = alpha_bar_t / alpha_bar_{t-1}` (t >= 1).
-    pub fn alpha(&self, t: usize) -> f64 {
-        let t = t.clamp(1, self.steps());
-        self.alpha_bar[t] / self.alpha_bar[t - 1]
-    }
-
     /// `x0 = (z_t - sqrt(1 - alpha_bar) eps) / sqrt(alpha_bar)` coefficients `(a, b)` with
     /// `x0 = a z_t - b eps`.
     pub fn x0_coefficients(&self, t: usize) -> (f64, f64) {

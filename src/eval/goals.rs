@@ -23,19 +23,6 @@ pub const MAX_WITNESS_OBJECTS: usize = 3;
 /// Witness attempts before a scene's goal is given up.
 pub const WITNESS_ATTEMPTS: usize = 6;
 
-/// Relation kinds goals are drawn from (the ones a shelf arrangement produces on its own).
-pub const GOAL_KINDS: [RelationKind; 9] = [
-    RelationKind::LeftOf,
-    RelationKind::RightOf,
-    RelationKind::InFrontOf,
-    RelationKind::Behind,
-    RelationKind::NextTo,
-    RelationKind::FarFrom,
-    RelationKind::OnShelf,
-    RelationKind::LeftSide,
-    RelationKind::RightSide,
-];
-
 /// A generated goal: its English text, the intended relations and how it parses.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GeneratedGoal {

@@ -25,7 +25,7 @@ use crate::geometry::{Aabb, Board, Iso, Point};
 use crate::language::Relation;
 use crate::plan::ObjectOutcome;
 use crate::relations::{bind, sorted_boards, ObjectGeometry};
-use crate::catalog::{catalog, index_of};
+use crate::catalog::index_of;
 use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
@@ -400,11 +400,6 @@ pub fn judge_relations(scene: &TruthScene, geom: &[ObjectGeometry], relations: &
             RelationVerdict { relation: r.relation.name().to_string(), args: r.printed_args(), holds }
         })
         .collect()
-}
-
-/// The catalog name of a placement (for messages).
-pub fn placed_name(p: &Placed) -> &'static str {
-    catalog()[p.object].name
 }
 
 /// Scene and truth of a generated scene, ready to judge.

@@ -5,7 +5,7 @@
 //! the two shapes' bounds; surface coverage is the share of area-uniform samples of the true
 //! mesh that lie inside the proxy or within [`SURFACE_TOL_M`] of it.
 
-use crate::geometry::{Aabb, Iso, Point, Vec3};
+use crate::geometry::{Iso, Point, Vec3};
 use crate::geometry::convert::{to_glam, to_pose};
 use crate::perception::ObjectProxy;
 use crate::sim::Mesh;
@@ -94,12 +94,6 @@ pub fn resting_sink_m(proxy: &ObjectProxy, mesh: &Mesh, pose: &Iso, normal: &Vec
     let proxy_low = proxy.hull_points.iter().map(|p| (q * p).z).fold(f32::INFINITY, f32::min);
     let true_low = mesh.vertices.iter().map(|v| (q * (pose.transform_point(v) - proxy.centroid)).z).fold(f32::INFINITY, f32::min);
     (proxy_low.is_finite() && true_low.is_finite()).then_some(proxy_low - true_low)
-}
-
-/// World bounds of a mesh at a pose.
-pub fn mesh_bounds(mesh: &Mesh, pose: &Iso) -> Option<Aabb> {
-    let pts: Vec<Point> = mesh.vertices.iter().map(|v| pose.transform_point(v)).collect();
-    Aabb::from_points(&pts)
 }
 
 #[cfg(test)]

@@ -32,10 +32,6 @@ impl Aabb {
         nalgebra::center(&self.min, &self.max)
     }
 
-    /// Smallest box holding both.
-    pub fn union(&self, other: &Aabb) -> Aabb {
-        Aabb { min: self.min.inf(&other.min), max: self.max.sup(&other.max) }
-    }
 }
 
 #[cfg(test)]

@@ -3,7 +3,7 @@
 //! An object resting on a shelf stands on one of its faces, so a box's side faces are vertical
 //! and their normals horizontal, at `ψ + k·π/2`. Turning the object's cloud by `−ψ` lines those
 //! faces up with x and y; the pose network reads objects in that frame
-//! ([`crate::model::ModelConfig::footprint_frames`]), where turning a box onto another face is
+//! ([`crate::model::InputFeatures::footprint_frames`]), where turning a box onto another face is
 //! a quarter turn about x or y rather than a rotation that depends on the yaw the box happened
 //! to be observed at.
 //!

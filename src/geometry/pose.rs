@@ -23,11 +23,6 @@ impl Pose9 {
         Pose9([t.x, t.y, t.z, m[(0, 0)], m[(1, 0)], m[(2, 0)], m[(0, 1)], m[(1, 1)], m[(2, 1)]])
     }
 
-    /// Pose of an isometry.
-    pub fn from_iso(iso: &Iso) -> Pose9 {
-        Pose9::from_rt(&iso.rotation.to_rotation_matrix(), &iso.translation.vector)
-    }
-
     /// Translation part.
     pub fn translation(&self) -> Vec3 {
         Vec3::new(self.0[0], self.0[1], self.0[2])

@@ -57,11 +57,6 @@ impl SceneDenoiser {
         &self.moved_mask
     }
 
-    /// The cached scene encoding.
-    pub fn encoding(&self) -> &SceneEncoding {
-        &self.encoding
-    }
-
     /// The model configuration.
     pub fn config(&self) -> &ModelConfig {
         &self.config

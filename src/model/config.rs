@@ -193,7 +193,7 @@ impl ModelConfig {
         Ok(())
     }
 
-    /// Index of `label` in [`Self::labels`], or `labels.len()` (the "unknown" slot) for any
+    /// Index of `label` in [`InputFeatures::labels`](crate::model::InputFeatures::labels), or `labels.len()` (the "unknown" slot) for any
     /// other label. A label numbered apart from others of its kind (`mug_2`, as scenes name a
     /// second mug) reads as its kind when only that is known.
     pub fn label_slot(&self, label: &str) -> usize {

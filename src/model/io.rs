@@ -7,8 +7,6 @@ use burn::store::{ApplyResult, BurnpackStore, ModuleSnapshot, ModuleStore};
 use burn::tensor::Bytes;
 use std::path::{Path, PathBuf};
 
-/// File extension of weight files.
-pub const WEIGHTS_EXTENSION: &str = "bpk";
 /// File extension of the config stored next to the weights.
 pub const CONFIG_EXTENSION: &str = "json";
 

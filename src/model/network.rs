@@ -9,26 +9,26 @@
 //! Environment tokens are only keys/values of the cross-attention; their per-block key and
 //! value projections are computed once per scene ([`SceneEncoding`]).
 //!
-//! With [`ModelConfig::support_features`] the token also gets `MLP_g(g(x_t))`, the gaps of the
+//! With [`InputFeatures::support_features`](crate::model::InputFeatures::support_features) the token also gets `MLP_g(g(x_t))`, the gaps of the
 //! object's lowest point to every board top (see [`support_features`]): an object must end on
 //! a board within a centimetre, and a gap is far easier to drive to zero than an absolute
 //! height to learn from patch tokens.
 //!
-//! With [`ModelConfig::pair_features`] it also gets `Σ_j MLP_q(q_ij(x_t))`, the gaps between
+//! With [`InputFeatures::pair_features`](crate::model::InputFeatures::pair_features) it also gets `Σ_j MLP_q(q_ij(x_t))`, the gaps between
 //! its box and every other object's box under the same noisy poses (see [`pair_features`]):
 //! objects must not overlap, and an overlap is again a quantity to drive to zero rather than
 //! something to infer from two tokens' raw poses.
 //!
-//! With [`ModelConfig::wall_features`] it also gets `MLP_w(w(x_t))`, the gaps of its box to the
+//! With [`InputFeatures::wall_features`](crate::model::InputFeatures::wall_features) it also gets `MLP_w(w(x_t))`, the gaps of its box to the
 //! shelf's back and side walls (see [`wall_features`]): most objects the prior sinks into the
 //! shelf go into a wall, not a board (docs/results.md).
 //!
-//! With [`ModelConfig::labels`] it also gets `MLP_l(onehot(l))`, `l` the object's segment
+//! With [`InputFeatures::labels`](crate::model::InputFeatures::labels) it also gets `MLP_l(onehot(l))`, `l` the object's segment
 //! label among the model's labels or "unknown" ([`super::PreparedScene::label_slots`]),
 //! computed once per scene with the shape feature: whether an object may rest upside down
 //! depends on what it is, which its partial cloud shows poorly.
 //!
-//! With [`ModelConfig::footprint_frames`] the shape encoder and the pose MLP read each object in
+//! With [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames) the shape encoder and the pose MLP read each object in
 //! its footprint frame (turned by `−ψ` about z, `ψ` the yaw of its footprint rectangle,
 //! [`crate::geometry::footprint`]): the pose enters as [`to_footprint_frame`]`(x_t)` and the
 //! output leaves through [`from_footprint_frame`]. The board-gap and pair-gap features are
@@ -270,11 +270,11 @@ pub struct SceneEncoding {
     /// estimates read), and the inputs of [`support_features`] and [`pair_features`] unless
     /// `frame_support` is set.
     pub support: SupportInputs,
-    /// With [`ModelConfig::footprint_frames`]: `support` with the clouds turned into the
+    /// With [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames): `support` with the clouds turned into the
     /// footprint frames, which the features read with framed poses.
     pub frame_support: Option<SupportInputs>,
     /// `(cos ψ, sin ψ)` of each slot's footprint frame, `[S, N, 2]`, with
-    /// [`ModelConfig::footprint_frames`] (see [`to_footprint_frame`]).
+    /// [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames) (see [`to_footprint_frame`]).
     pub footprint_cos_sin: Option<Tensor<3>>,
 }
 
@@ -282,7 +282,7 @@ pub struct SceneEncoding {
 #[derive(Clone, Debug)]
 pub struct SupportInputs {
     /// Centred object clouds per slot (decimetres, zeros for padding), `[S, N, P, 3]`: the
-    /// completed shapes with [`ModelConfig::completed_extents`], else the seen clouds.
+    /// completed shapes with [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents), else the seen clouds.
     pub slot_points: Tensor<4>,
     /// Board tops relative to the environment centre (metres), `[S, B]`.
     pub tops: Tensor<2>,
@@ -342,7 +342,7 @@ pub(crate) fn rotation_columns(x_t: &Tensor<3>) -> [Tensor<3>; 3] {
 /// `[tanh(q_a / s) for s in PAIR_GAP_SCALES_M] ++ [tanh((o_j,a − o_i,a) / PAIR_OFFSET_SCALE_M)]`
 /// (the offset says which way to move). The boxes are of the clouds [`SupportInputs`] holds:
 /// the seen part of each object, or its completed shape with
-/// [`ModelConfig::completed_extents`].
+/// [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents).
 pub fn pair_features(inputs: &SupportInputs, x_t: Tensor<3>) -> (Tensor<4>, Tensor<4>) {
     let (centre, extent) = pose_boxes(inputs, x_t);
     pair_features_of(inputs, centre, extent)

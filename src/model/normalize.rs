@@ -6,7 +6,7 @@
 //! unit length) is left unchanged, so a normalised pose is `[t_n (3), r1 (3), r2 (3)]`.
 
 use super::ModelError;
-use crate::geometry::{Aabb, Point, Pose9, Vec3};
+use crate::geometry::{Aabb, Point, Pose9};
 use serde::{Deserialize, Serialize};
 
 /// Smallest half-extent (metres) used per axis, so flat or tiny environments stay invertible.
@@ -77,10 +77,6 @@ impl PoseNormalizer {
         Pose9(out)
     }
 
-    /// World-frame displacement -> normalised displacement `d / h` (no centring).
-    pub fn vector_to_normalized(&self, d: &Vec3) -> [f32; 3] {
-        [d.x / self.half_extent[0], d.y / self.half_extent[1], d.z / self.half_extent[2]]
-    }
 }
 
 #[cfg(test)]
@@ -96,7 +92,7 @@ mod tests {
         assert!(lo.iter().all(|v| (v + 1.0).abs() < 1e-6));
         let hi = n.point_to_normalized(&env[1]);
         assert!(hi.iter().all(|v| (v - 1.0).abs() < 1e-6));
-        let pose = Pose9::from_rt(&Rotation3::from_euler_angles(0.1, 0.2, 0.3), &Vec3::new(0.3, 0.1, 0.4));
+        let pose = Pose9::from_rt(&Rotation3::from_euler_angles(0.1, 0.2, 0.3), &crate::geometry::Vec3::new(0.3, 0.1, 0.4));
         let back = n.to_world(&n.to_normalized(&pose));
         for (a, b) in back.0.iter().zip(pose.0.iter()) {
             assert!((a - b).abs() < 1e-6);

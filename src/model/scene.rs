@@ -5,7 +5,7 @@
 //!   docs/architecture.md), farthest-point subsampled to `points_per_object` points and scaled by
 //!   [`LOCAL_SCALE`] (metres -> decimetres). No rotation normalisation: the observed
 //!   orientation is what decides which rotations make the object stand. With
-//!   [`ModelConfig::footprint_frames`] each object also gets the yaw of its footprint
+//!   [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames) each object also gets the yaw of its footprint
 //!   ([`PreparedScene::footprint_yaws`]), which the network turns the cloud and pose by; the
 //!   prepared clouds and poses stay in the observed frame.
 //! * Environment: a seeded random subset of `env_points` points, `env_patches` FPS centres,
@@ -13,7 +13,7 @@
 //!   centres themselves are given in normalised coordinates (see [`PoseNormalizer`]).
 //! * Observed poses: an object that does not move keeps the identity transform, i.e. its pose
 //!   relative to its centred cloud is `(c, I)`, normalised.
-//! * Supports (when [`ModelConfig::support_features`] is on): the tops of the shelf's boards as
+//! * Supports (when [`InputFeatures::support_features`](crate::model::InputFeatures::support_features) is on): the tops of the shelf's boards as
 //!   estimated by [`EnvModel::from_points`] from the environment cloud alone (no camera, so
 //!   training scenes and user scenes are treated alike), at most [`MAX_SUPPORTS`], ascending.
 
@@ -38,13 +38,8 @@ pub const MAX_SUPPORTS: usize = 8;
 /// proxies' vertex budget ([`crate::perception::proxy::PROXY_POINTS_MAX`]).
 pub const COMPLETED_POINTS: usize = crate::perception::proxy::PROXY_POINTS_MAX;
 
-/// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) that the
-/// network conditions on; empty when no board can be found in `env`.
-pub fn support_tops(env: &[Point]) -> Vec<f32> {
-    EnvModel::from_points(env).map_or_else(|_| Vec::new(), |model| detected_tops(&model))
-}
-
-/// [`support_tops`] of an already detected shelf.
+/// Board-top heights (world z, ascending, at most [`MAX_SUPPORTS`], the lowest kept) of a
+/// detected shelf, which the network conditions on.
 fn detected_tops(model: &EnvModel) -> Vec<f32> {
     sorted_tops(model.board_tops().into_iter())
 }
@@ -90,15 +85,15 @@ pub struct PreparedScene {
     pub observed_poses: Vec<[f32; 9]>,
     /// Board tops (world z, ascending; empty unless the config asks for support features).
     pub support_tops: Vec<f32>,
-    /// With [`ModelConfig::completed_extents`]: each object's completed shape, centred on its
+    /// With [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents): each object's completed shape, centred on its
     /// centroid and scaled like `object_points`, exactly [`COMPLETED_POINTS`] per object
     /// (farthest-point subsampled, or cycled when fewer), `[N * COMPLETED_POINTS * 3]`; the
     /// seen cloud stands in for an object whose completed shape is not known. Empty otherwise.
     pub completed_points: Vec<f32>,
     /// Yaw `ψ` (radians) of each object's footprint frame, from its subsampled seen cloud
-    /// ([`footprint_yaw`]), with [`ModelConfig::footprint_frames`]; 0 for every object otherwise.
+    /// ([`footprint_yaw`]), with [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames); 0 for every object otherwise.
     pub footprint_yaws: Vec<f32>,
-    /// With [`ModelConfig::wall_features`]: the walls' inner faces ([`wall_faces`], world
+    /// With [`InputFeatures::wall_features`](crate::model::InputFeatures::wall_features): the walls' inner faces ([`wall_faces`], world
     /// metres, [`WALL_SLOTS`] order); all `None` otherwise.
     pub wall_faces: [Option<f32>; WALL_SLOTS.len()],
     /// Each object's label slot ([`ModelConfig::label_slot`]); every object "unknown"
@@ -110,7 +105,7 @@ impl PreparedScene {
     /// Prepares an environment cloud and 1..=[`MAX_OBJECTS`] object clouds (world frame).
     /// `seed` drives the environment's random subset, so the result is deterministic. No
     /// board tops or completed shapes are given: boards are detected in `env`, and a model
-    /// with [`ModelConfig::completed_extents`] reads the seen clouds instead (plans use
+    /// with [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents) reads the seen clouds instead (plans use
     /// [`PreparedScene::with_perception`]).
     pub fn new(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
         PreparedScene::with_perception(env, objects, config, seed, &[], &[])
@@ -122,7 +117,7 @@ impl PreparedScene {
     /// at planning time); an empty list falls back to detection, and a model without support
     /// features ignores them. `completed`: each object's completed shape (points relative to
     /// the object cloud's centroid, metres: the simulator-side proxy in training, the plan's
-    /// proxy at planning time), used with [`ModelConfig::completed_extents`]; missing or empty
+    /// proxy at planning time), used with [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents); missing or empty
     /// entries fall back to the seen cloud.
     pub fn with_perception(env: &[Point], objects: &[&[Point]], config: &ModelConfig, seed: u64, tops: &[f32], completed: &[&[Point]]) -> Result<PreparedScene, ModelError> {
         if objects.is_empty() || objects.len() > MAX_OBJECTS {
@@ -205,7 +200,7 @@ impl PreparedScene {
     }
 
     /// This scene with its objects' segment labels (one per object, in order), which a model
-    /// with [`ModelConfig::labels`] is conditioned on; labels it does not know read "unknown".
+    /// with [`InputFeatures::labels`](crate::model::InputFeatures::labels) is conditioned on; labels it does not know read "unknown".
     pub fn with_labels(mut self, labels: &[&str], config: &ModelConfig) -> Result<PreparedScene, ModelError> {
         if labels.len() != self.num_objects() {
             return Err(ModelError::InvalidInput(format!("{} labels for {} objects", labels.len(), self.num_objects())));
@@ -219,17 +214,6 @@ impl PreparedScene {
         self.centroids.len()
     }
 
-    /// The per-object points the board-gap and pair-gap features read, with their count per
-    /// object: the completed shapes when they were prepared
-    /// ([`ModelConfig::completed_extents`]), else the seen clouds (`[N * count * 3]`).
-    pub fn feature_points(&self) -> (&[f32], usize) {
-        let n = self.num_objects().max(1);
-        if self.completed_points.is_empty() {
-            (&self.object_points, self.object_points.len() / (3 * n))
-        } else {
-            (&self.completed_points, COMPLETED_POINTS)
-        }
-    }
 }
 
 /// Several prepared scenes as padded tensors: `S` scenes, `N` = most objects in any of them.
@@ -263,16 +247,16 @@ pub struct SceneBatch {
     /// 1 for a real object slot, 0 for padding, `[S, N]`.
     pub slot_valid: Tensor<2>,
     /// Completed object shapes stacked like `object_points`, `[R, COMPLETED_POINTS, 3]`, with
-    /// [`ModelConfig::completed_extents`].
+    /// [`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents).
     pub completed_points: Option<Tensor<3>>,
-    /// With [`ModelConfig::footprint_frames`]: per real object, the matrix `R_z(ψ)` that turns
+    /// With [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames): per real object, the matrix `R_z(ψ)` that turns
     /// its centred cloud's rows into its footprint frame (`q = R_z(−ψ) p`, i.e. `qᵀ = pᵀ R_z(ψ)`),
     /// `[R, 3, 3]`.
     pub footprint_turns: Option<Tensor<3>>,
-    /// With [`ModelConfig::footprint_frames`]: `(cos ψ, sin ψ)` per slot, `(1, 0)` for padding,
+    /// With [`InputFeatures::footprint_frames`](crate::model::InputFeatures::footprint_frames): `(cos ψ, sin ψ)` per slot, `(1, 0)` for padding,
     /// `[S, N, 2]`.
     pub footprint_cos_sin: Option<Tensor<3>>,
-    /// With [`ModelConfig::labels`]: each slot's label one-hot over the labels and "unknown"
+    /// With [`InputFeatures::labels`](crate::model::InputFeatures::labels): each slot's label one-hot over the labels and "unknown"
     /// ([`PreparedScene::label_slots`]; zeros for padding), `[S, N, L + 1]`.
     pub label_one_hot: Option<Tensor<3>>,
     /// Number of scenes S.

@@ -1,7 +1,7 @@
 //! Perception: what the planner believes about a scene from one segmented view. The shelf's
-//! boards and walls come from the environment cloud ([`env`]); each object gets a convex
+//! boards and walls come from the environment cloud ([`env`](mod@env)); each object gets a convex
 //! collision proxy completed from its visible points ([`proxy`]), sized and posed by its
-//! catalogue shape when its label names a known object ([`size_prior`]); [`perceive`] puts
+//! catalogue shape when its label names a known object ([`size_prior`]); [`perceive()`] puts
 //! them together. The checks and the settle ([`crate::physics`]) judge candidates on what
 //! perception built.
 //!

@@ -8,7 +8,7 @@
 //!    lowest point and whose top region overlaps the object's contact footprint in xy. If the
 //!    gap (lowest point − support top) is within ±[`SNAP_RANGE_M`] the object is moved
 //!    vertically by −gap onto it (the returned transforms include this shift). A board's top
-//!    here is its estimate plus [`PLACEMENT_CLEARANCE_M`] ([`crate::perception::perceive`]).
+//!    here is its estimate plus [`PLACEMENT_CLEARANCE_M`] ([`crate::perception::perceive()`]).
 //! 2. **Support.** After the snap, `|gap| ≤ `[`SUPPORT_TOL_M`].
 //! 3. **Stability.** The contact polygon is the xy hull of the hull vertices within
 //!    [`SUPPORT_BAND_M`] of the lowest one, clipped by the support's region (the board rectangle
@@ -286,7 +286,7 @@ pub struct SceneModel {
 }
 
 impl SceneModel {
-    /// Perceives `scene` ([`crate::perception::perceive`]: the shelf model and one proxy per
+    /// Perceives `scene` ([`crate::perception::perceive()`]: the shelf model and one proxy per
     /// object) and assembles the model; `moved_ids` (segment ids) are the objects candidates
     /// move, in candidate order.
     pub fn build(scene: &Scene, moved_ids: &[u32]) -> Result<SceneModel, PhysicsError> {
@@ -316,11 +316,6 @@ impl SceneModel {
         }
         self.moved = moved;
         Ok(())
-    }
-
-    /// Segment ids of the moved objects, in candidate order.
-    pub fn moved_ids(&self) -> Vec<u32> {
-        self.moved.iter().map(|&i| self.objects[i].segment).collect()
     }
 
     /// Index into `objects` of a segment id.

@@ -1,4 +1,4 @@
-//! `--settle`: a short rapier3d simulation of a final arrangement.
+//! The settle test: a short rapier3d simulation of a candidate arrangement.
 //!
 //! The moved objects' proxies become dynamic convex bodies at their target poses; the fixed
 //! objects (observed at rest, so their proxies are trusted only as obstacles) and the shelf

@@ -184,7 +184,7 @@ impl BoundScene {
 }
 
 /// The pose network's inputs for `scene`, given what the checks will judge by: the perceived
-/// shelf's boards and, for a model that reads them ([`ModelConfig::completed_extents`]), the
+/// shelf's boards and, for a model that reads them ([`InputFeatures::completed_extents`](crate::model::InputFeatures::completed_extents)), the
 /// proxies' completed shapes, relative to each cloud's centroid, and the segments' labels.
 pub fn network_scene(scene: &Scene, scene_model: &SceneModel, config: &ModelConfig, seed: u64) -> Result<PreparedScene, ModelError> {
     let objects: Vec<&Segment> = scene.objects().collect();

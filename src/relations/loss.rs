@@ -112,7 +112,6 @@ pub fn rotation_columns(x: &Tensor<3>) -> (Tensor<3>, Tensor<3>, Tensor<3>) {
 #[derive(Clone, Debug)]
 pub struct RelationalLoss {
     relations: Vec<BoundRelation>,
-    labels: Vec<String>,
     /// Local points, `N * P * 3` row-major.
     local: Vec<f32>,
     points: usize,
@@ -152,7 +151,7 @@ impl RelationalLoss {
             }
             local_pts.push(r);
         }
-        Ok(RelationalLoss { relations, labels: labels.to_vec(), local, points: LOSS_POINTS, boards, center, half_extent, local_pts })
+        Ok(RelationalLoss { relations, local, points: LOSS_POINTS, boards, center, half_extent, local_pts })
     }
 
     /// The bound relations.
@@ -163,11 +162,6 @@ impl RelationalLoss {
     /// Boards, bottom to top.
     pub fn boards(&self) -> &[Board] {
         &self.boards
-    }
-
-    /// Object labels in pose order.
-    pub fn labels(&self) -> &[String] {
-        &self.labels
     }
 
     /// World extents `[B, N, 3]` of normalised poses `x` `[B, N, 9]`; `N` must equal the number

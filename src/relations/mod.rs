@@ -267,10 +267,5 @@ pub fn holds(rel: &BoundRelation, geom: &[ObjectGeometry], boards: &[Board]) -> 
     }
 }
 
-/// Whether every relation holds.
-pub fn all_hold(rels: &[BoundRelation], geom: &[ObjectGeometry], boards: &[Board]) -> bool {
-    rels.iter().all(|r| holds(r, geom, boards))
-}
-
 #[cfg(test)]
 mod tests;

@@ -1,5 +1,5 @@
 //! Training the pose network: the denoising objectives and their auxiliary losses
-//! ([`objective`]) and the training loop with checkpoints, validation and EMA ([`train`]).
+//! ([`objective`]) and the training loop with checkpoints, validation and EMA ([`train`](mod@train)).
 
 pub mod objective;
 pub mod train;

@@ -56,12 +56,12 @@ pub struct TrainingScene {
     pub seed: u64,
 }
 
-/// Share of objects a label-conditioned model ([`ModelConfig::labels`]) is trained on as
+/// Share of objects a label-conditioned model ([`InputFeatures::labels`](crate::model::InputFeatures::labels)) is trained on as
 /// "unknown", so that a label it was not trained on still reads a trained input.
 pub const UNKNOWN_LABEL_RATE: f64 = 0.1;
 
 /// Prepares one example: clouds -> fixed-size inputs, targets -> normalised 9-D poses. With
-/// [`ModelConfig::labels`], each object is given its label, or "unknown" with probability
+/// [`InputFeatures::labels`](crate::model::InputFeatures::labels), each object is given its label, or "unknown" with probability
 /// [`UNKNOWN_LABEL_RATE`] (drawn from the example's seed, so the same objects every epoch).
 pub fn prepare_example(example: &Example, config: &ModelConfig) -> Result<TrainingScene, ModelError> {
     let clouds: Vec<&[Point]> = example.objects.iter().map(|o| o.points.as_slice()).collect();
@@ -472,7 +472,7 @@ pub const DEFAULT_WALL_POWER: f64 = 8.0;
 /// `L = Σ a^(2p)·m_i·Σ_w ρ(max(0, d_iw(x̂0) − d_iw(x0)) / s) / Σ m_i`, `ρ` the pseudo-Huber of
 /// [`overlap_loss`]. Only depth beyond the data's is charged, because the boxes of round or
 /// turned objects reach past a wall their meshes stand clear of. The walls are only known to
-/// a model with [`crate::model::ModelConfig::wall_features`]; without them the loss is 0.
+/// a model with [`crate::model::InputFeatures::wall_features`]; without them the loss is 0.
 pub fn wall_loss(support: &SupportInputs, estimate: Tensor<3>, noisy: &NoisyBatch, power: f64) -> Tensor<1> {
     wall_of(support, &BoxGeometry::of(support, estimate), &BoxGeometry::of(support, noisy.x0.clone()), noisy, power)
 }
