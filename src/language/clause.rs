@@ -182,8 +182,8 @@ impl ClauseBuilder<'_> {
         self.done(0, Vec::new())
     }
 
-    /// "on X": a shelf names a level (`on_shelf`), an object means `on_top_of` (only for a
-    /// bare "on").
+    /// "on X": a shelf with a level names it (`on_shelf`), a shelf without one nothing, an
+    /// object means `on_top_of` (only for a bare "on").
     fn on(&mut self) -> Result<Clause, LanguageError> {
         let Some(first) = self.nps.first() else {
             return Err(self.g.missing(self.phrase, "an object or a shelf after it"));
@@ -193,7 +193,8 @@ impl ClauseBuilder<'_> {
                 self.unary(RelationKind::OnShelf, Some(level))?;
                 self.done(1, Vec::new())
             }
-            Grounded::Shelf(None) => Err(LanguageError::BadShelf { phrase: first.join(" ") }),
+            // "on the shelf", "on the table": a location that names no level constrains nothing.
+            Grounded::Shelf(None) => self.done(1, Vec::new()),
             Grounded::Objects(_) | Grounded::Pronoun | Grounded::EachOther if self.m.phrase == Phrase::On => self.binary_objects(RelationKind::OnTopOf),
             _ => Err(self.g.missing(self.phrase, "an object or a shelf after it")),
         }

@@ -9,7 +9,7 @@ pub const FILLER: &[&str] = &[
     "set", "sets", "position", "positioned", "arrange", "arranged", "keep", "kept", "leave", "stack", "stacked",
     "stand", "stands", "standing", "sit", "sits", "sitting", "go", "goes", "going", "located", "stay", "stays",
     "lie", "lies", "lying", "rest", "rests", "resting", "make", "sure", "ensure", "that", "so", "also",
-    "just", "only", "directly", "immediately", "exactly", "somewhere", "there", "do", "does", "let", "lets",
+    "just", "only", "directly", "immediately", "exactly", "somewhere", "there", "here", "anywhere", "do", "does", "let", "lets",
     "try", "get", "bring", "needed", "now", "okay", "ok", "could", "may", "might", "hey", "well", "up",
 ];
 
@@ -25,10 +25,13 @@ pub const PRONOUNS: &[&str] = &["it", "them", "this", "these", "those", "one"];
 /// Clause separators (commas, sentence ends and conjunctions are turned into these).
 pub const SEPARATORS: &[&str] = &["and", "but", "while", "plus", "then"];
 
-/// Words that name the shelf itself (not an object on it).
+/// Words that name the shelf itself (not an object on it), or the furniture it stands for:
+/// without a level word, a phrase of them ("on the shelf", "on the table", "in the
+/// cabinet") constrains nothing.
 pub const SHELF_WORDS: &[&str] = &[
     "shelf", "shelves", "board", "boards", "level", "levels", "tier", "tiers", "rack", "row", "layer", "shelving",
-    "plank", "cabinet", "bookcase", "bookshelf", "unit", "compartment", "surface",
+    "plank", "cabinet", "bookcase", "bookshelf", "unit", "compartment", "surface", "table", "tabletop", "counter",
+    "countertop", "cupboard", "pantry",
 ];
 
 /// Built-in synonym table: a label word and the extra words that also name it.

@@ -116,8 +116,27 @@ fn errors_list_the_scene_objects() {
     assert!(matches!(parse("", &o), Err(LanguageError::Empty)));
     assert!(matches!(parse("the mug please", &o), Err(LanguageError::NoRelation { .. })));
     assert!(matches!(parse("mug left of", &o), Err(LanguageError::MissingArgument { .. })));
-    assert!(matches!(parse("mug on the shelf", &o), Err(LanguageError::BadShelf { .. })));
+    assert!(matches!(parse("mug on the top bottom shelf", &o), Err(LanguageError::BadShelf { .. })));
     assert!(parse("mug left of banana", &[]).is_err());
+}
+
+#[test]
+fn a_location_that_names_no_level_constrains_nothing() {
+    let o = objs();
+    let left = vec![Relation::new(RelationKind::LeftOf, &["mug", "banana"])];
+    for goal in [
+        "Place the mug to the left of the banana on the shelf.",
+        "Place the mug to the left of the banana on the table.",
+        "put the mug left of the banana in the cabinet",
+        "put the mug left of the banana here",
+        "could you please put the mug somewhere left of the banana on the counter",
+    ] {
+        assert_eq!(parse(goal, &o).unwrap().relations, left, "{goal}");
+    }
+    assert!(parse("put the mug on the shelf", &o).unwrap().relations.is_empty(), "a goal that asks nothing is an empty conjunction");
+    let top = parse("Place the mug to the left of the banana on the top shelf.", &o).unwrap().relations;
+    assert_eq!(top.len(), 2, "a level still constrains: {top:?}");
+    assert!(top.contains(&Relation::on_shelf("mug", ShelfLevel::TOP)), "{top:?}");
 }
 
 #[test]
