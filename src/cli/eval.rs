@@ -28,6 +28,8 @@ pub enum SuiteArg {
     Prior,
     /// Proxy-check agreement with the truth verdict.
     Agreement,
+    /// Parse accuracy on the goal corpus, per style (no model, no scenes).
+    Corpus,
 }
 
 /// Flags of `rearrange eval`.
@@ -89,6 +91,9 @@ pub struct EvalArgs {
     /// Hide the progress bars.
     #[arg(long)]
     pub no_progress: bool,
+    /// Goal corpus of the corpus suite (JSONL: goal, style, relations).
+    #[arg(long, default_value = crate::eval::corpus::GOAL_CORPUS)]
+    pub corpus: PathBuf,
 }
 
 /// Runs the chosen comparison, writes `<out>/<suite>.{json,md}` and plots, prints the table.
@@ -121,6 +126,12 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             let mut md = prior_markdown(&rows);
             push_plot_links(&mut md, &plots);
             ("prior".to_string(), md)
+        }
+        SuiteArg::Corpus => {
+            let goals = crate::eval::corpus::read_corpus(&args.corpus).map_err(fail)?;
+            let r = crate::eval::corpus::corpus_accuracy(&goals);
+            write_json(&out.join("corpus.json"), &r).map_err(fail)?;
+            ("corpus".to_string(), crate::eval::corpus::corpus_markdown(&r))
         }
         SuiteArg::Agreement => {
             let pc = default_config(&settings);

@@ -18,6 +18,7 @@
 
 pub mod agreement;
 pub mod baseline;
+pub mod corpus;
 pub mod bench;
 pub mod goals;
 pub mod harness;

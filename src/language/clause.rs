@@ -4,13 +4,21 @@ use super::*;
 
 /// The level named by the content words of a shelf phrase.
 pub(super) fn shelf_level(phrase: &str, content: &[&String]) -> Result<Option<ShelfLevel>, LanguageError> {
-    if content.iter().any(|w| w.as_str() == "from") {
-        return Err(LanguageError::Unsupported(format!(
-            "\"{phrase}\": count shelves from the bottom (first = bottom) or say top/bottom/middle"
-        )));
+    // "the second shelf from the bottom" counts from the bottom, as plain numbers do; counting
+    // from the top depends on how many boards the shelf has, so it is refused.
+    let mut content: Vec<&String> = content.to_vec();
+    if let Some(k) = content.iter().position(|w| w.as_str() == "from") {
+        let counts_from_bottom = content.get(k + 1).is_some_and(|w| is_in(lexicon::BOTTOM_WORDS, w)) && content.len() == k + 2;
+        let counted = content[..k].iter().any(|w| lexicon::ordinal(w).is_some());
+        if !(counts_from_bottom && counted) {
+            return Err(LanguageError::Unsupported(format!(
+                "\"{phrase}\": count shelves from the bottom (first = bottom) or say top/bottom/middle"
+            )));
+        }
+        content.truncate(k);
     }
     let mut level = None;
-    for w in content {
+    for w in &content {
         let l = if is_in(lexicon::TOP_WORDS, w) {
             Some(ShelfLevel::TOP)
         } else if is_in(lexicon::BOTTOM_WORDS, w) {

@@ -11,6 +11,7 @@ pub const FILLER: &[&str] = &[
     "lie", "lies", "lying", "rest", "rests", "resting", "make", "sure", "ensure", "that", "so", "also",
     "just", "only", "directly", "immediately", "exactly", "somewhere", "there", "here", "anywhere", "do", "does", "let", "lets",
     "try", "get", "bring", "needed", "now", "okay", "ok", "could", "may", "might", "hey", "well", "up",
+    "if", "slide", "slides",
 ];
 
 /// Words that mean "every object of this kind" when they precede a noun.

@@ -242,10 +242,10 @@ fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: 
         let (rels, used, objs) = build_clause(&grounder, m, &phrase_text, &subjects, &nps, &last_objects, is_last)?;
         relations.extend(rels);
         pending_subjects = nps[used..].to_vec();
+        // A pronoun in a later clause's objects means this clause's objects, or, when it had
+        // none ("the crackers on the middle shelf, and the mustard next to them"), its subjects.
+        last_objects = if objs.is_empty() { subjects.clone() } else { objs };
         prev_subjects = subjects;
-        if !objs.is_empty() {
-            last_objects = objs;
-        }
     }
     let mut seen = BTreeSet::new();
     relations.retain(|r| seen.insert(r.clone()));

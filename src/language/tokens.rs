@@ -4,6 +4,10 @@ use super::*;
 
 /// Separator token.
 pub(super) const SEP: &str = ",";
+/// A colon before it is read: "mug: top shelf" means "mug on the top shelf", else it separates.
+const COLON: &str = ":";
+/// Words after which "over" is only a manner of moving ("slide it over next to ...").
+const AFTER_OVER: &[&str] = &["on", "onto", "next", "to", "beside", "near", "by", "in", "into", "behind"];
 
 /// Lower-cases, expands contractions, splits on punctuation and drops filler words.
 pub(super) fn tokenize(text: &str) -> Vec<String> {
@@ -26,8 +30,10 @@ pub(super) fn tokenize(text: &str) -> Vec<String> {
             if !cur.is_empty() {
                 raw.push(std::mem::take(&mut cur));
             }
-            if matches!(c, ',' | ';' | '.' | '!' | '?' | ':') {
+            if matches!(c, ',' | ';' | '.' | '!' | '?') {
                 raw.push(SEP.to_string());
+            } else if c == ':' {
+                raw.push(COLON.to_string());
             }
         }
     }
@@ -57,6 +63,27 @@ pub(super) fn tokenize(text: &str) -> Vec<String> {
         }
         if matches!(w, "end" | "ends" | "ended") && next == Some("up") {
             i += 2;
+            continue;
+        }
+        if w == COLON {
+            // "X: top shelf" (a level and a shelf word, terse robot style) is "X on the top shelf".
+            let rest: Vec<&str> = raw[i + 1..].iter().map(String::as_str).filter(|w| *w != "the").collect();
+            let level_then_shelf = rest.first().is_some_and(|w| is_level_word(w)) && rest.iter().skip(1).take_while(|w| is_level_word(w) || is_in(lexicon::SHELF_WORDS, w)).any(|w| is_in(lexicon::SHELF_WORDS, w));
+            if level_then_shelf {
+                out.push("on".into());
+            } else if out.last().map(String::as_str) != Some(SEP) {
+                out.push(SEP.into());
+            }
+            i += 1;
+            continue;
+        }
+        // "go ahead and put ...": politeness, not "ahead of".
+        if w == "ahead" && matches!(next, Some("and") | Some(SEP)) {
+            i += 1;
+            continue;
+        }
+        if w == "over" && next.is_some_and(|n| AFTER_OVER.contains(&n)) {
+            i += 1;
             continue;
         }
         if w == "never" {
