@@ -40,10 +40,12 @@ fn readme_command_puts_mustard_left_of_can_on_true_meshes() {
     assert_eq!(plan.candidates.sampled, 32 * plan.candidates.rounds, "rounds of --samples 32");
     assert_eq!(plan.relations.len(), 1);
     assert!(plan.relations[0].satisfied);
-    // Every object of the scene appears; only the two named objects move.
+    // Every object of the scene appears; only the goal's subject moves: the can it is placed
+    // against stays where it is, like the objects the goal does not name.
     assert_eq!(plan.objects.len(), 4);
     let moved: Vec<&str> = plan.objects.iter().filter(|o| o.moved).map(|o| o.label.as_str()).collect();
-    assert_eq!(moved, ["mustard_bottle", "tomato_soup_can"]);
+    assert_eq!(moved, ["mustard_bottle"]);
+    assert!(plan.moved_references.is_empty(), "{:?}", plan.moved_references);
     for o in plan.objects.iter().filter(|o| !o.moved) {
         assert_eq!(matrix_from_rows(&o.transform), nalgebra::Matrix4::identity());
     }

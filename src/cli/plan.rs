@@ -234,6 +234,9 @@ fn print_summary(plan: &Plan, scene: &Scene) {
             yaw.to_degrees()
         );
     }
+    if !o.moved_references.is_empty() {
+        println!("  also moved, as no feasible plan left them in place: {}", o.moved_references.join(", "));
+    }
     let fixed: Vec<&str> = o.objects.iter().filter(|x| !x.moved).map(|x| x.label.as_str()).collect();
     if !fixed.is_empty() {
         println!("  fixed: {}", fixed.join(", "));

@@ -347,6 +347,9 @@ pub struct EpisodeResult {
     /// ([`crate::plan::Plan::unseen_rests`]), for diagnosing false feasible claims.
     #[serde(default)]
     pub unseen_rests: Vec<String>,
+    /// References of the goal the plan moved as well ([`crate::plan::PlanOutput::moved_references`]).
+    #[serde(default)]
+    pub moved_references: Vec<String>,
 }
 
 impl EpisodeResult {
@@ -373,6 +376,7 @@ impl EpisodeResult {
             passed_candidates: 0,
             diversity_m: None,
             unseen_rests: Vec::new(),
+            moved_references: Vec::new(),
         }
     }
 
@@ -461,6 +465,9 @@ pub struct ConfigSummary {
     pub nfe_per_plan: Option<usize>,
     /// Plans that rest an object on a shelf surface that is not a board (top panel roof).
     pub on_non_board: usize,
+    /// Feasible plans that moved a reference of the goal too (no feasible plan left it).
+    #[serde(default)]
+    pub feasible_moving_references: usize,
     /// Mean diversity (m).
     pub diversity_m: Option<f64>,
     /// Latency p50 (ms).
@@ -510,6 +517,7 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
         nfe_per_batch: cfg.nfe_per_batch,
         nfe_per_plan: cfg.nfe_per_plan,
         on_non_board: count(&|r| !r.on_non_board.is_empty()),
+        feasible_moving_references: count(&|r| r.feasible && !r.moved_references.is_empty()),
         diversity_m: (!div.is_empty()).then(|| div.iter().sum::<f64>() / div.len() as f64),
         latency_p50_ms: quantile(&lat, 0.5),
         latency_p95_ms: quantile(&lat, 0.95),
@@ -570,7 +578,7 @@ pub fn plan_episode(planner: &Planner, ep: &Episode, t0: Instant) -> EpisodeResu
                 .filter(|(_, r)| r.passed)
                 .map(|(ts, _)| moved.iter().filter_map(|&i| Some(ts.get(i)?.transform_point(&objs.get(i)?.centroid()))).collect())
                 .collect();
-            EpisodeResult { unseen_rests: p.unseen_rests.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
+            EpisodeResult { unseen_rests: p.unseen_rests.clone(), moved_references: p.output.moved_references.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
         }
         Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
     }
@@ -731,6 +739,7 @@ mod tests {
             passed_candidates: 1,
             diversity_m: None,
             unseen_rests: Vec::new(),
+            moved_references: Vec::new(),
         };
         // Claimed and working; claimed but invalid; declined although it would have worked; declined and invalid.
         let rs = [result(true, true, true), result(true, false, true), result(false, true, true), result(false, false, false)];

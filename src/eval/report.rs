@@ -57,8 +57,8 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
         r.seeds.len(),
         r.seconds
     ));
-    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | delivered | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | errors |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | delivered | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | feasible moving a reference | errors |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &r.summaries {
         s.push_str(&summary_row(c));
     }
@@ -81,7 +81,7 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
 fn summary_row(c: &ConfigSummary) -> String {
     let by: Vec<String> = c.goal_success_by_relations.iter().map(|(_, v, n)| if *n == 0 { "–".into() } else { format!("{:.0}% (n={n})", v * 100.0) }).collect();
     format!(
-        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         c.name,
         pct(c.goal_success),
         by.join(" / "),
@@ -98,6 +98,7 @@ fn summary_row(c: &ConfigSummary) -> String {
         opt(c.latency_p95_ms, |v| format!("{v:.0}")),
         opt(c.peak_rss_mib, |v| format!("{v:.0}")),
         c.on_non_board,
+        c.feasible_moving_references,
         c.errors
     )
 }

@@ -181,16 +181,45 @@ impl Planner {
 
     /// Plans `goal_text` on `scene` (module docs: the stages). `output.scene` is left empty
     /// for the caller to name the scene.
+    ///
+    /// What moves: the objects the configuration names, else the goal's subjects ("the
+    /// mustard" in "the mustard left of the can"), with the references and every other object
+    /// fixed. Only when no feasible plan moves the subjects alone are the references moved
+    /// too, and the plan lists them ([`PlanOutput::moved_references`]).
     pub fn plan(&self, scene: &Scene, goal_text: &str) -> Result<Plan, PlanError> {
-        let config = &self.config;
         let mut clock = StageClock::start();
         scene.validate()?;
-        let GroundedGoal { goal, resolutions } = parse_goal_grounded(scene, goal_text, &config.sentence_encoder)?;
-        let moving = moved_labels(scene, &goal, config.move_labels.as_deref())?;
+        let grounded = parse_goal_grounded(scene, goal_text, &self.config.sentence_encoder)?;
+        if let Some(requested) = self.config.move_labels.as_deref().filter(|r| !r.is_empty()) {
+            let moving = moved_labels(scene, &grounded.goal, Some(requested))?;
+            return self.plan_moving(scene, goal_text, grounded, &moving, clock);
+        }
+        let subjects = goal_subjects(&grounded.goal);
+        let named = moved_labels(scene, &grounded.goal, None)?;
+        clock.lap("parse");
+        let first = self.plan_moving(scene, goal_text, grounded.clone(), &subjects, clock)?;
+        if first.output.feasible || named.len() == subjects.len() {
+            return Ok(first);
+        }
+        let mut second = self.plan_moving(scene, goal_text, grounded, &named, StageClock::start())?;
+        if !second.output.feasible {
+            return Ok(first);
+        }
+        second.output.moved_references = named.into_iter().filter(|l| !subjects.contains(l)).collect();
+        for (stage, ms) in &first.output.timing_ms {
+            *second.output.timing_ms.entry(stage.clone()).or_insert(0.0) += ms;
+        }
+        Ok(second)
+    }
+
+    /// Plans the parsed goal moving the objects `moving` (labels), everything else fixed.
+    fn plan_moving(&self, scene: &Scene, goal_text: &str, grounded: GroundedGoal, moving: &[String], mut clock: StageClock) -> Result<Plan, PlanError> {
+        let config = &self.config;
+        let GroundedGoal { goal, resolutions } = grounded;
         clock.lap("parse");
 
         let guided = config.guides() && !goal.relations.is_empty();
-        let bound = BoundScene::new(scene, &moving, &self.models, config.seed, guided)?;
+        let bound = BoundScene::new(scene, moving, &self.models, config.seed, guided)?;
         clock.lap("prepare");
         let score = self.goal_score(&goal, goal_text, &bound, guided)?;
         clock.lap("goal_embedding");
@@ -248,6 +277,18 @@ impl TextGuidance {
         let embedding = self.encoder.encode_one(goal_text).map_err(|e| PlanError::TextGuidance(e.to_string()))?;
         TextGoalLoss::new(self.mapper.clone(), &self.config, &prepared.object_points, prepared.num_objects(), &embedding).map_err(|e| PlanError::TextGuidance(e.to_string()))
     }
+}
+
+/// The objects a goal is about: the first argument of each relation ("the mustard" of
+/// `left_of(mustard, can)`), in order, each once. The other arguments are references.
+pub fn goal_subjects(goal: &Goal) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for a in goal.relations.iter().filter_map(|r| r.args.first()) {
+        if !out.contains(a) {
+            out.push(a.clone());
+        }
+    }
+    out
 }
 
 /// Plans `goal_text` on `scene` with a planner loaded for this one plan, naming the scene
@@ -309,6 +350,19 @@ mod tests {
         assert_eq!(strip(&a), strip(&b));
         assert_eq!(strip(&a), strip(&c));
         assert_eq!(c.output.scene, "named");
+    }
+
+    #[test]
+    fn a_goals_subjects_are_the_first_arguments_of_its_relations() {
+        use crate::language::{Relation, RelationKind, ShelfLevel};
+        let goal = Goal {
+            relations: vec![
+                Relation::new(RelationKind::LeftOf, &["mustard", "can"]),
+                Relation::new(RelationKind::Between, &["apple", "mustard", "can"]),
+                Relation::on_shelf("mustard", ShelfLevel::TOP),
+            ],
+        };
+        assert_eq!(goal_subjects(&goal), ["mustard", "apple"]);
     }
 
     #[test]

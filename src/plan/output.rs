@@ -100,6 +100,10 @@ pub struct PlanOutput {
     /// Further ranked alternatives (`--top K` > 1), best first, excluding the chosen plan.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub alternatives: Vec<Vec<ObjectOutcome>>,
+    /// References of the goal that the plan moves as well ("the can" of "the mustard left of
+    /// the can"): only when no feasible plan moved the goal's subjects alone.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moved_references: Vec<String>,
     /// Goal phrases the rule parser did not know, resolved by Sentence-BERT similarity.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub grounded: Vec<crate::language::grounding::Resolution>,
@@ -155,6 +159,7 @@ pub(crate) fn describe(d: Described) -> PlanOutput {
         checks,
         candidates: CandidateCounts::of(pool, d.choice.settle_failures, d.rounds),
         alternatives: d.order.iter().skip(1).take(d.config.top_k.saturating_sub(1)).map(|&i| outcomes(&pool.full[i])).collect(),
+        moved_references: Vec::new(),
         grounded: d.grounded,
         config: serde_json::to_value(d.config).unwrap_or(serde_json::Value::Null),
         timing_ms: d.timing_ms,
