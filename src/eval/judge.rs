@@ -30,7 +30,7 @@ use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
 use crate::scene::Scene;
-use crate::sim::iso_to_pose;
+use crate::geometry::convert::to_pose;
 use nalgebra::Matrix4;
 use serde::{Deserialize, Serialize};
 
@@ -284,7 +284,7 @@ pub fn judge_physics(scene: &TruthScene, transforms: &[Matrix4<f32>]) -> Verdict
 pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relation]) -> Verdict {
     let placed = scene.moved(transforms);
     let geom = TruthScene::geometry(&placed);
-    let poses: Vec<parry3d::math::Pose> = placed.iter().map(|p| iso_to_pose(&p.pose)).collect();
+    let poses: Vec<parry3d::math::Pose> = placed.iter().map(|p| to_pose(&p.pose)).collect();
     let boxes: Vec<(String, parry3d::math::Pose, parry3d::shape::Cuboid)> = scene
         .shelf
         .boxes

@@ -13,7 +13,7 @@
 use crate::catalog::catalog;
 use super::place::Placed;
 use super::shelf::{Shelf, SHELF_FRONT_X};
-use super::{iso_to_pose, to_glam, vec_to_glam};
+use crate::geometry::convert::{to_glam, to_pose, vec_to_glam};
 use crate::geometry::{Point, Vec3};
 use nalgebra::{Matrix3, Rotation3};
 use parry3d::math::{Pose, Vector};
@@ -238,7 +238,7 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
             .iter()
             .map(|p| {
                 let o = &cat[p.object];
-                Target { pose: iso_to_pose(&p.pose), shape: o.trimesh.as_ref(), center: vec_to_glam(&p.pose.translation.vector), radius: o.bounding_radius }
+                Target { pose: to_pose(&p.pose), shape: o.trimesh.as_ref(), center: vec_to_glam(&p.pose.translation.vector), radius: o.bounding_radius }
             })
             .collect(),
     };
@@ -266,7 +266,7 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
     }
 
     for (k, target) in world.objects.iter().enumerate() {
-        let c = crate::sim::from_glam(target.center);
+        let c = crate::geometry::convert::to_point(target.center);
         let (uc, vc, z) = camera.project(&c);
         if z <= target.radius {
             continue; // Behind or around the camera: not observable.
@@ -318,7 +318,7 @@ mod tests {
         // Every object point lies near that object's true surface (within noise), in front of the camera.
         for (k, pts) in obs.objects.iter().enumerate() {
             let o = placed[k].catalog();
-            let pose = iso_to_pose(&placed[k].pose);
+            let pose = to_pose(&placed[k].pose);
             for p in pts.iter().step_by(7) {
                 let d = o.trimesh.distance_to_point(&pose, to_glam(p), true);
                 assert!(d < 0.012, "{} point {} m off", o.name, d);

@@ -16,9 +16,7 @@ pub use shelf::Shelf;
 pub use truth::Truth;
 
 use crate::geometry::pose::matrix_rows;
-use crate::geometry::{Iso, Point, Vec3};
 use crate::scene::{Scene, Segment, MIN_OBJECT_POINTS};
-use parry3d::math::{Pose, Rotation, Vector};
 use rand::seq::index::sample;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -252,33 +250,13 @@ pub enum SimError {
     },
 }
 
-/// nalgebra point -> parry vector.
-pub(crate) fn to_glam(p: &Point) -> Vector {
-    Vector::new(p.x, p.y, p.z)
-}
-
-/// nalgebra vector -> parry vector.
-pub(crate) fn vec_to_glam(v: &Vec3) -> Vector {
-    Vector::new(v.x, v.y, v.z)
-}
-
-/// parry vector -> nalgebra point.
-pub(crate) fn from_glam(v: Vector) -> Point {
-    Point::new(v.x, v.y, v.z)
-}
-
-/// nalgebra isometry -> parry pose.
-pub(crate) fn iso_to_pose(iso: &Iso) -> Pose {
-    let q = iso.rotation.quaternion().coords;
-    let t = iso.translation.vector;
-    Pose::from_parts(Vector::new(t.x, t.y, t.z), Rotation::from_xyzw(q.x, q.y, q.z, q.w).normalize())
-}
 
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::catalog::repeat_kind;
+    use crate::geometry::Point;
 
     #[test]
     fn generated_scene_is_valid_and_deterministic() {

@@ -4,7 +4,8 @@
 
 use crate::catalog::{catalog, CatalogObject};
 use super::shelf::Shelf;
-use super::{iso_to_pose, SimError};
+use super::SimError;
+use crate::geometry::convert::to_pose;
 use crate::geometry::{Iso, Point, Vec3};
 use nalgebra::{Rotation3, Translation3, UnitQuaternion};
 use parry3d::math::{Pose, Vector};
@@ -108,7 +109,7 @@ fn aabb_overlap(a: &(Point, Point), b: &(Point, Point)) -> bool {
 
 /// Whether two placed objects' colliders interpenetrate (unsupported pairs count as touching).
 pub fn objects_intersect(a: &Placed, b: &Placed) -> bool {
-    let (pa, pb) = (iso_to_pose(&a.pose), iso_to_pose(&b.pose));
+    let (pa, pb) = (to_pose(&a.pose), to_pose(&b.pose));
     intersection_test(&pa, a.catalog().collider.as_ref(), &pb, b.catalog().collider.as_ref()).map(|r| r.intersecting).unwrap_or(true)
 }
 
@@ -116,7 +117,7 @@ pub fn objects_intersect(a: &Placed, b: &Placed) -> bool {
 pub fn hits_shelf(shelf: &Shelf, p: &Placed) -> bool {
     let mut lifted = p.pose;
     lifted.translation.vector.z += CONTACT_LIFT;
-    let po = iso_to_pose(&lifted);
+    let po = to_pose(&lifted);
     let col = p.catalog().collider.as_ref();
     shelf.boxes.iter().any(|b| {
         let (pb, cub) = b.collider();
@@ -238,7 +239,7 @@ pub fn settle_placements(shelf: &Shelf, placed: &[Placed], dt: f32) -> Placement
     let mut bodies: Vec<(RigidBodyHandle, Pose)> = Vec::with_capacity(placed.len());
     for p in placed {
         let obj = p.catalog();
-        let pose = iso_to_pose(&p.pose);
+        let pose = to_pose(&p.pose);
         let body = RigidBodyBuilder::dynamic().pose(pose);
         let col = ColliderBuilder::new(obj.physics_collider.clone()).mass_properties(obj.mass_properties).friction(FRICTION).restitution(0.0);
         let (h, _) = world.insert(body, col);

@@ -8,7 +8,7 @@
 //! its front edge to the back (wall), between the side walls, up to the board (or top panel)
 //! above it; an open top board gets `OPEN_TOP_CLEARANCE` of headroom.
 
-use super::iso_to_pose;
+use crate::geometry::convert::to_pose;
 use crate::geometry::{Board, Iso, Point, Vec3};
 use nalgebra::{Translation3, UnitQuaternion};
 use parry3d::math::{Pose, Vector};
@@ -72,7 +72,7 @@ impl ShelfBox {
     /// parry pose and cuboid of the box.
     pub fn collider(&self) -> (Pose, Cuboid) {
         let h = self.half_extents;
-        (iso_to_pose(&self.iso()), Cuboid::new(Vector::new(h[0], h[1], h[2])))
+        (to_pose(&self.iso()), Cuboid::new(Vector::new(h[0], h[1], h[2])))
     }
 }
 
