@@ -111,9 +111,6 @@ pub struct PriorSampler {
 impl PriorSampler {
     /// Loads the weights of `config` (its guidance settings play no part).
     pub fn load(config: &PlannerConfig) -> Result<PriorSampler, PlanError> {
-        if config.samples == 0 {
-            return Err(PlanError::Config("the number of samples must be at least 1".into()));
-        }
         Ok(PriorSampler { config: config.clone(), models: LoadedModels::load(config, false)? })
     }
 

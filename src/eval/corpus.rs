@@ -40,7 +40,7 @@ pub struct StyleAccuracy {
 /// A sentence parsed to other relations than it means, or refused.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct CorpusMiss {
-    /// The sentence and its style.
+    /// The sentence.
     pub goal: String,
     /// Its style.
     pub style: String,

@@ -48,8 +48,12 @@ pub struct LoadedModels {
 
 impl LoadedModels {
     /// Loads `config.model` (and `config.expert`), on the autodiff device too when `guided`,
-    /// and checks that the sampler fits the model's objective.
+    /// and checks that the configuration draws samples and that the sampler fits the model's
+    /// objective.
     pub fn load(config: &PlannerConfig, guided: bool) -> Result<LoadedModels, PlanError> {
+        if config.samples == 0 {
+            return Err(PlanError::Config("the number of samples must be at least 1".into()));
+        }
         let main = DeviceModels::load(&config.model, guided)?;
         if main.config.objective != config.sampler.kind.objective() {
             return Err(PlanError::Config(format!(

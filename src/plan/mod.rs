@@ -158,9 +158,6 @@ impl StageClock {
 impl Planner {
     /// Loads the weights of `config` (and, for sbert guidance, ψ and the sentence encoder).
     pub fn load(config: &PlannerConfig) -> Result<Planner, PlanError> {
-        if config.samples == 0 {
-            return Err(PlanError::Config("the number of samples must be at least 1".into()));
-        }
         let models = LoadedModels::load(config, config.guides())?;
         let text = match config.guidance {
             GuidanceMode::Sbert => Some(TextGuidance::load(config, &Device::flex().autodiff())?),
