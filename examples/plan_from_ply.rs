@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = &plan.output;
     println!("{goal:?} on {scene_path}: {}", if out.feasible { "feasible" } else { "infeasible" });
     for r in &out.relations {
-        println!("  {}({}) {}", r.relation, r.args.join(", "), if r.satisfied { "holds" } else { "fails" });
+        println!("  {} {}", r.relation, if r.satisfied { "holds" } else { "fails" });
     }
     for o in out.objects.iter().filter(|o| o.moved) {
         // `transform` maps every observed point p of the object to T·p (row-major 4x4).

@@ -126,7 +126,7 @@ impl PriorSampler {
         let bound = BoundScene::new(scene, &labels, &self.models, self.config.seed, false)?;
         let (x0, _) = bound.draw(&self.config, self.config.seed, None)?;
         Ok((0..self.config.samples)
-            .map(|c| bound.transforms(&x0, c).iter().enumerate().map(|(i, t)| ObjectOutcome::new(bound.segment_ids[i], &bound.labels[i], true, t)).collect())
+            .map(|c| bound.transforms(&x0, c).iter().enumerate().map(|(i, t)| ObjectOutcome::new(bound.segment_ids[i], &bound.labels[i], true, t, &bound.prepared.centroids[i])).collect())
             .collect())
     }
 }

@@ -229,3 +229,73 @@ fn an_expert_of_another_objective_is_one_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("objective") && err.contains("pose-flow") && err.lines().count() == 1, "{err}");
 }
+
+#[test]
+fn a_goal_that_already_holds_moves_nothing() {
+    // On the shipped scene the mustard (y = -0.24) is already right of the can (y = 0.07).
+    let (code, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "the mustard right of the can", "--json"]);
+    assert_eq!(code, 0);
+    assert!(plan.feasible && plan.already_met, "{:?}", plan.candidates);
+    assert_eq!((plan.candidates.sampled, plan.candidates.rounds), (0, 0), "no candidate is drawn");
+    for o in &plan.objects {
+        assert!(!o.moved && o.distance_m == 0.0 && o.rotation_deg == 0.0, "{o:?}");
+        assert_eq!(matrix_from_rows(&o.transform), nalgebra::Matrix4::identity(), "{}", o.label);
+    }
+    let summary = String::from_utf8_lossy(&rearrange(&["--scene", "scenes/shelf.ply", "--goal", "the mustard right of the can"]).stdout).to_string();
+    assert!(summary.contains("the goal already holds: nothing moves"), "{summary}");
+}
+
+#[test]
+fn an_object_the_goal_keeps_does_not_move_and_is_listed() {
+    let (code, plan) = plan_json(&["--scene", "scenes/kitchen.ply", "--goal", "put the mug left of the bowl but do not move the bowl", "--json"]);
+    assert!(code == 0 || code == 3, "exit {code}");
+    assert_eq!(plan.kept_by_goal, ["bowl"]);
+    let moved: Vec<&str> = plan.objects.iter().filter(|o| o.moved).map(|o| o.label.as_str()).collect();
+    assert_eq!(moved, ["mug"]);
+    let bowl = plan.objects.iter().find(|o| o.label == "bowl").unwrap();
+    assert_eq!(matrix_from_rows(&bowl.transform), nalgebra::Matrix4::identity());
+    // Asking to move what the goal keeps is a contradiction, refused with one line.
+    let out = rearrange(&["--scene", "scenes/kitchen.ply", "--goal", "mug left of the bowl, leave the bowl alone", "--move", "mug", "bowl"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("bowl is to be moved, but the goal says it stays where it is"), "{err}");
+}
+
+#[test]
+fn an_infeasible_plan_says_which_checks_rejected_it() {
+    let out = rearrange(&["--scene", "scenes/shelf.ply", "--goal", "put the soup can on top of the cracker box", "--retries", "0", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    let plan: PlanOutput = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(!plan.feasible && !plan.rejected_by.is_empty());
+    let checks = ["penetration", "support", "stability", "bounds", "settle", "goal", "malformed"];
+    for r in &plan.rejected_by {
+        assert!(checks.contains(&r.check.as_str()) && !r.detail.is_empty(), "{r:?}");
+        if let (Some(m), Some(l)) = (r.measured, r.limit) {
+            assert!(r.unit.is_some() && m.is_finite() && l > 0.0, "{r:?}");
+        }
+    }
+    let failed_goal = plan.relations.iter().any(|r| !r.satisfied);
+    assert_eq!(failed_goal, plan.rejected_by.iter().any(|r| r.check == "goal"), "an unmet relation is a rejection");
+    let summary = String::from_utf8_lossy(&rearrange(&["--scene", "scenes/shelf.ply", "--goal", "put the soup can on top of the cracker box", "--retries", "0"]).stdout).to_string();
+    assert!(summary.contains("rejected by "), "{summary}");
+    assert!(summary.contains(", settle "), "the failure counts include the settle: {summary}");
+}
+
+#[test]
+fn a_level_is_one_shape_in_parse_and_plan_and_must_exist_in_both() {
+    let goal = "put the banana on the second shelf";
+    let parsed = rearrange(&["parse", "--scene", "scenes/kitchen.ply", "--goal", goal]);
+    assert_eq!(parsed.status.code(), Some(0));
+    let parsed: serde_json::Value = serde_json::from_slice(&parsed.stdout).unwrap();
+    let out = rearrange(&["--scene", "scenes/kitchen.ply", "--goal", goal, "--json"]);
+    let plan: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in ["relation", "args", "level"] {
+        assert_eq!(parsed["relations"][0][key], plan["relations"][0][key], "{key}");
+    }
+    assert_eq!(plan["relations"][0]["level"], serde_json::json!(2));
+    for args in [vec!["parse", "--scene", "scenes/kitchen.ply", "--goal", "banana on the fifth shelf"], vec!["--scene", "scenes/kitchen.ply", "--goal", "banana on the fifth shelf"]] {
+        let out = rearrange(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("shelf level 5 does not exist: the shelf has 4 boards"), "{args:?}");
+    }
+}

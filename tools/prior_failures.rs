@@ -94,7 +94,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let projected = rearrange::physics::rest_on_support(m, &moved.ok_or("sample without an object")?);
                 for (&i, t) in m.moved.iter().zip(&projected.transforms) {
                     if let Some(o) = outcome.iter_mut().find(|o| o.segment == m.objects[i].segment) {
-                        *o = rearrange::plan::ObjectOutcome::new(o.segment, &o.label.clone(), true, t);
+                        *o = rearrange::plan::ObjectOutcome::new(o.segment, &o.label.clone(), true, t, &m.objects[i].centroid);
                     }
                 }
             }

@@ -2,7 +2,8 @@
 
 use super::CliError;
 use crate::model::sentence::DEFAULT_MINILM_DIR;
-use crate::plan::parse_goal_grounded;
+use crate::perception::perceive;
+use crate::plan::{check_levels, parse_goal_grounded};
 use crate::scene::read_ply;
 use std::path::PathBuf;
 
@@ -20,10 +21,13 @@ pub struct ParseArgs {
     pub sentence_encoder: PathBuf,
 }
 
-/// Prints `{"relations": [...]}`; phrases grounded by similarity are listed on stderr.
+/// Prints `{"relations": [...], "fixed": [...]}` after checking that every board level the
+/// goal names exists on the scene's shelf; phrases grounded by similarity are listed on stderr.
 pub fn run(args: &ParseArgs) -> Result<i32, CliError> {
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let grounded = parse_goal_grounded(&scene, &args.goal, &args.sentence_encoder).map_err(CliError::input)?;
+    let shelf = perceive(&scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
+    check_levels(&grounded.goal, shelf.env.boards.len()).map_err(CliError::input)?;
     for r in &grounded.resolutions {
         eprintln!("grounded {:?} as {} (similarity {:.2})", r.phrase, r.resolved, r.similarity);
     }

@@ -47,7 +47,8 @@ pub struct PlanArgs {
     /// Further rounds of --samples candidates drawn while no candidate is feasible (0: one round only).
     #[arg(long, default_value_t = crate::plan::DEFAULT_RETRY_ROUNDS)]
     pub retries: usize,
-    /// Objects to move (labels); default: the objects the goal names.
+    /// Objects to move (labels); default: the goal's subjects, its references only when no
+    /// feasible plan leaves them in place. An object the goal says stays cannot be named.
     #[arg(long = "move", num_args = 1..)]
     pub move_labels: Vec<String>,
     /// Ranked plans to report (best first).
@@ -212,7 +213,10 @@ fn print_summary(plan: &Plan, scene: &Scene) {
         println!("  grounded {:?} as {} (similarity {:.2})", g.phrase, g.resolved, g.similarity);
     }
     for r in &o.relations {
-        println!("  {:<5} {}({})", if r.satisfied { "pass" } else { "FAIL" }, r.relation, r.args.join(", "));
+        println!("  {:<5} {}", if r.satisfied { "pass" } else { "FAIL" }, r.relation);
+    }
+    if o.already_met {
+        println!("the goal already holds: nothing moves");
     }
     println!("objects:");
     for obj in o.objects.iter().filter(|x| x.moved) {
@@ -234,6 +238,9 @@ fn print_summary(plan: &Plan, scene: &Scene) {
             yaw.to_degrees()
         );
     }
+    if !o.kept_by_goal.is_empty() {
+        println!("  kept in place, as the goal asks: {}", o.kept_by_goal.join(", "));
+    }
     if !o.moved_references.is_empty() {
         println!("  also moved, as no feasible plan left them in place: {}", o.moved_references.join(", "));
     }
@@ -253,11 +260,14 @@ fn print_summary(plan: &Plan, scene: &Scene) {
     );
     let k = &o.candidates;
     println!(
-        "candidates: {} sampled{}, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {}; projection turned {} and dropped {} objects)",
+        "candidates: {} sampled{}, {} passed (failed: penetration {}, support {}, stability {}, bounds {}, goal {}, settle {}; projection turned {} and dropped {} objects)",
         k.sampled,
         if k.rounds > 1 { format!(" in {} rounds (no feasible candidate in the first)", k.rounds) } else { String::new() },
-        k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal, k.projected_rotated, k.projected_dropped
+        k.passed_checks, k.failed_penetration, k.failed_support, k.failed_stability, k.failed_bounds, k.failed_goal, k.failed_settle, k.projected_rotated, k.projected_dropped
     );
+    for r in &o.rejected_by {
+        println!("  rejected by {}: {} {}", r.check, r.subject, r.detail);
+    }
     println!("time: {:.0} ms", o.timing_ms.get("total").copied().unwrap_or(0.0));
     println!("{}", if o.feasible { "feasible" } else { "INFEASIBLE: no candidate passed every check; the best one is shown" });
 }

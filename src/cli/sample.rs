@@ -84,6 +84,10 @@ pub fn run(args: &SampleArgs) -> Result<i32, CliError> {
     config.sampler.last_step_mean = args.last_step_mean;
     config.sampler.recurrence_max_level = args.recurrence_max_level;
     config.expert = (!args.no_expert).then(|| PoseExpert { model: args.expert_model.clone(), below: args.expert_below, part: args.expert_part });
+    // What the samples are: unguided, unchecked, one round, every object moved.
+    config.guidance = crate::plan::GuidanceMode::None;
+    config.settle = false;
+    config.retry_rounds = 0;
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     let samples = sample_prior(&scene, &config).map_err(CliError::input)?;
     let doc = serde_json::json!({

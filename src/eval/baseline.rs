@@ -340,7 +340,7 @@ pub fn optimise_plan(scene: &Scene, goal_text: &str, cfg: &OptimConfig) -> Resul
     let objects_out = objects
         .iter()
         .enumerate()
-        .map(|(i, s)| ObjectOutcome::new(s.id, &s.label, model.moved.contains(&i), &full[chosen][i]))
+        .map(|(i, s)| ObjectOutcome::new(s.id, &s.label, model.moved.contains(&i), &full[chosen][i], &s.centroid()))
         .collect();
     Ok(BaselinePlan {
         objects: objects_out,

@@ -350,6 +350,10 @@ pub struct EpisodeResult {
     /// References of the goal the plan moved as well ([`crate::plan::PlanOutput::moved_references`]).
     #[serde(default)]
     pub moved_references: Vec<String>,
+    /// Per object the plan moved: how far its centre moved (m) and its rotation angle
+    /// (degrees), as the plan JSON gives them.
+    #[serde(default)]
+    pub motion: Vec<(f32, f32)>,
 }
 
 impl EpisodeResult {
@@ -377,6 +381,7 @@ impl EpisodeResult {
             diversity_m: None,
             unseen_rests: Vec::new(),
             moved_references: Vec::new(),
+            motion: Vec::new(),
         }
     }
 
@@ -426,6 +431,30 @@ pub fn failures(v: &Verdict) -> Vec<String> {
     out
 }
 
+/// Median and 95th percentile of the motion of moved objects.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MotionQuantiles {
+    /// Objects measured.
+    pub objects: usize,
+    /// Median distance the centre moved (m).
+    pub distance_p50_m: f64,
+    /// 95th-percentile distance (m).
+    pub distance_p95_m: f64,
+    /// Median rotation angle (degrees).
+    pub rotation_p50_deg: f64,
+    /// 95th-percentile rotation angle (degrees).
+    pub rotation_p95_deg: f64,
+}
+
+impl MotionQuantiles {
+    /// Quantiles of `(distance m, rotation deg)` pairs; `None` when there are none.
+    pub fn of(motion: &[(f32, f32)]) -> Option<MotionQuantiles> {
+        let d: Vec<f64> = motion.iter().map(|m| m.0 as f64).collect();
+        let r: Vec<f64> = motion.iter().map(|m| m.1 as f64).collect();
+        Some(MotionQuantiles { objects: motion.len(), distance_p50_m: quantile(&d, 0.5)?, distance_p95_m: quantile(&d, 0.95)?, rotation_p50_deg: quantile(&r, 0.5)?, rotation_p95_deg: quantile(&r, 0.95)? })
+    }
+}
+
 /// Aggregates of one configuration.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ConfigSummary {
@@ -468,6 +497,10 @@ pub struct ConfigSummary {
     /// Feasible plans that moved a reference of the goal too (no feasible plan left it).
     #[serde(default)]
     pub feasible_moving_references: usize,
+    /// Over the objects moved by feasible plans: median and 95th percentile of how far
+    /// their centre moved (m) and of their rotation angle (degrees).
+    #[serde(default)]
+    pub motion: Option<MotionQuantiles>,
     /// Mean diversity (m).
     pub diversity_m: Option<f64>,
     /// Latency p50 (ms).
@@ -518,6 +551,7 @@ pub fn summarise(cfg: &NamedConfig, results: &[EpisodeResult]) -> ConfigSummary 
         nfe_per_plan: cfg.nfe_per_plan,
         on_non_board: count(&|r| !r.on_non_board.is_empty()),
         feasible_moving_references: count(&|r| r.feasible && !r.moved_references.is_empty()),
+        motion: MotionQuantiles::of(&results.iter().filter(|r| r.feasible).flat_map(|r| r.motion.iter().copied()).collect::<Vec<_>>()),
         diversity_m: (!div.is_empty()).then(|| div.iter().sum::<f64>() / div.len() as f64),
         latency_p50_ms: quantile(&lat, 0.5),
         latency_p95_ms: quantile(&lat, 0.95),
@@ -578,7 +612,8 @@ pub fn plan_episode(planner: &Planner, ep: &Episode, t0: Instant) -> EpisodeResu
                 .filter(|(_, r)| r.passed)
                 .map(|(ts, _)| moved.iter().filter_map(|&i| Some(ts.get(i)?.transform_point(&objs.get(i)?.centroid()))).collect())
                 .collect();
-            EpisodeResult { unseen_rests: p.unseen_rests.clone(), moved_references: p.output.moved_references.clone(), ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
+            let motion = p.output.objects.iter().filter(|o| o.moved).map(|o| (o.distance_m, o.rotation_deg)).collect();
+            EpisodeResult { unseen_rests: p.unseen_rests.clone(), moved_references: p.output.moved_references.clone(), motion, ..EpisodeResult::judged(ep, &v, p.output.feasible, latency, p.output.candidates.passed_checks, diversity(&centres)) }
         }
         Err(e) => EpisodeResult::failed(ep, e.to_string(), t0.elapsed().as_secs_f64() * 1e3),
     }
@@ -740,6 +775,7 @@ mod tests {
             diversity_m: None,
             unseen_rests: Vec::new(),
             moved_references: Vec::new(),
+            motion: if feasible { vec![(0.1, 10.0), (0.3, 90.0)] } else { vec![(5.0, 180.0)] },
         };
         // Claimed and working; claimed but invalid; declined although it would have worked; declined and invalid.
         let rs = [result(true, true, true), result(true, false, true), result(false, true, true), result(false, false, false)];
@@ -748,6 +784,8 @@ mod tests {
         assert_eq!(s.feasible_claimed, 2);
         assert_eq!(s.feasible_precision_valid, Some(0.5));
         assert_eq!(s.joint_success, 0.5, "joint counts the declined plan that would have worked");
+        let m = s.motion.expect("feasible plans moved objects");
+        assert_eq!((m.objects, m.distance_p50_m, m.distance_p95_m, m.rotation_p50_deg), (4, 0.1f32 as f64, 0.3f32 as f64, 10.0), "motion counts only the feasible plans: {m:?}");
         assert_eq!(s.delivered_success, Some(0.25), "delivered does not");
     }
 }

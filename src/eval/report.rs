@@ -57,8 +57,8 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
         r.seeds.len(),
         r.seconds
     ));
-    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | delivered | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | feasible moving a reference | errors |\n");
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("| config | goal success | 1 / 2 / 3 rel. | phys. valid | joint | feasible claimed | precision (valid) | precision (joint) | delivered | NFE/batch (est.) | NFE/plan (est.) | diversity (m) | p50 ms | p95 ms | peak RSS MiB | on roof | feasible moving a reference | moved: distance p50 / p95 (m) | moved: rotation p50 / p95 (deg) | errors |\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for c in &r.summaries {
         s.push_str(&summary_row(c));
     }
@@ -81,7 +81,7 @@ pub fn suite_markdown(r: &SuiteReport) -> String {
 fn summary_row(c: &ConfigSummary) -> String {
     let by: Vec<String> = c.goal_success_by_relations.iter().map(|(_, v, n)| if *n == 0 { "–".into() } else { format!("{:.0}% (n={n})", v * 100.0) }).collect();
     format!(
-        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
+        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |\n",
         c.name,
         pct(c.goal_success),
         by.join(" / "),
@@ -99,6 +99,8 @@ fn summary_row(c: &ConfigSummary) -> String {
         opt(c.peak_rss_mib, |v| format!("{v:.0}")),
         c.on_non_board,
         c.feasible_moving_references,
+        opt(c.motion, |m| format!("{:.3} / {:.3}", m.distance_p50_m, m.distance_p95_m)),
+        opt(c.motion, |m| format!("{:.1} / {:.1}", m.rotation_p50_deg, m.rotation_p95_deg)),
         c.errors
     )
 }

@@ -139,7 +139,7 @@ fn left_of_loss() -> RelationalLoss {
             }
         }
     }
-    let goal = Goal { relations: vec![Relation::new(RelationKind::LeftOf, &["o0", "o1"])] };
+    let goal = Goal { relations: vec![Relation::new(RelationKind::LeftOf, &["o0", "o1"])], ..Goal::default() };
     RelationalLoss::new(&goal, &["o0".to_string(), "o1".to_string()], &[cube.clone(), cube], &[], [0.0; 3], [1.0; 3]).unwrap()
 }
 

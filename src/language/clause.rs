@@ -75,6 +75,8 @@ pub(super) fn build_clause(
         Phrase::On | Phrase::OnShelf => b.on(),
         Phrase::Side { left, of } => b.side(left, of),
         Phrase::Between => b.between(),
+        // What stays is no relation: the parser records it before building clauses.
+        Phrase::Stays { .. } => b.done(0, Vec::new()),
     }
 }
 

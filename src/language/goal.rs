@@ -184,9 +184,20 @@ impl Relation {
     }
 }
 
-/// A goal: all of its relations must hold.
+impl std::fmt::Display for Relation {
+    /// `left_of(mug, bowl)`, `on_shelf(apple, top)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}({})", self.relation.name(), self.printed_args().join(", "))
+    }
+}
+
+/// A goal: all of its relations must hold, and the objects it says stay do not move.
 #[derive(Clone, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 pub struct Goal {
     /// The conjunction, in sentence order, without duplicates.
     pub relations: Vec<Relation>,
+    /// Labels the goal says must stay where they are ("do not move the bowl", "the can stays
+    /// put"): a hard constraint on what the plan moves.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub fixed: Vec<String>,
 }

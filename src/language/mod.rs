@@ -166,8 +166,13 @@ pub enum LanguageError {
     #[error("unsupported: {0}")]
     Unsupported(String),
     /// The relations contradict each other.
-    #[error("unsatisfiable goal: {0}")]
-    Unsatisfiable(String),
+    #[error("unsatisfiable goal: {reason}; objects: {}", .objects.join(", "))]
+    Unsatisfiable {
+        /// Which relations clash.
+        reason: String,
+        /// The scene's object labels.
+        objects: Vec<String>,
+    },
     /// Phrase grounding found no scene object similar enough to a phrase.
     #[error("\"{phrase}\" does not name an object in the scene; nearest by meaning: {nearest}; objects: {}", .objects.join(", "))]
     UnresolvedObject {
@@ -210,7 +215,11 @@ fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: 
     if matches.is_empty() {
         return Err(LanguageError::NoRelation { text: text.trim().to_string() });
     }
+    if let Some(clause) = dangling_negation(toks, &matches) {
+        return Err(LanguageError::Unsupported(format!("\"{clause}\": \"not\" must come before a relation (\"not next to\") or a verb of moving (\"do not move the bowl\")")));
+    }
     let mut relations: Vec<Relation> = Vec::new();
+    let mut fixed: Vec<String> = Vec::new();
     let mut prev_subjects: Vec<String> = Vec::new();
     let mut last_objects: Vec<String> = Vec::new();
     // Noun phrases before the first phrase are its subjects.
@@ -219,6 +228,38 @@ fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: 
         let seg_end = matches.get(i + 1).map(|n| n.start).unwrap_or(toks.len());
         let nps = split_nps(&toks[m.end..seg_end]);
         let phrase_text = toks[m.start..m.end].join(" ");
+        let is_last = i + 1 == matches.len();
+        let ground_all = |nps: &[Vec<String>]| -> Result<Vec<String>, LanguageError> {
+            let mut out = Vec::new();
+            for np in nps {
+                match grounder.ground(np)? {
+                    Grounded::Objects(v) => out.extend(v),
+                    Grounded::Pronoun => out.extend(if last_objects.is_empty() { prev_subjects.clone() } else { last_objects.clone() }),
+                    Grounded::EachOther | Grounded::Shelf(_) => return Err(LanguageError::Unsupported(format!("\"{}\" cannot stay where it is: it is not an object", np.join(" ")))),
+                    Grounded::Nothing => {}
+                }
+            }
+            Ok(out)
+        };
+        if let Phrase::Stays { objects_follow } = m.phrase {
+            // "do not move X" names the objects after it, "X stays" those before it.
+            let (kept, rest) = if objects_follow {
+                if let Some(np) = pending_subjects.first() {
+                    return Err(LanguageError::Unsupported(format!("\"{}\" before \"do not move\": say what should happen to it", np.join(" "))));
+                }
+                let used = if is_last { nps.len() } else { nps.len().min(1) };
+                (ground_all(&nps[..used])?, nps[used..].to_vec())
+            } else {
+                (ground_all(&pending_subjects)?, nps)
+            };
+            if kept.is_empty() {
+                return Err(grounder.missing("stays where it is", "the object that stays"));
+            }
+            fixed.extend(kept.iter().cloned());
+            pending_subjects = rest;
+            last_objects = kept;
+            continue;
+        }
         // Subjects.
         let mut subjects: Vec<String> = Vec::new();
         for np in &pending_subjects {
@@ -238,7 +279,6 @@ fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: 
             return Err(grounder.missing(&phrase_text, "an object before it"));
         }
         // Objects.
-        let is_last = i + 1 == matches.len();
         let (rels, used, objs) = build_clause(&grounder, m, &phrase_text, &subjects, &nps, &last_objects, is_last)?;
         relations.extend(rels);
         pending_subjects = nps[used..].to_vec();
@@ -247,10 +287,38 @@ fn parse_tokens(text: &str, toks: &[String], objects: &[ObjectInfo], overrides: 
         last_objects = if objs.is_empty() { subjects.clone() } else { objs };
         prev_subjects = subjects;
     }
+    let (relations, fixed) = expand_every_other(relations, fixed, &grounder.labels)?;
+    check_satisfiable(&relations).map_err(|reason| LanguageError::Unsatisfiable { reason, objects: grounder.labels.clone() })?;
+    Ok(Goal { relations, fixed })
+}
+
+/// Replaces the "everything (else)" stand-in by every scene object the goal does not name
+/// otherwise, one relation per object; removes repeated relations and fixed labels.
+fn expand_every_other(relations: Vec<Relation>, fixed: Vec<String>, labels: &[String]) -> Result<(Vec<Relation>, Vec<String>), LanguageError> {
+    let named: BTreeSet<&str> = relations.iter().flat_map(|r| &r.args).chain(&fixed).map(String::as_str).filter(|a| *a != EVERY_OTHER).collect();
+    let rest: Vec<&String> = labels.iter().filter(|l| !named.contains(l.as_str())).collect();
+    let uses_every = relations.iter().flat_map(|r| &r.args).chain(&fixed).any(|a| a == EVERY_OTHER);
+    if uses_every && rest.is_empty() {
+        return Err(LanguageError::Unsupported(format!("\"everything\" names no object: the goal names every object already ({})", labels.join(", "))));
+    }
+    let mut out: Vec<Relation> = Vec::new();
+    for r in relations {
+        if !r.args.iter().any(|a| a == EVERY_OTHER) {
+            out.push(r);
+            continue;
+        }
+        for l in &rest {
+            let args: Vec<String> = r.args.iter().map(|a| if a == EVERY_OTHER { (*l).clone() } else { a.clone() }).collect();
+            if args.iter().collect::<BTreeSet<_>>().len() == args.len() {
+                out.push(Relation { args, ..r.clone() });
+            }
+        }
+    }
     let mut seen = BTreeSet::new();
-    relations.retain(|r| seen.insert(r.clone()));
-    check_satisfiable(&relations)?;
-    Ok(Goal { relations })
+    out.retain(|r| seen.insert(r.clone()));
+    let mut kept: Vec<String> = fixed.into_iter().flat_map(|f| if f == EVERY_OTHER { rest.iter().map(|l| (*l).clone()).collect() } else { vec![f] }).collect();
+    dedup_keep_order(&mut kept);
+    Ok((out, kept))
 }
 
 #[cfg(test)]

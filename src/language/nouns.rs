@@ -45,6 +45,9 @@ impl<'a> Grounder<'a> {
         if np.windows(2).any(|w| (w[0] == "each" && w[1] == "other") || (w[0] == "one" && w[1] == "another")) {
             return Ok(Grounded::EachOther);
         }
+        if names_every_other_object(np) {
+            return Ok(Grounded::Objects(vec![EVERY_OTHER.to_string()]));
+        }
         let content: Vec<&String> = np.iter().filter(|w| !is_in(lexicon::NP_IGNORED, w) && !is_in(lexicon::QUANTIFIERS, w)).collect();
         // Shelf phrases: only level and shelf words (and "from top/bottom" which is refused).
         if !content.is_empty() && content.iter().any(|w| is_in(lexicon::SHELF_WORDS, w)) && content.iter().all(|w| is_shelf_token(w) || w.as_str() == "from") {
@@ -83,6 +86,20 @@ impl<'a> Grounder<'a> {
             Err(LanguageError::Ambiguous { phrase, candidates: cands, objects: self.labels.clone() })
         }
     }
+}
+
+/// Stand-in label for "everything (else)" until the goal's other objects are known.
+pub(super) const EVERY_OTHER: &str = "*";
+
+/// Whether a noun phrase is "everything", "everything else", "the rest", "all the other
+/// objects", "every item", ...: only such words, with at least one that names all objects.
+fn names_every_other_object(np: &[String]) -> bool {
+    const ALL_NOUNS: &[&str] = &["everything", "rest", "others", "remaining", "objects", "items", "things", "stuff"];
+    const COUNTED_NOUNS: &[&str] = &["object", "item", "thing"];
+    const ALSO: &[&str] = &["else", "other", "of", "the", "all", "every", "each", "remaining"];
+    let counted = np.iter().any(|w| matches!(w.as_str(), "every" | "each" | "all")) && np.iter().any(|w| is_in(COUNTED_NOUNS, w));
+    let whole = np.iter().any(|w| is_in(ALL_NOUNS, w)) || counted;
+    whole && np.iter().all(|w| is_in(ALL_NOUNS, w) || is_in(COUNTED_NOUNS, w) || is_in(ALSO, w))
 }
 
 /// The singular of a plural word, if it is in the vocabulary.

@@ -17,6 +17,8 @@ pub(super) enum Phrase {
     Between,
     /// "together", "side by side", "apart": pairwise among the subjects.
     Pairwise(RelationKind),
+    /// "do not move X" (`objects_follow`) or "X stays": the objects stay where they are.
+    Stays { objects_follow: bool },
 }
 
 /// One phrase occurrence: token span, kind and whether it is negated.
@@ -48,6 +50,9 @@ pub(super) fn is_shelf_token(w: &str) -> bool {
 pub(super) fn match_at(toks: &[String], i: usize) -> Option<(usize, Phrase)> {
     use RelationKind::*;
     let t = toks.get(i)?.as_str();
+    if t == KEEP_NEXT || t == KEEP_PREV {
+        return Some((1, Phrase::Stays { objects_follow: t == KEEP_NEXT }));
+    }
     // "right next to", "right behind": adverb "right".
     if t == "right" {
         if let Some((len, p)) = match_at(toks, i + 1) {
@@ -208,6 +213,17 @@ pub(super) fn find_phrases(toks: &[String]) -> Vec<PhraseMatch> {
         }
     }
     out
+}
+
+/// The clause around a "not" that negates no relation phrase ("the mug not ... the bowl"), if
+/// there is one: such a constraint is refused, not dropped.
+pub(super) fn dangling_negation(toks: &[String], matches: &[PhraseMatch]) -> Option<String> {
+    // A "not" negates the next phrase of its clause ("do not put the mug next to ...").
+    let negates = |i: usize| matches.iter().any(|m| m.negated && m.start >= i && m.start < toks.len() && !toks[i..m.start].iter().any(|t| t == SEP));
+    let i = (0..toks.len()).find(|&i| toks[i] == "not" && !negates(i))?;
+    let start = toks[..i].iter().rposition(|t| t == SEP).map_or(0, |k| k + 1);
+    let end = toks[i..].iter().position(|t| t == SEP).map_or(toks.len(), |k| i + k);
+    Some(toks[start..end].join(" "))
 }
 
 /// Splits a token span into noun phrases at separators; drops "not" and "than".

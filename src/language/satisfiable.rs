@@ -6,7 +6,8 @@ use super::*;
 /// (left_of/right_of along y, in_front_of/behind along x, above/below/on_top_of along z),
 /// an object required both next to and not next to (or far from) another, two different
 /// boards for one object, or both sides of the shelf for one object.
-pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
+/// The error is the clash, in words.
+pub fn check_satisfiable(relations: &[Relation]) -> Result<(), String> {
     use RelationKind::*;
     // Strict orders: edge (a, b) means a is strictly greater along the axis.
     let axes: [(&str, &[(RelationKind, bool)]); 3] = [
@@ -26,7 +27,7 @@ pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
             }
         }
         if let Some(cycle) = find_cycle(&edges) {
-            return Err(LanguageError::Unsatisfiable(format!("the {axis} relations form a cycle: {}", cycle.join(" -> "))));
+            return Err(format!("the {axis} relations form a cycle: {}", cycle.join(" -> ")));
         }
     }
     let unordered = |r: &Relation| {
@@ -37,12 +38,12 @@ pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
     for r in relations.iter().filter(|r| r.relation == NextTo) {
         for o in relations.iter().filter(|o| matches!(o.relation, NotNextTo | FarFrom)) {
             if unordered(r) == unordered(o) {
-                return Err(LanguageError::Unsatisfiable(format!(
+                return Err(format!(
                     "{} must be both next_to and {} {}",
                     r.args.first().map(String::as_str).unwrap_or(""),
                     o.relation.name(),
                     r.args.get(1).map(String::as_str).unwrap_or("")
-                )));
+                ));
             }
         }
     }
@@ -56,16 +57,16 @@ pub fn check_satisfiable(relations: &[Relation]) -> Result<(), LanguageError> {
                 _ => false,
             };
             if clash {
-                return Err(LanguageError::Unsatisfiable(format!("{a} cannot be on two different shelves")));
+                return Err(format!("{a} cannot be on two different shelves"));
             }
         }
     }
     for r in relations.iter().filter(|r| r.relation == LeftSide) {
         if relations.iter().any(|o| o.relation == RightSide && o.args == r.args) {
-            return Err(LanguageError::Unsatisfiable(format!(
+            return Err(format!(
                 "{} cannot be on both the left and the right side",
                 r.args.first().map(String::as_str).unwrap_or("")
-            )));
+            ));
         }
     }
     Ok(())

@@ -104,15 +104,15 @@ fn errors_list_the_scene_objects() {
         Err(e @ LanguageError::SelfReference { .. }) => assert!(e.to_string().contains("banana")),
         other => panic!("{other:?}"),
     }
-    assert!(matches!(parse("mustard left of mug and mug left of mustard", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("mustard left of mug and mug left of mustard", &o), Err(LanguageError::Unsatisfiable { .. })));
     assert!(matches!(
         parse("mustard left of mug, mug left of banana, banana left of mustard", &o),
-        Err(LanguageError::Unsatisfiable(_))
+        Err(LanguageError::Unsatisfiable { .. })
     ));
-    assert!(matches!(parse("mustard right of mug and mustard left of mug", &o), Err(LanguageError::Unsatisfiable(_))));
-    assert!(matches!(parse("mug above banana and banana on top of mug", &o), Err(LanguageError::Unsatisfiable(_))));
-    assert!(matches!(parse("mug next to banana and mug not next to banana", &o), Err(LanguageError::Unsatisfiable(_))));
-    assert!(matches!(parse("mug on the top shelf and mug on the bottom shelf", &o), Err(LanguageError::Unsatisfiable(_))));
+    assert!(matches!(parse("mustard right of mug and mustard left of mug", &o), Err(LanguageError::Unsatisfiable { .. })));
+    assert!(matches!(parse("mug above banana and banana on top of mug", &o), Err(LanguageError::Unsatisfiable { .. })));
+    assert!(matches!(parse("mug next to banana and mug not next to banana", &o), Err(LanguageError::Unsatisfiable { .. })));
+    assert!(matches!(parse("mug on the top shelf and mug on the bottom shelf", &o), Err(LanguageError::Unsatisfiable { .. })));
     assert!(matches!(parse("", &o), Err(LanguageError::Empty)));
     assert!(matches!(parse("the mug please", &o), Err(LanguageError::NoRelation { .. })));
     assert!(matches!(parse("mug left of", &o), Err(LanguageError::MissingArgument { .. })));
@@ -186,7 +186,7 @@ fn error_kind(e: &LanguageError) -> &'static str {
         LanguageError::MissingArgument { .. } => "missing",
         LanguageError::BadShelf { .. } => "bad_shelf",
         LanguageError::Unsupported(_) => "unsupported",
-        LanguageError::Unsatisfiable(_) => "unsatisfiable",
+        LanguageError::Unsatisfiable { .. } => "unsatisfiable",
         LanguageError::UnresolvedObject { .. } => "unresolved_object",
         LanguageError::UnresolvedRelation { .. } => "unresolved_relation",
         LanguageError::Embedder(_) => "embedder",
@@ -242,4 +242,81 @@ fn paraphrase_accuracy() {
         println!("  FAIL {f}");
     }
     assert!(acc >= 0.85, "paraphrase accuracy {acc}");
+}
+
+fn kitchen() -> Vec<ObjectInfo> {
+    objects_from_labels(&["bowl", "mug", "banana", "orange", "sugar_box", "potted_meat_can"])
+}
+
+fn goal(text: &str, o: &[ObjectInfo]) -> Goal {
+    parse(text, o).unwrap_or_else(|e| panic!("{text}: {e}"))
+}
+
+#[test]
+fn phrases_that_say_an_object_stays_fix_it() {
+    use RelationKind::*;
+    let o = kitchen();
+    let mug_left_of_bowl = vec![rel(LeftOf, &["mug", "bowl"])];
+    for text in [
+        "put the mug left of the bowl but do not move the bowl",
+        "put the mug left of the bowl, don't touch the bowl",
+        "put the mug left of the bowl without moving the bowl",
+        "keep the bowl where it is and put the mug left of it",
+        "leave the bowl alone and put the mug left of it",
+        "the bowl stays put, mug left of the bowl",
+        "the bowl must not be moved; the mug goes left of it",
+        "the bowl should be left alone, put the mug to the left of the bowl",
+        "mug left of bowl, bowl remains where it is",
+    ] {
+        let g = goal(text, &o);
+        assert_eq!(g.relations, mug_left_of_bowl, "{text}");
+        assert_eq!(g.fixed, ["bowl"], "{text}");
+    }
+    let g = goal("put the mug left of the bowl and leave the can alone", &o);
+    assert_eq!((g.relations, g.fixed), (mug_left_of_bowl, vec!["potted_meat_can".to_string()]), "the can is kept, not a second reference");
+    let g = goal("leave the mug and the bowl alone and put the banana left of them", &o);
+    assert_eq!(g.fixed, ["mug", "bowl"]);
+    assert_eq!(g.relations, vec![rel(LeftOf, &["banana", "mug"]), rel(LeftOf, &["banana", "bowl"])]);
+    let g = goal("put the banana left of the orange and leave the mug and the bowl alone", &o);
+    assert_eq!((g.relations, g.fixed), (vec![rel(LeftOf, &["banana", "orange"])], vec!["mug".to_string(), "bowl".to_string()]));
+    // Alone, it is a goal with nothing to do.
+    let g = goal("leave the bowl alone", &o);
+    assert!(g.relations.is_empty() && g.fixed == ["bowl"], "{g:?}");
+    // "keep X left of Y" is a relation, not a request to leave X where it is.
+    assert!(goal("keep the mug left of the bowl", &o).fixed.is_empty());
+}
+
+#[test]
+fn everything_means_every_object_the_goal_does_not_name_otherwise() {
+    let o = kitchen();
+    let on_top = |labels: &[&str]| -> Vec<Relation> { labels.iter().map(|l| Relation::on_shelf(l, ShelfLevel::TOP)).collect() };
+    let all = ["bowl", "mug", "banana", "orange", "sugar_box", "potted_meat_can"];
+    assert_eq!(goal("put everything on the top shelf", &o).relations, on_top(&all));
+    assert_eq!(goal("all objects on the top shelf", &o).relations, on_top(&all));
+    let g = goal("mug on the bottom shelf and everything else on the top shelf", &o);
+    assert_eq!(g.relations[0], Relation::on_shelf("mug", ShelfLevel::BOTTOM));
+    assert_eq!(g.relations[1..], on_top(&["bowl", "banana", "orange", "sugar_box", "potted_meat_can"])[..]);
+    let g = goal("the banana next to the bowl, leave the rest alone", &o);
+    assert_eq!(g.relations, vec![rel(RelationKind::NextTo, &["banana", "bowl"])]);
+    assert_eq!(g.fixed, ["mug", "orange", "sugar_box", "potted_meat_can"]);
+    let g = goal("put all the other objects right of the mug", &o);
+    assert_eq!(g.relations.len(), 5, "{g:?}");
+    assert!(g.relations.iter().all(|r| r.args[1] == "mug" && r.args[0] != "mug"), "{g:?}");
+    let two = objects_from_labels(&["mug", "bowl"]);
+    let e = parse("mug left of bowl and everything else on the top shelf", &two).unwrap_err();
+    assert!(e.to_string().contains("names no object"), "{e}");
+}
+
+#[test]
+fn a_negation_the_grammar_cannot_attach_is_an_error_not_dropped() {
+    let o = kitchen();
+    let e = parse("mug left of the bowl, not the banana", &o).unwrap_err();
+    assert!(matches!(e, LanguageError::Unsupported(_)) && e.to_string().contains("not banana"), "{e}");
+}
+
+#[test]
+fn a_contradiction_lists_the_scene_objects() {
+    let e = parse("mug left of bowl and bowl left of mug", &kitchen()).unwrap_err();
+    assert!(matches!(e, LanguageError::Unsatisfiable { .. }), "{e}");
+    assert!(e.to_string().contains("objects: bowl, mug, banana"), "{e}");
 }

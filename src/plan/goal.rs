@@ -51,8 +51,17 @@ pub fn parse_goal_grounded(scene: &Scene, goal: &str, encoder_dir: &Path) -> Res
     }
 }
 
+/// Refuses a goal that names a board the shelf does not have (`boards` boards, as perceived),
+/// the check planning makes when it binds the relations, so parsing and planning agree.
+pub fn check_levels(goal: &Goal, boards: usize) -> Result<(), PlanError> {
+    for level in goal.relations.iter().filter_map(|r| r.level) {
+        crate::relations::board_index(level, boards)?;
+    }
+    Ok(())
+}
+
 /// Labels the plan moves: the `requested` labels (checked against the scene) or the goal's
-/// objects.
+/// objects except those it says stay.
 pub fn moved_labels(scene: &Scene, goal: &Goal, requested: Option<&[String]>) -> Result<Vec<String>, PlanError> {
     let labels = scene.object_labels();
     match requested {
@@ -65,7 +74,7 @@ pub fn moved_labels(scene: &Scene, goal: &Goal, requested: Option<&[String]>) ->
         _ => {
             let mut out: Vec<String> = Vec::new();
             for a in goal.relations.iter().flat_map(|rel| &rel.args) {
-                if !out.contains(a) {
+                if !out.contains(a) && !goal.fixed.contains(a) {
                     out.push(a.clone());
                 }
             }

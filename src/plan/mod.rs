@@ -24,7 +24,7 @@ pub mod pool;
 pub use bind::{network_scene, BoundScene, LoadedModels};
 pub use choose::Choice;
 pub use config::{default_sampler_for, round_seed, GuidanceMode, PlannerConfig, PoseExpert, DEFAULT_MODEL, DEFAULT_PLAN_STEPS, DEFAULT_RETRY_ROUNDS, DEFAULT_SAMPLES, PLAN_SPACING, SETTLE_TRIES};
-pub use goal::{moved_labels, parse_goal, parse_goal_grounded, MAX_GOAL_BYTES};
+pub use goal::{check_levels, moved_labels, parse_goal, parse_goal_grounded, MAX_GOAL_BYTES};
 pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
 pub use pool::{project_and_check, CandidatePool, GoalScore};
 
@@ -188,6 +188,9 @@ impl Planner {
         scene.validate()?;
         let grounded = parse_goal_grounded(scene, goal_text, &self.config.sentence_encoder)?;
         if let Some(requested) = self.config.move_labels.as_deref().filter(|r| !r.is_empty()) {
+            if let Some(kept) = requested.iter().find(|r| grounded.goal.fixed.contains(r)) {
+                return Err(PlanError::Config(format!("{kept} is to be moved, but the goal says it stays where it is")));
+            }
             let moving = moved_labels(scene, &grounded.goal, Some(requested))?;
             return self.plan_moving(scene, goal_text, grounded, &moving, clock);
         }
@@ -220,6 +223,12 @@ impl Planner {
         clock.lap("prepare");
         let score = self.goal_score(&goal, goal_text, &bound, guided)?;
         clock.lap("goal_embedding");
+        if let Some(pool) = CandidatePool::observed_if_met(&bound, &score)? {
+            return Ok(self.zero_motion(scene, goal_text, goal, resolutions, &bound, pool, clock));
+        }
+        if moving.is_empty() {
+            return Err(PlanError::Config(format!("the goal does not hold, and every object it relates stays where it is ({})", goal.fixed.join(", "))));
+        }
 
         let (mut pool, mut choice, mut trace, mut rounds) = (CandidatePool::default(), Choice::default(), None, 0);
         let feasible = loop {
@@ -247,6 +256,19 @@ impl Planner {
         let unseen_rests = output::unseen_rests(&bound.scene_model, &pool.full[choice.chosen]);
         let prepared = &bound.prepared;
         Ok(Plan { output, goal, trace, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: choice.chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: bound.moved, unseen_rests })
+    }
+
+    /// The plan of a goal that already holds: nothing moves, feasible, no candidate drawn.
+    #[allow(clippy::too_many_arguments)]
+    fn zero_motion(&self, scene: &Scene, goal_text: &str, goal: Goal, grounded: Vec<crate::language::grounding::Resolution>, bound: &BoundScene, pool: CandidatePool, mut clock: StageClock) -> Plan {
+        clock.lap("checks");
+        let unmoved = vec![false; bound.labels.len()];
+        let choice = Choice::default();
+        let mut output = output::describe(output::Described { scene, goal_text, goal: &goal, grounded, config: &self.config, pool: &pool, order: &[0], choice: &choice, moved: &unmoved, rounds: 0, feasible: true, timing_ms: clock.finish() });
+        output.candidates = CandidateCounts { rounds: 0, ..CandidateCounts::default() };
+        output.already_met = true;
+        let prepared = &bound.prepared;
+        Plan { output, goal, trace: None, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: 0, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: unmoved, unseen_rests: Vec::new() }
     }
 
     /// The goal's losses on the bound scene: relational always (it judges the relations), the
@@ -277,12 +299,20 @@ impl TextGuidance {
 }
 
 /// The objects a goal is about: the first argument of each relation ("the mustard" of
-/// `left_of(mustard, can)`), in order, each once. The other arguments are references.
+/// `left_of(mustard, can)`), in order, each once; the other arguments are references. Where
+/// the goal says a subject stays ([`Goal::fixed`]), that relation's references stand in for it.
 pub fn goal_subjects(goal: &Goal) -> Vec<String> {
+    let free = |a: &&String| !goal.fixed.contains(a);
     let mut out: Vec<String> = Vec::new();
-    for a in goal.relations.iter().filter_map(|r| r.args.first()) {
-        if !out.contains(a) {
-            out.push(a.clone());
+    for r in &goal.relations {
+        let movers: Vec<&String> = match r.args.first() {
+            Some(a) if free(&a) => vec![a],
+            _ => r.args.iter().filter(free).collect(),
+        };
+        for a in movers {
+            if !out.contains(a) {
+                out.push(a.clone());
+            }
         }
     }
     out
@@ -324,7 +354,12 @@ mod tests {
             }
         }
         // And the whole plan runs through it.
-        let out = planner.plan(&scene, &format!("put the {} on the top shelf", labels[0].replace('_', " "))).unwrap();
+        // A goal that does not already hold, so candidates are drawn.
+        let out = ["top", "bottom"]
+            .iter()
+            .map(|level| planner.plan(&scene, &format!("put the {} on the {level} shelf", labels[0].replace('_', " "))).unwrap())
+            .find(|p| !p.output.already_met)
+            .expect("the object is on one board only");
         let c = &out.output.candidates;
         assert!((1..=1 + config.retry_rounds).contains(&c.rounds), "{c:?}");
         assert!(out.output.feasible || c.rounds == 1 + config.retry_rounds, "an infeasible plan draws every retry round: {c:?}");
@@ -358,8 +393,11 @@ mod tests {
                 Relation::new(RelationKind::Between, &["apple", "mustard", "can"]),
                 Relation::on_shelf("mustard", ShelfLevel::TOP),
             ],
+            ..Goal::default()
         };
         assert_eq!(goal_subjects(&goal), ["mustard", "apple"]);
+        let kept = Goal { fixed: vec!["mustard".into()], ..goal };
+        assert_eq!(goal_subjects(&kept), ["can", "apple"], "a subject that stays leaves its relation to the references");
     }
 
     #[test]

@@ -70,6 +70,43 @@ pub struct CandidatePool {
     pub goal_met: Vec<bool>,
     /// Per candidate, the ranking loss ([`GoalScore`]).
     pub goal_loss: Vec<f32>,
+    /// Per candidate, how much it moves the scene ([`Motion`]).
+    pub motion: Vec<Motion>,
+}
+
+/// Weight of rotation against translation in [`Motion::cost_m`] (m per radian): a half turn
+/// costs as much as moving 0.16 m.
+pub const ROTATION_COST_M_PER_RAD: f32 = 0.05;
+/// Tilt of an object's up axis (degrees) beyond which it no longer rests on the face it was
+/// observed on.
+pub const SAME_FACE_TILT_DEG: f32 = 30.0;
+/// Physics margin (m) a candidate needs before motion decides its rank: below it, the wider
+/// margin ranks first, as it predicts a settle that stays put.
+pub const RANK_MARGIN_M: f32 = 0.01;
+
+/// How much a candidate disturbs the scene: the least-motion preference of the ranking.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Motion {
+    /// `Σ |Δc| + ROTATION_COST_M_PER_RAD · θ` over moved objects: centre displacement (m) and
+    /// rotation angle θ (rad).
+    pub cost_m: f32,
+    /// Every moved object still rests on the face it was observed on (up axis tilted by at
+    /// most [`SAME_FACE_TILT_DEG`]).
+    pub faces_kept: bool,
+}
+
+impl Motion {
+    /// Motion of per-object transforms `full` of objects observed at `centroids`.
+    pub fn of(full: &[Matrix4<f32>], centroids: &[Point], moved: &[bool]) -> Motion {
+        let mut m = Motion { cost_m: 0.0, faces_kept: true };
+        for ((t, c), _) in full.iter().zip(centroids).zip(moved).filter(|(_, mv)| **mv) {
+            let iso = iso_from_matrix(t);
+            let up = iso.rotation * nalgebra::Vector3::z();
+            m.cost_m += (iso * c - c).norm() + ROTATION_COST_M_PER_RAD * iso.rotation.angle();
+            m.faces_kept &= up.z >= SAME_FACE_TILT_DEG.to_radians().cos();
+        }
+        m
+    }
 }
 
 /// One round's candidates projected onto their supports and checked.
@@ -111,11 +148,36 @@ impl CandidatePool {
         let met: Vec<Vec<bool>> = full.iter().map(|ts| score.relations_hold(bound, ts)).collect();
         self.goal_met.extend(met.iter().map(|f| f.iter().all(|&x| x)));
         self.goal_loss.extend(score.ranking_loss(bound, &full)?);
+        self.motion.extend(full.iter().map(|ts| Motion::of(ts, &bound.prepared.centroids, &bound.moved)));
         self.projections.extend(round.projections);
         self.reports.extend(round.reports);
         self.full.extend(full);
         self.relations_met.extend(met);
         Ok(())
+    }
+
+    /// The scene as observed, as the only candidate, when it already meets the goal: every
+    /// transform the identity, its checks those of the observed arrangement (no snap).
+    pub fn observed_if_met(bound: &BoundScene, score: &GoalScore) -> Result<Option<CandidatePool>, PlanError> {
+        let model = &bound.scene_model;
+        let full = vec![Matrix4::identity(); bound.labels.len()];
+        let met = score.relations_hold(bound, &full);
+        if !met.iter().all(|&m| m) {
+            return Ok(None);
+        }
+        let identities = vec![Matrix4::identity(); model.moved.len()];
+        let mut report = check_candidates(model, std::slice::from_ref(&identities)).remove(0);
+        report.transforms = identities.clone();
+        report.snapped = false;
+        Ok(Some(CandidatePool {
+            projections: vec![Projection { transforms: identities, rotated: 0, dropped: 0 }],
+            reports: vec![report],
+            goal_loss: score.ranking_loss(bound, std::slice::from_ref(&full))?,
+            motion: vec![Motion { cost_m: 0.0, faces_kept: true }],
+            full: vec![full],
+            goal_met: vec![true],
+            relations_met: vec![met],
+        }))
     }
 
     /// Whether candidate `i` passed the checks and counts as meeting the goal for ranking
@@ -125,23 +187,37 @@ impl CandidatePool {
     }
 
     /// Candidate indices, best first. Acceptable candidates ([`Self::acceptable`]) first,
-    /// then those that pass the checks, then those meeting the goal; within a class the widest
-    /// physics margin (stability margin and clearance to non-supporting neighbours) first,
-    /// then the lowest goal loss, which raises both precision and joint success against
+    /// then those that pass the checks, then those meeting the goal. Among acceptable ones,
+    /// the least disruption: those keeping every moved object on its observed face first,
+    /// then those with a physics margin of at least [`RANK_MARGIN_M`] by least motion
+    /// ([`Motion::cost_m`]), then the rest by widest margin. Outside the acceptable class the
+    /// widest physics margin (stability margin and clearance to non-supporting neighbours)
+    /// first, then the lowest goal loss, which raises both precision and joint success against
     /// ranking by loss first (docs/results.md). With the text loss the goal is known only
     /// through that loss, so it goes first.
     pub fn ranking(&self, by_text: bool) -> Vec<usize> {
         let met = |i: usize| by_text || self.goal_met[i];
+        let acceptable = |i: usize| self.reports[i].passed && met(i);
+        let least_motion = |i: usize| acceptable(i) && !by_text;
         let key = |i: usize| {
             let r = &self.reports[i];
-            (!(r.passed && met(i)), !r.passed, !met(i))
+            let calm = least_motion(i) && r.margin_m >= RANK_MARGIN_M;
+            (!acceptable(i), !r.passed, !met(i), least_motion(i) && !self.motion[i].faces_kept, !calm)
+        };
+        let by_motion = |i: usize, j: usize| {
+            let calm = |k: usize| least_motion(k) && self.reports[k].margin_m >= RANK_MARGIN_M;
+            if calm(i) && calm(j) {
+                self.motion[i].cost_m.total_cmp(&self.motion[j].cost_m)
+            } else {
+                std::cmp::Ordering::Equal
+            }
         };
         let by_margin = |i: usize, j: usize| self.reports[j].margin_m.total_cmp(&self.reports[i].margin_m);
         let by_loss = |i: usize, j: usize| self.goal_loss[i].total_cmp(&self.goal_loss[j]);
         let mut order: Vec<usize> = (0..self.len()).collect();
         order.sort_by(|&i, &j| {
             let (first, second) = if by_text { (by_loss(i, j), by_margin(i, j)) } else { (by_margin(i, j), by_loss(i, j)) };
-            key(i).cmp(&key(j)).then(first).then(second).then(i.cmp(&j))
+            key(i).cmp(&key(j)).then(by_motion(i, j)).then(first).then(second).then(i.cmp(&j))
         });
         order
     }

@@ -131,6 +131,18 @@ pub fn sorted_boards(boards: &[Board]) -> Vec<Board> {
     b
 }
 
+/// Index (bottom to top) of the board `level` names on a shelf of `boards` boards; the error
+/// when the shelf has no such board.
+pub fn board_index(level: ShelfLevel, boards: usize) -> Result<usize, RelationError> {
+    level.index(boards).ok_or_else(|| RelationError::LevelOutOfRange {
+        level: match level {
+            ShelfLevel::Number(n) => n.to_string(),
+            ShelfLevel::Named(n) => format!("{n:?}").to_lowercase(),
+        },
+        boards,
+    })
+}
+
 /// Binds a relation's labels to indices of `labels` and its level to a board of `boards`
 /// (sorted bottom to top).
 pub fn bind(rel: &Relation, labels: &[String], boards: &[Board]) -> Result<BoundRelation, RelationError> {
@@ -152,13 +164,7 @@ pub fn bind(rel: &Relation, labels: &[String], boards: &[Board]) -> Result<Bound
     }
     if kind == RelationKind::OnShelf {
         let level = rel.level.ok_or(RelationError::MissingLevel)?;
-        board = level.index(boards.len()).ok_or_else(|| RelationError::LevelOutOfRange {
-            level: match level {
-                ShelfLevel::Number(n) => n.to_string(),
-                ShelfLevel::Named(n) => format!("{n:?}").to_lowercase(),
-            },
-            boards: boards.len(),
-        })?;
+        board = board_index(level, boards.len())?;
     }
     Ok(BoundRelation { kind, args, board })
 }

@@ -42,7 +42,7 @@ fn rest(x: f32, y: f32, z0: f32) -> [f32; 3] {
 fn loss_for(rel: Relation, n: usize) -> RelationalLoss {
     let labels: Vec<String> = (0..n).map(|i| format!("o{i}")).collect();
     let pts = vec![box_points(); n];
-    RelationalLoss::new(&Goal { relations: vec![rel] }, &labels, &pts, &boards(), [0.0; 3], [1.0; 3]).unwrap()
+    RelationalLoss::new(&Goal { relations: vec![rel], ..Goal::default() }, &labels, &pts, &boards(), [0.0; 3], [1.0; 3]).unwrap()
 }
 
 fn eval(l: &RelationalLoss, x: &[f32], n: usize) -> (f32, bool) {

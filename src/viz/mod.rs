@@ -452,13 +452,13 @@ pub fn log_plan(rec: &RecordingStream, scene: &Scene, plan: &Plan) -> Result<(),
         Some(m.transform_point(&objects[i].centroid()))
     };
     for (k, r) in plan.output.relations.iter().enumerate() {
-        let Some(a) = r.args.first().and_then(|l| centre(l)) else { continue };
-        let to = r.args.get(1).and_then(|l| centre(l)).unwrap_or(a - nalgebra::Vector3::new(0.0, 0.0, 0.08));
+        let Some(a) = r.relation.args.first().and_then(|l| centre(l)) else { continue };
+        let to = r.relation.args.get(1).and_then(|l| centre(l)).unwrap_or(a - nalgebra::Vector3::new(0.0, 0.0, 0.08));
         let v = to - a;
         let c = if r.satisfied { [40, 190, 70] } else { [225, 40, 40] };
-        let label = format!("{}({}): {}", r.relation, r.args.join(", "), if r.satisfied { "holds" } else { "FAILS" });
+        let label = format!("{}: {}", r.relation, if r.satisfied { "holds" } else { "FAILS" });
         rec.log(
-            format!("plan/relations/{k}_{}", entity_name(&r.relation)).as_str(),
+            format!("plan/relations/{k}_{}", entity_name(r.relation.relation.name())).as_str(),
             &rerun::Arrows3D::from_vectors([[v.x, v.y, v.z]]).with_origins([xyz(&a)]).with_colors([color(c)]).with_labels([label]).with_radii([0.006f32]),
         )
         .map_err(rr)?;
@@ -471,7 +471,7 @@ pub fn goal_document(plan: &Plan) -> String {
     let o = &plan.output;
     let mut s = format!("# Goal\n\n`{}`\n\nscene: `{}`\n\n## Relations (chosen plan)\n\n", o.goal, o.scene);
     for r in &o.relations {
-        let _ = writeln!(s, "- {} `{}({})`", if r.satisfied { "holds" } else { "FAILS" }, r.relation, r.args.join(", "));
+        let _ = writeln!(s, "- {} `{}`", if r.satisfied { "holds" } else { "FAILS" }, r.relation);
     }
     if o.relations.is_empty() {
         s.push_str("- (none)\n");
