@@ -183,7 +183,7 @@ fn real_outputs(dir: &Path) -> BTreeMap<&'static str, Vec<Value>> {
         output_json(dir, &args)
     };
     BTreeMap::from([
-        ("plan", vec![plan("mustard left of can", &[]), plan("mustard left of can", &["--top", "3"]), plan("the mustard right of the can", &[]), plan("the mustard left of the can and leave the apple alone", &[])]),
+        ("plan", vec![plan("mustard left of can", &[]), plan("mustard left of can", &["--top", "3"]), plan("the mustard on the bottom shelf and far from the can", &[]), plan("the mustard left of the can and leave the apple alone", &[])]),
         ("plan-infeasible", vec![plan("put the soup can on top of the cracker box", &["--retries", "0"])]),
         ("parse", vec![output_json(dir, &["parse", "--scene", "scenes/kitchen.ply", "--goal", "put the mug on the top shelf and do not move the bowl"])]),
         ("sample", vec![output_json(dir, &["sample", "--scene", "scenes/shelf.ply", "--samples", "2"])]),

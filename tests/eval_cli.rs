@@ -89,3 +89,14 @@ fn eval_default_suite_on_two_scenes_with_a_tiny_model() {
     assert!(std::fs::read_to_string(out.join("default.md")).unwrap().contains("| default |"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_held_suite_plans_goals_that_already_hold_with_the_shipped_model() {
+    let out = tempfile::tempdir().unwrap();
+    ok(&rearrange(&["eval", "--suite", "held", "--scenes", "3", "--no-progress", "--out", s(out.path())]), "eval --suite held");
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.path().join("held.json")).unwrap()).unwrap();
+    let (goals, zero, moved) = (r["goals"].as_u64().unwrap(), r["zero_motion"].as_u64().unwrap(), r["moved"].as_array().unwrap().len() as u64);
+    assert!(goals >= 1 && goals <= 3, "{r}");
+    assert_eq!(zero + moved + r["errors"].as_u64().unwrap(), goals, "every goal is counted once: {r}");
+    assert!(std::fs::read_to_string(out.path().join("held.md")).unwrap().contains("zero-motion plans"));
+}

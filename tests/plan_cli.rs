@@ -232,8 +232,8 @@ fn an_expert_of_another_objective_is_one_clear_error() {
 
 #[test]
 fn a_goal_that_already_holds_moves_nothing() {
-    // On the shipped scene the mustard (y = -0.24) is already right of the can (y = 0.07).
-    let (code, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "the mustard right of the can", "--json"]);
+    // On the shipped scene the mustard already rests on the bottom board, far from the can.
+    let (code, plan) = plan_json(&["--scene", "scenes/shelf.ply", "--goal", "the mustard on the bottom shelf and far from the can", "--json"]);
     assert_eq!(code, 0);
     assert!(plan.feasible && plan.already_met, "{:?}", plan.candidates);
     assert_eq!((plan.candidates.sampled, plan.candidates.rounds), (0, 0), "no candidate is drawn");
@@ -241,7 +241,7 @@ fn a_goal_that_already_holds_moves_nothing() {
         assert!(!o.moved && o.distance_m == 0.0 && o.rotation_deg == 0.0, "{o:?}");
         assert_eq!(matrix_from_rows(&o.transform), nalgebra::Matrix4::identity(), "{}", o.label);
     }
-    let summary = String::from_utf8_lossy(&rearrange(&["--scene", "scenes/shelf.ply", "--goal", "the mustard right of the can"]).stdout).to_string();
+    let summary = String::from_utf8_lossy(&rearrange(&["--scene", "scenes/shelf.ply", "--goal", "the mustard on the bottom shelf and far from the can"]).stdout).to_string();
     assert!(summary.contains("the goal already holds: nothing moves"), "{summary}");
 }
 

@@ -30,6 +30,8 @@ pub enum SuiteArg {
     Agreement,
     /// Parse accuracy on the goal corpus, per style (no model, no scenes).
     Corpus,
+    /// Goals that already hold on each scene: the share of zero-motion plans.
+    Held,
 }
 
 /// Flags of `rearrange eval`.
@@ -132,6 +134,11 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             let r = crate::eval::corpus::corpus_accuracy(&goals);
             write_json(&out.join("corpus.json"), &r).map_err(fail)?;
             ("corpus".to_string(), crate::eval::corpus::corpus_markdown(&r))
+        }
+        SuiteArg::Held => {
+            let r = crate::eval::intent::run_held_goals(&settings).map_err(fail)?;
+            write_json(&out.join("held.json"), &r).map_err(fail)?;
+            ("held".to_string(), crate::eval::intent::held_goal_markdown(&r, &settings))
         }
         SuiteArg::Agreement => {
             let pc = default_config(&settings);

@@ -111,8 +111,11 @@ pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64
         let wgeom = TruthScene::geometry(&witness);
         let cgeom = TruthScene::geometry(&scene.placed);
         let cands = candidates(scene, &moved);
-        let in_witness = judge_relations(scene, &wgeom, &cands);
-        let now = judge_relations(scene, &cgeom, &cands);
+        // Each candidate judged as a goal of its own (a goal's other relations can relax
+        // its level requirement, `relations::needs_same_level`).
+        let alone = |geom: &[crate::relations::ObjectGeometry]| -> Vec<super::judge::RelationVerdict> { cands.iter().flat_map(|r| judge_relations(scene, geom, std::slice::from_ref(r))).collect() };
+        let in_witness = alone(&wgeom);
+        let now = alone(&cgeom);
         let mut fresh: Vec<Relation> = Vec::new();
         let mut stale: Vec<Relation> = Vec::new();
         for ((r, w), c) in cands.iter().zip(&in_witness).zip(&now) {
@@ -157,6 +160,33 @@ pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64
         });
     }
     Err(EvalError::Goal(format!("no witness arrangement found for scene {seed}")))
+}
+
+/// A goal of `1..=MAX_GOAL_RELATIONS` relations that already hold on the true meshes of
+/// `scene` as observed (each judged alone, as the generator judges), or `None` when none does:
+/// the planner should answer it without moving anything.
+pub fn held_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene) -> Option<GeneratedGoal> {
+    let all: Vec<usize> = (0..scene.len()).collect();
+    let geom = TruthScene::geometry(&scene.placed);
+    let mut held: Vec<Relation> = candidates(scene, &all).into_iter().filter(|r| judge_relations(scene, &geom, std::slice::from_ref(r))[0].holds).collect();
+    held.shuffle(rng);
+    let want = rng.random_range(1..=MAX_GOAL_RELATIONS);
+    let mut chosen: Vec<Relation> = Vec::new();
+    let mut keys = Vec::new();
+    for r in held {
+        let key = canonical(&r);
+        if chosen.len() < want && !keys.contains(&key) {
+            keys.push(key);
+            chosen.push(r);
+        }
+    }
+    if chosen.is_empty() || !judge_relations(scene, &geom, &chosen).iter().all(|v| v.holds) {
+        return None;
+    }
+    let text = phrase_goal(&chosen, rng.random_bool(0.5));
+    let objects = language::objects_from_labels(&scene.labels);
+    let parses_as_intended = language::parse(&text, &objects).is_ok_and(|g| g.relations.len() == chosen.len() && chosen.iter().all(|r| g.relations.contains(r)));
+    Some(GeneratedGoal { text, relations: chosen, parses_as_intended, witness_moved: Vec::new() })
 }
 
 #[cfg(test)]

@@ -24,7 +24,7 @@ use crate::geometry::pose::{iso_from_matrix, matrix_from_rows};
 use crate::geometry::{Aabb, Board, Iso, Point};
 use crate::language::Relation;
 use crate::plan::ObjectOutcome;
-use crate::relations::{bind, sorted_boards, ObjectGeometry};
+use crate::relations::{sorted_boards, ObjectGeometry};
 use crate::catalog::index_of;
 use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
@@ -391,12 +391,13 @@ pub fn judge(scene: &TruthScene, transforms: &[Matrix4<f32>], relations: &[Relat
     }
 }
 
-/// Evaluates `relations` on world geometry `geom` (truth order) with the truth's boards.
+/// Evaluates the goal `relations` on world geometry `geom` (truth order) with the truth's
+/// boards (the goal's relations together decide `relations::needs_same_level`).
 pub fn judge_relations(scene: &TruthScene, geom: &[ObjectGeometry], relations: &[Relation]) -> Vec<RelationVerdict> {
     relations
         .iter()
         .map(|r| {
-            let holds = bind(r, &scene.labels, &scene.boards).map(|b| crate::relations::holds(&b, geom, &scene.boards)).unwrap_or(false);
+            let holds = crate::relations::bind_in(r, relations, &scene.labels, &scene.boards).map(|b| crate::relations::holds(&b, geom, &scene.boards)).unwrap_or(false);
             RelationVerdict { relation: r.relation.name().to_string(), args: r.printed_args(), holds }
         })
         .collect()
@@ -455,7 +456,8 @@ mod tests {
                         continue;
                     }
                     let r = Relation::new(RelationKind::LeftOf, &[&g.judge.labels[i], &g.judge.labels[j]]);
-                    let expect = geom[i].aabb.min.y >= geom[j].aabb.max.y - crate::relations::TOLERANCE;
+                    let beside = crate::relations::same_level(&geom[i], &geom[j], &g.judge.boards);
+                    let expect = beside && geom[i].aabb.min.y >= geom[j].aabb.max.y - crate::relations::TOLERANCE;
                     let rv = judge_relations(&g.judge, &geom, std::slice::from_ref(&r));
                     assert_eq!(rv[0].holds, expect);
                 }

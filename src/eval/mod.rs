@@ -22,6 +22,7 @@ pub mod corpus;
 pub mod bench;
 pub mod goals;
 pub mod harness;
+pub mod intent;
 pub mod judge;
 pub mod language;
 pub mod prior;

@@ -7,13 +7,13 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RelationKind {
-    /// `left_of(A, B)`: A wholly at larger y than B.
+    /// `left_of(A, B)`: A on B's level, wholly at larger y than B.
     LeftOf,
-    /// `right_of(A, B)`: A wholly at smaller y than B.
+    /// `right_of(A, B)`: A on B's level, wholly at smaller y than B.
     RightOf,
-    /// `in_front_of(A, B)`: A wholly at smaller x (nearer the robot) than B.
+    /// `in_front_of(A, B)`: A on B's level, wholly at smaller x (nearer the robot) than B.
     InFrontOf,
-    /// `behind(A, B)`: A wholly at larger x than B.
+    /// `behind(A, B)`: A on B's level, wholly at larger x than B.
     Behind,
     /// `above(A, B)`: A's bottom over B's top, footprints overlapping.
     Above,
@@ -27,7 +27,7 @@ pub enum RelationKind {
     NotNextTo,
     /// `far_from(A, B)`: gap large.
     FarFrom,
-    /// `between(A, B, C)`: A's y-interval inside the gap between B and C.
+    /// `between(A, B, C)`: A on B's or C's level, its y-interval inside the gap between them.
     Between,
     /// `on_shelf(A)` with a level: A rests on that board.
     OnShelf,

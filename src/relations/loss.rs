@@ -287,17 +287,41 @@ fn scalar(v: f32, b: usize, like: &Tensor<3>) -> Tensor<1> {
     Tensor::full([b], v, &like.device())
 }
 
+/// `penalty(|A.min.z − z_ref| − (tol − m))`: object `a`'s bottom on the level of `reference`,
+/// `z_ref` the top of the board under the reference ([`super::board_below`], chosen without
+/// gradient), or the reference's bottom when no board is under it; zero without boards
+/// ([`super::same_level`]).
+fn level_loss(e: &Extents, a: usize, reference: usize, boards: &[Board]) -> Tensor<1> {
+    let [bsz, _, _] = e.min.dims();
+    let device = e.min.device();
+    if boards.is_empty() {
+        return Tensor::zeros([bsz], &device);
+    }
+    let bottom = col(&e.min, reference, 2).detach();
+    let target = {
+        let k = boards.len();
+        let tops: Tensor<2> = Tensor::from_data(TensorData::new(boards.iter().map(|b| b.top_z).collect::<Vec<_>>(), [1, k]), &device);
+        let under = (tops.clone() - bottom.clone().reshape([bsz, 1]).add_scalar(TOLERANCE)).lower_equal_elem(0.0).float();
+        let none = -1.0e3;
+        let highest = (tops * under.clone() + (under.neg().add_scalar(1.0)) * none).max_dim(1).reshape([bsz]);
+        let found = highest.clone().greater_elem(none / 2.0).float();
+        highest * found.clone() + bottom * found.neg().add_scalar(1.0)
+    };
+    penalty((col(&e.min, a, 2) - target).abs().sub_scalar(TOLERANCE - LOSS_MARGIN))
+}
+
 /// The loss `[B]` of one bound relation.
 fn relation_loss(r: &BoundRelation, e: &Extents, boards: &[Board]) -> Tensor<1> {
     use RelationKind::*;
     let [bsz, _, _] = e.min.dims();
     let m = LOSS_MARGIN;
     let [a, b, c] = r.args;
+    let level = |reference: usize| if r.same_level { level_loss(e, a, reference, boards) } else { Tensor::zeros([bsz], &e.min.device()) };
     match r.kind {
-        LeftOf => penalty((col(&e.max, b, 1) - col(&e.min, a, 1)).add_scalar(m)),
-        RightOf => penalty((col(&e.max, a, 1) - col(&e.min, b, 1)).add_scalar(m)),
-        InFrontOf => penalty((col(&e.max, a, 0) - col(&e.min, b, 0)).add_scalar(m)),
-        Behind => penalty((col(&e.max, b, 0) - col(&e.min, a, 0)).add_scalar(m)),
+        LeftOf => penalty((col(&e.max, b, 1) - col(&e.min, a, 1)).add_scalar(m)) + level(b),
+        RightOf => penalty((col(&e.max, a, 1) - col(&e.min, b, 1)).add_scalar(m)) + level(b),
+        InFrontOf => penalty((col(&e.max, a, 0) - col(&e.min, b, 0)).add_scalar(m)) + level(b),
+        Behind => penalty((col(&e.max, b, 0) - col(&e.min, a, 0)).add_scalar(m)) + level(b),
         Above => above_loss(e, a, b),
         Below => above_loss(e, b, a),
         OnTopOf => {
@@ -324,7 +348,7 @@ fn relation_loss(r: &BoundRelation, e: &Extents, boards: &[Board]) -> Tensor<1> 
             let inside = |lo: usize, hi: usize| {
                 penalty((col(&e.max, lo, 1) - col(&e.min, a, 1)).add_scalar(m)) + penalty((col(&e.max, a, 1) - col(&e.min, hi, 1)).add_scalar(m))
             };
-            inside(b, c).min_pair(inside(c, b))
+            inside(b, c).min_pair(inside(c, b)) + level(b).min_pair(level(c))
         }
         OnShelf => match boards.get(r.board) {
             Some(board) => {

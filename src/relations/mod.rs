@@ -9,6 +9,11 @@
 //! (tolerance [`TOLERANCE`] = 1 cm unless said):
 //! - `left_of(A,B)`: `A.min.y >= B.max.y - tol`; `right_of(A,B)`: `A.max.y <= B.min.y + tol`.
 //! - `in_front_of(A,B)`: `A.max.x <= B.min.x + tol`; `behind(A,B)`: `A.min.x >= B.max.x - tol`.
+//! - These four and `between` also require A on B's level ([`same_level`]: the same board
+//!   below both, the highest with `top_z <= min.z + tol`; with no boards there are no
+//!   levels) — "left of the can" is beside the can — unless the goal itself places A
+//!   vertically (`on_shelf`, `above`, `below`, `on_top_of` with A first; [`needs_same_level`]).
+//!   For `between`, B's or C's level.
 //! - `above(A,B)`: `A.min.z >= B.max.z - tol` and the xy footprints overlap (positive area);
 //!   `below(A,B) = above(B,A)`.
 //! - `on_top_of(A,B)`: `above(A,B)`, `|A.min.z - B.max.z| <= `[`REST_GAP`] and `c_A.xy` inside
@@ -122,6 +127,24 @@ pub struct BoundRelation {
     pub args: [usize; 3],
     /// Board index (bottom = 0) for `on_shelf`.
     pub board: usize,
+    /// A horizontal relation that also requires the subject on its reference's level
+    /// ([`needs_same_level`]).
+    pub same_level: bool,
+}
+
+/// Whether horizontal relation `rel` of a goal with relations `goal` requires its subject on
+/// its reference's level: always for left/right/front/behind/between, unless the goal places
+/// the subject vertically itself ("the mug left of the can and on the top shelf").
+pub fn needs_same_level(rel: &Relation, goal: &[Relation]) -> bool {
+    use RelationKind::*;
+    matches!(rel.relation, LeftOf | RightOf | InFrontOf | Behind | Between)
+        && !goal.iter().any(|g| matches!(g.relation, OnShelf | Above | Below | OnTopOf) && g.args.first() == rel.args.first())
+}
+
+/// [`bind`] for a relation of a goal whose relations are `goal` (which decide
+/// [`BoundRelation::same_level`]).
+pub fn bind_in(rel: &Relation, goal: &[Relation], labels: &[String], boards: &[Board]) -> Result<BoundRelation, RelationError> {
+    Ok(BoundRelation { same_level: needs_same_level(rel, goal), ..bind(rel, labels, boards)? })
 }
 
 /// Boards sorted bottom to top.
@@ -144,7 +167,7 @@ pub fn board_index(level: ShelfLevel, boards: usize) -> Result<usize, RelationEr
 }
 
 /// Binds a relation's labels to indices of `labels` and its level to a board of `boards`
-/// (sorted bottom to top).
+/// (sorted bottom to top), as a goal of this relation alone ([`bind_in`] for a goal).
 pub fn bind(rel: &Relation, labels: &[String], boards: &[Board]) -> Result<BoundRelation, RelationError> {
     let kind = rel.relation;
     if rel.args.len() != kind.arity() {
@@ -166,12 +189,12 @@ pub fn bind(rel: &Relation, labels: &[String], boards: &[Board]) -> Result<Bound
         let level = rel.level.ok_or(RelationError::MissingLevel)?;
         board = board_index(level, boards.len())?;
     }
-    Ok(BoundRelation { kind, args, board })
+    Ok(BoundRelation { kind, args, board, same_level: needs_same_level(rel, std::slice::from_ref(rel)) })
 }
 
 /// Binds every relation of a goal.
 pub fn bind_goal(goal: &Goal, labels: &[String], boards: &[Board]) -> Result<Vec<BoundRelation>, RelationError> {
-    goal.relations.iter().map(|r| bind(r, labels, boards)).collect()
+    goal.relations.iter().map(|r| bind_in(r, &goal.relations, labels, boards)).collect()
 }
 
 /// Horizontal (xy) separation of two boxes along x and y (positive = gap, negative = overlap).
@@ -222,6 +245,17 @@ fn above(a: &ObjectGeometry, b: &ObjectGeometry) -> bool {
     a.aabb.min.z >= b.aabb.max.z - TOLERANCE && overlap(&a.aabb, &b.aabb, 0) > 0.0 && overlap(&a.aabb, &b.aabb, 1) > 0.0
 }
 
+/// Index of the board under `g`: the highest whose top is at most [`TOLERANCE`] above its bottom.
+pub fn board_below(g: &ObjectGeometry, boards: &[Board]) -> Option<usize> {
+    boards.iter().enumerate().filter(|(_, b)| b.top_z <= g.aabb.min.z + TOLERANCE).max_by(|(_, x), (_, y)| x.top_z.total_cmp(&y.top_z)).map(|(i, _)| i)
+}
+
+/// Whether `a` is on `b`'s level: the same board below both ([`board_below`]). Without boards
+/// there are no levels, and any height counts.
+pub fn same_level(a: &ObjectGeometry, b: &ObjectGeometry, boards: &[Board]) -> bool {
+    boards.is_empty() || matches!((board_below(a, boards), board_below(b, boards)), (Some(x), Some(y)) if x == y)
+}
+
 fn next_to(a: &ObjectGeometry, b: &ObjectGeometry, boards: &[Board]) -> bool {
     same_support(a, b, boards) && box_gap(&a.aabb, &b.aabb, &[0, 1]) <= NEXT_TO_GAP + TOLERANCE
 }
@@ -233,11 +267,12 @@ pub fn holds(rel: &BoundRelation, geom: &[ObjectGeometry], boards: &[Board]) -> 
     let get = |k: usize| geom.get(rel.args[k]);
     let (Some(a), b, c) = (get(0), get(1), get(2)) else { return false };
     let (ab, aa) = (b.map(|g| g.aabb), a.aabb);
+    let level = |o: Option<&ObjectGeometry>| !rel.same_level || o.is_some_and(|o| same_level(a, o, boards));
     match rel.kind {
-        LeftOf => ab.is_some_and(|bb| aa.min.y >= bb.max.y - TOLERANCE),
-        RightOf => ab.is_some_and(|bb| aa.max.y <= bb.min.y + TOLERANCE),
-        InFrontOf => ab.is_some_and(|bb| aa.max.x <= bb.min.x + TOLERANCE),
-        Behind => ab.is_some_and(|bb| aa.min.x >= bb.max.x - TOLERANCE),
+        LeftOf => level(b) && ab.is_some_and(|bb| aa.min.y >= bb.max.y - TOLERANCE),
+        RightOf => level(b) && ab.is_some_and(|bb| aa.max.y <= bb.min.y + TOLERANCE),
+        InFrontOf => level(b) && ab.is_some_and(|bb| aa.max.x <= bb.min.x + TOLERANCE),
+        Behind => level(b) && ab.is_some_and(|bb| aa.min.x >= bb.max.x - TOLERANCE),
         Above => b.is_some_and(|b| above(a, b)),
         Below => b.is_some_and(|b| above(b, a)),
         OnTopOf => b.is_some_and(|b| {
@@ -254,7 +289,7 @@ pub fn holds(rel: &BoundRelation, geom: &[ObjectGeometry], boards: &[Board]) -> 
         Between => match (b, c) {
             (Some(b), Some(c)) => {
                 let inside = |lo: &Aabb, hi: &Aabb| aa.min.y >= lo.max.y - TOLERANCE && aa.max.y <= hi.min.y + TOLERANCE;
-                inside(&b.aabb, &c.aabb) || inside(&c.aabb, &b.aabb)
+                (level(Some(b)) || level(Some(c))) && (inside(&b.aabb, &c.aabb) || inside(&c.aabb, &b.aabb))
             }
             _ => false,
         },

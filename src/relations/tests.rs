@@ -140,3 +140,42 @@ fn resample_is_deterministic_and_covers_extremes() {
     assert_eq!(resample_points(&pts[..3], 5).len(), 5);
     assert!(resample_points(&[], 5).is_empty());
 }
+
+#[test]
+fn horizontal_relations_hold_only_on_the_references_level() {
+    use crate::language::{RelationKind::*, ShelfLevel};
+    let r = |k, a: &[&str]| Relation::new(k, a);
+    // Subject on the top board (0.4), reference on the bottom one: far enough along the axis,
+    // but not beside it.
+    let cross = [
+        (r(LeftOf, &["o0", "o1"]), vec![rest(0.2, 0.2, 0.4), rest(0.2, 0.0, 0.0)]),
+        (r(RightOf, &["o0", "o1"]), vec![rest(0.2, 0.0, 0.4), rest(0.2, 0.2, 0.0)]),
+        (r(InFrontOf, &["o0", "o1"]), vec![rest(0.1, 0.0, 0.4), rest(0.3, 0.0, 0.0)]),
+        (r(Behind, &["o0", "o1"]), vec![rest(0.3, 0.0, 0.4), rest(0.1, 0.0, 0.0)]),
+    ];
+    for (rel, centres) in cross {
+        let l = loss_for(rel.clone(), 2);
+        let (loss, holds) = eval(&l, &poses(&centres), 2);
+        assert!(!holds && loss > 0.0, "{:?} across boards: holds {holds}, loss {loss}", rel.relation);
+        let (l2, _) = eval(&l, &grad_step(&l, &poses(&centres), 2), 2);
+        assert!(l2 < loss, "{:?}: a gradient step lowers the level loss ({loss} -> {l2})", rel.relation);
+    }
+    let between = loss_for(r(Between, &["o0", "o1", "o2"]), 3);
+    assert!(!eval(&between, &poses(&[rest(0.2, 0.0, 0.4), rest(0.2, -0.2, 0.0), rest(0.2, 0.2, 0.0)]), 3).1);
+    // A goal that places the subject on another board itself asks for no common level.
+    let goal = Goal { relations: vec![r(LeftOf, &["o0", "o1"]), Relation::on_shelf("o0", ShelfLevel::TOP)], ..Goal::default() };
+    let labels = vec!["o0".to_string(), "o1".to_string()];
+    let l = RelationalLoss::new(&goal, &labels, &[box_points(), box_points()], &boards(), [0.0; 3], [1.0; 3]).unwrap();
+    let device = Device::flex();
+    let t: Tensor<3> = Tensor::from_data(TensorData::new(poses(&[rest(0.2, 0.2, 0.4), rest(0.2, 0.0, 0.0)]), [1, 2, 9]), &device);
+    assert_eq!(l.predicates(&t)[0], [true, true]);
+    assert_eq!(l.loss(t).try_into_vec_as::<f32>().unwrap()[0], 0.0);
+    // Without boards there are no levels: any height counts.
+    let rel = bind(&r(LeftOf, &["o0", "o1"]), &labels, &[]).unwrap();
+    let geom = |c: [f32; 3]| ObjectGeometry::of_points(&box_points(), &Iso::translation(c[0], c[1], c[2])).unwrap();
+    assert!(holds(&rel, &[geom(rest(0.2, 0.2, 0.3)), geom(rest(0.2, 0.0, 0.0))], &[]));
+    // A stacked reference's level is the board under its stack.
+    let on_box = [rest(0.2, 0.2, 0.0), rest(0.2, 0.0, 0.1)];
+    let bound = bind(&r(LeftOf, &["o0", "o1"]), &labels, &boards()).unwrap();
+    assert!(holds(&bound, &[geom(on_box[0]), geom(on_box[1])], &boards()));
+}
