@@ -34,7 +34,7 @@ plan_case top3 --scene scenes/shelf.ply --goal "apple on the bottom shelf" --top
 plan_case infeasible --scene scenes/three_objects.ply --goal "foam brick on top of master chef can and wood block on top of foam brick" --retries 0
 plan_case no-settle --scene scenes/three_objects.ply --goal "wood block between master chef can and foam brick" --no-settle --samples 16
 plan_case move --scene scenes/shelf.ply --goal "apple next to mustard" --move apple
-if [ -s models/minilm/model.safetensors ]; then
+if [ -s models/minilm/model.safetensors ] || [ -s "${XDG_CACHE_HOME:-$HOME/.cache}/rearrange/minilm/model.safetensors" ]; then
   plan_case sbert --scene scenes/shelf.ply --goal "mustard left of can" --guidance sbert
 fi
 "$bin" sample --scene scenes/shelf.ply --samples 8 | strip > "$out/sample.json"

@@ -20,7 +20,8 @@
 //!
 //! From the bottom up; a module uses only modules of lower layers, so there are no import
 //! cycles (`tests/layers.rs` checks):
-//! 0. `geometry` (poses, the transform contract, bounds, polygons), `plotting`, `progress`;
+//! 0. `geometry` (poses, the transform contract, bounds, polygons), `plotting`, `progress`,
+//!    `shipped` (where the shipped models are found);
 //! 1. `scene`: segmented clouds and PLY;
 //! 2. `catalog`: the known objects' shapes, masses, stable poses;
 //! 3. `sim`: the shelf simulator (shelves, placement, the depth camera);
@@ -41,6 +42,7 @@ pub mod geometry;
 pub mod scene;
 pub mod plotting;
 pub mod progress;
+pub mod shipped;
 pub mod catalog;
 pub mod sim;
 pub mod perception;

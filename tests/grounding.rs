@@ -17,9 +17,9 @@ use rearrange::model::sentence::{SentenceEncoder, DEFAULT_MINILM_DIR, MINILM_FIL
 use std::path::Path;
 
 fn encoder() -> Option<SentenceEncoder> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MINILM_DIR);
+    let dir = rearrange::shipped::locate(Path::new(DEFAULT_MINILM_DIR));
     if !MINILM_FILES.iter().all(|f| dir.join(f).is_file()) {
-        assert!(std::env::var("REARRANGE_REQUIRE_MINILM").map_or(true, |v| v != "1"), "models/minilm is missing; run scripts/fetch-models.sh");
+        assert!(std::env::var("REARRANGE_REQUIRE_MINILM").map_or(true, |v| v != "1"), "the sentence encoder is missing; run scripts/fetch-models.sh");
         eprintln!("skipping: {} not fetched (scripts/fetch-models.sh)", dir.display());
         return None;
     }

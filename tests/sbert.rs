@@ -12,11 +12,11 @@ use std::path::{Path, PathBuf};
 const PARITY_COSINE: f32 = 0.9999;
 
 fn minilm_dir() -> Option<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join(DEFAULT_MINILM_DIR);
+    let dir = rearrange::shipped::locate(Path::new(DEFAULT_MINILM_DIR));
     if MINILM_FILES.iter().all(|f| dir.join(f).is_file()) {
         return Some(dir);
     }
-    assert!(std::env::var("REARRANGE_REQUIRE_MINILM").map_or(true, |v| v != "1"), "models/minilm is missing; run scripts/fetch-models.sh");
+    assert!(std::env::var("REARRANGE_REQUIRE_MINILM").map_or(true, |v| v != "1"), "the sentence encoder is missing; run scripts/fetch-models.sh");
     eprintln!("skipping: {} not fetched (scripts/fetch-models.sh)", dir.display());
     None
 }

@@ -97,7 +97,10 @@ pub fn load_model(path: &Path) -> Result<(PoseModel, ModelConfig), ModelError> {
 }
 
 /// Loads a model and its config on `device` (use `Device::flex().autodiff()` for guidance).
+/// A path under `models/` that does not exist as given is looked up like every shipped file
+/// ([`crate::shipped`]).
 pub fn load_model_on(path: &Path, device: &Device) -> Result<(PoseModel, ModelConfig), ModelError> {
+    let path = &crate::shipped::locate(path);
     if !path.exists() {
         return Err(ModelError::MissingFile(path.to_path_buf()));
     }

@@ -32,7 +32,7 @@ pub enum ModelError {
     #[error("invalid model config: {0}")]
     Config(String),
     /// A weights or config file that does not exist.
-    #[error("model file not found: {}", .0.display())]
+    #[error("model file not found: {} ({})", .0.display(), crate::shipped::looked_in(.0))]
     MissingFile(PathBuf),
     /// A weights file that cannot be parsed (truncated, not burnpack, corrupt).
     #[error("weights file {} is corrupt or truncated: {reason}", path.display())]

@@ -1,6 +1,7 @@
 //! The Sentence-BERT encoder: Hugging Face tokenizer + [`MiniLm`] + mean pooling, loaded from a
 //! folder holding `config.json`, `tokenizer.json` and `model.safetensors`
-//! (`scripts/fetch-models.sh` puts all-MiniLM-L6-v2 in [`DEFAULT_MINILM_DIR`]).
+//! (`scripts/fetch-models.sh` puts all-MiniLM-L6-v2 in the user cache, where
+//! [`DEFAULT_MINILM_DIR`] is looked up: [`crate::shipped`]).
 //!
 //! Tokenisation matches sentence-transformers: `[CLS] … [SEP]`, truncated to
 //! [`MAX_SEQUENCE_TOKENS`], padded to the longest sentence of the batch.
@@ -11,7 +12,9 @@ use burn::store::{PyTorchToBurnAdapter, SafetensorsStore};
 use std::path::{Path, PathBuf};
 use tokenizers::{PaddingParams, PaddingStrategy, Tokenizer, TruncationParams};
 
-/// Where `scripts/fetch-models.sh` puts the encoder, relative to the repository root.
+/// The encoder's shipped name: `models/minilm`, found in the user cache (`minilm/` of
+/// [`crate::shipped::user_cache`], where `scripts/fetch-models.sh` puts it) or the other
+/// places of [`crate::shipped`].
 pub const DEFAULT_MINILM_DIR: &str = "models/minilm";
 /// Longest input in tokens (sentence-transformers' `max_seq_length` for all-MiniLM-L6-v2).
 pub const MAX_SEQUENCE_TOKENS: usize = 256;
@@ -24,7 +27,7 @@ pub const MINILM_FILES: [&str; 3] = ["config.json", "tokenizer.json", "model.saf
 #[derive(Debug, thiserror::Error)]
 pub enum SentenceError {
     /// The encoder's files are not there.
-    #[error("sentence encoder file {} not found; run scripts/fetch-models.sh to download all-MiniLM-L6-v2 into {DEFAULT_MINILM_DIR}", .0.display())]
+    #[error("sentence encoder file {} not found ({}); scripts/fetch-models.sh downloads all-MiniLM-L6-v2 into the user cache ($XDG_CACHE_HOME/rearrange/minilm, else ~/.cache/rearrange/minilm)", .0.display(), crate::shipped::looked_in(.0))]
     Missing(PathBuf),
     /// `config.json` cannot be read or is unusable.
     #[error("sentence encoder config {}: {reason}", path.display())]
@@ -84,6 +87,7 @@ impl SentenceEncoder {
         use std::collections::HashMap;
         use std::sync::{Arc, Mutex, OnceLock};
         static CACHE: OnceLock<Mutex<HashMap<PathBuf, Arc<SentenceEncoder>>>> = OnceLock::new();
+        let dir = &crate::shipped::locate(dir);
         let key = dir.canonicalize().unwrap_or_else(|_| dir.to_path_buf());
         let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
         if let Some(enc) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
@@ -97,7 +101,10 @@ impl SentenceEncoder {
     }
 
     /// Loads the encoder from `dir` on `device`.
+    /// A folder under `models/` that does not exist as given is looked up like every shipped
+    /// file ([`crate::shipped`]; `scripts/fetch-models.sh` puts it in the user cache).
     pub fn load_on(dir: &Path, device: &Device) -> Result<SentenceEncoder, SentenceError> {
+        let dir = &crate::shipped::locate(dir);
         let [config_file, tokenizer_file, weights_file] = MINILM_FILES.map(|f| dir.join(f));
         for p in [&config_file, &tokenizer_file, &weights_file] {
             missing_or(p)?;

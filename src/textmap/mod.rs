@@ -57,8 +57,10 @@ pub enum TextMapError {
 }
 
 /// Loads ψ from a folder holding `textmap.bpk` and `textmap.json`, on `device`.
+/// A folder under `models/` that does not exist as given is looked up like every shipped file
+/// ([`crate::shipped`]).
 pub fn load_text_map(dir: &Path, device: &Device) -> Result<(TextMapper, TextMapConfig), TextMapError> {
-    let weights = dir.join(TEXTMAP_WEIGHTS_FILE);
+    let weights = crate::shipped::locate(dir).join(TEXTMAP_WEIGHTS_FILE);
     let cfg_file = config_path(&weights);
     if !weights.is_file() {
         return Err(ModelError::MissingFile(weights).into());
