@@ -36,7 +36,7 @@
 //! 12. `textmap`: the learned pose → Sentence-BERT map ψ and its loss;
 //! 13. `plan`: the [`Planner`], which composes everything below;
 //! 14. `prior`: unguided samples of the learned prior with the planner's network;
-//! 15. `eval`, `viz`; 16. `cli`, which only parses and prints.
+//! 15. `eval`, `viz`, `serve` (the request loop of `rearrange serve`); 16. `cli`, which only parses and prints.
 
 pub mod geometry;
 pub mod scene;
@@ -60,6 +60,7 @@ pub mod plan;
 pub mod prior;
 pub mod eval;
 pub mod viz;
+pub mod serve;
 pub mod cli;
 
 pub use language::{Goal, Relation, RelationKind, ShelfLevel};

@@ -5,12 +5,12 @@ use std::path::Path;
 
 /// Layer of each top-level module, bottom up (src/lib.rs, docs/architecture.md). A module
 /// may use modules of lower layers only, so modules of one layer are independent.
-const LAYERS: [(&str, usize); 23] = [
+const LAYERS: [(&str, usize); 24] = [
     ("geometry", 0), ("plotting", 0), ("progress", 0), ("shipped", 0), ("scene", 1),
     ("catalog", 2), ("sim", 3), ("perception", 4), ("physics", 5), ("dataset", 6), ("language", 7),
     ("diffusion", 8), ("model", 9), ("guidance", 9), ("sampler", 10),
     ("relations", 11), ("training", 11), ("textmap", 12),
-    ("plan", 13), ("prior", 14), ("eval", 15), ("viz", 15), ("cli", 16),
+    ("plan", 13), ("prior", 14), ("eval", 15), ("viz", 15), ("serve", 15), ("cli", 16),
 ];
 
 fn layer(module: &str) -> Option<usize> {

@@ -10,6 +10,7 @@ mod inspect;
 mod parse;
 mod plan;
 mod sample;
+mod serve;
 mod train;
 mod train_textmap;
 mod view;
@@ -64,6 +65,8 @@ pub enum Command {
     TrainTextmap(train_textmap::TrainTextMapArgs),
     /// Time the hot paths and whole plans (default vs full-T DDPM) against the targets.
     Bench(bench::BenchArgs),
+    /// Keep the models loaded and plan JSON requests (one per line on stdin).
+    Serve(serve::ServeArgs),
 }
 
 /// An error already phrased for the user, with the exit status it maps to.
@@ -111,6 +114,7 @@ pub fn run() -> i32 {
         Some(Command::Embed(args)) => embed::run(&args),
         Some(Command::TrainTextmap(args)) => train_textmap::run(&args),
         Some(Command::Bench(args)) => bench::run(&args),
+        Some(Command::Serve(args)) => serve::run(&args),
         None if cli.plan.scene.is_none() && cli.plan.goal.is_none() => {
             Err(CliError::input("nothing to do: give --scene FILE --goal TEXT, or a subcommand (see --help)"))
         }

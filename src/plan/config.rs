@@ -148,6 +148,63 @@ impl PlannerConfig {
     }
 }
 
+/// Per-plan settings that leave the loaded weights as they are: what a server's request may
+/// change ([`super::Planner::plan_with`]). Absent fields keep the planner's configuration.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanOptions {
+    /// [`PlannerConfig::seed`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// [`PlannerConfig::samples`] (at least 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub samples: Option<usize>,
+    /// [`PlannerConfig::top_k`] (at least 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub top: Option<usize>,
+    /// [`PlannerConfig::retry_rounds`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub retries: Option<usize>,
+    /// [`PlannerConfig::settle`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub settle: Option<bool>,
+    /// [`PlannerConfig::move_labels`].
+    #[serde(default, rename = "move", skip_serializing_if = "Option::is_none")]
+    pub move_labels: Option<Vec<String>>,
+}
+
+impl PlanOptions {
+    /// `config` with these options applied; zero samples or plans are refused.
+    pub fn apply(&self, config: &PlannerConfig) -> Result<PlannerConfig, String> {
+        let mut c = config.clone();
+        if let Some(seed) = self.seed {
+            c.seed = seed;
+        }
+        if let Some(samples) = self.samples {
+            if samples == 0 {
+                return Err("the number of samples must be at least 1".into());
+            }
+            c.samples = samples;
+        }
+        if let Some(top) = self.top {
+            if top == 0 {
+                return Err("the number of plans to report must be at least 1".into());
+            }
+            c.top_k = top;
+        }
+        if let Some(retries) = self.retries {
+            c.retry_rounds = retries;
+        }
+        if let Some(settle) = self.settle {
+            c.settle = settle;
+        }
+        if let Some(labels) = &self.move_labels {
+            c.move_labels = Some(labels.clone());
+        }
+        Ok(c)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,7 +23,7 @@ pub mod pool;
 
 pub use bind::{network_scene, BoundScene, LoadedModels};
 pub use choose::Choice;
-pub use config::{default_sampler_for, round_seed, GuidanceMode, PlannerConfig, PoseExpert, DEFAULT_MODEL, DEFAULT_PLAN_STEPS, DEFAULT_RETRY_ROUNDS, DEFAULT_SAMPLES, PLAN_SPACING, SETTLE_TRIES};
+pub use config::{default_sampler_for, round_seed, GuidanceMode, PlanOptions, PlannerConfig, PoseExpert, DEFAULT_MODEL, DEFAULT_PLAN_STEPS, DEFAULT_RETRY_ROUNDS, DEFAULT_SAMPLES, PLAN_SPACING, SETTLE_TRIES};
 pub use goal::{check_levels, moved_labels, parse_goal, parse_goal_grounded, MAX_GOAL_BYTES};
 pub use output::{CandidateCounts, ChecksOutcome, ObjectOutcome, PlanOutput, RelationOutcome, PLAN_VERSION};
 pub use pool::{project_and_check, CandidatePool, GoalScore};
@@ -184,24 +184,37 @@ impl Planner {
     /// fixed. Only when no feasible plan moves the subjects alone are the references moved
     /// too, and the plan lists them ([`PlanOutput::moved_references`]).
     pub fn plan(&self, scene: &Scene, goal_text: &str) -> Result<Plan, PlanError> {
+        self.plan_configured(scene, goal_text, &self.config)
+    }
+
+    /// [`Planner::plan`] with per-plan `options` (seed, samples, ...) over the loaded
+    /// configuration; the same options give the same plan as a planner loaded with them.
+    pub fn plan_with(&self, scene: &Scene, goal_text: &str, options: &PlanOptions) -> Result<Plan, PlanError> {
+        let config = options.apply(&self.config).map_err(PlanError::Config)?;
+        self.plan_configured(scene, goal_text, &config)
+    }
+
+    /// [`Planner::plan`] under `config`, which differs from the loaded one only in
+    /// [`PlanOptions`] fields.
+    fn plan_configured(&self, scene: &Scene, goal_text: &str, config: &PlannerConfig) -> Result<Plan, PlanError> {
         let mut clock = StageClock::start();
         scene.validate()?;
-        let grounded = parse_goal_grounded(scene, goal_text, &self.config.sentence_encoder)?;
-        if let Some(requested) = self.config.move_labels.as_deref().filter(|r| !r.is_empty()) {
+        let grounded = parse_goal_grounded(scene, goal_text, &config.sentence_encoder)?;
+        if let Some(requested) = config.move_labels.as_deref().filter(|r| !r.is_empty()) {
             if let Some(kept) = requested.iter().find(|r| grounded.goal.fixed.contains(r)) {
                 return Err(PlanError::Config(format!("{kept} is to be moved, but the goal says it stays where it is")));
             }
             let moving = moved_labels(scene, &grounded.goal, Some(requested))?;
-            return self.plan_moving(scene, goal_text, grounded, &moving, clock);
+            return self.plan_moving(config, scene, goal_text, grounded, &moving, clock);
         }
         let subjects = goal_subjects(&grounded.goal);
         let named = moved_labels(scene, &grounded.goal, None)?;
         clock.lap("parse");
-        let first = self.plan_moving(scene, goal_text, grounded.clone(), &subjects, clock)?;
+        let first = self.plan_moving(config, scene, goal_text, grounded.clone(), &subjects, clock)?;
         if first.output.feasible || named.len() == subjects.len() {
             return Ok(first);
         }
-        let mut second = self.plan_moving(scene, goal_text, grounded, &named, StageClock::start())?;
+        let mut second = self.plan_moving(config, scene, goal_text, grounded, &named, StageClock::start())?;
         if !second.output.feasible {
             return Ok(first);
         }
@@ -213,8 +226,7 @@ impl Planner {
     }
 
     /// Plans the parsed goal moving the objects `moving` (labels), everything else fixed.
-    fn plan_moving(&self, scene: &Scene, goal_text: &str, grounded: GroundedGoal, moving: &[String], mut clock: StageClock) -> Result<Plan, PlanError> {
-        let config = &self.config;
+    fn plan_moving(&self, config: &PlannerConfig, scene: &Scene, goal_text: &str, grounded: GroundedGoal, moving: &[String], mut clock: StageClock) -> Result<Plan, PlanError> {
         let GroundedGoal { goal, resolutions } = grounded;
         clock.lap("parse");
 
@@ -224,7 +236,7 @@ impl Planner {
         let score = self.goal_score(&goal, goal_text, &bound, guided)?;
         clock.lap("goal_embedding");
         if let Some(pool) = CandidatePool::observed_if_met(&bound, &score)? {
-            return Ok(self.zero_motion(scene, goal_text, goal, resolutions, &bound, pool, clock));
+            return Ok(zero_motion(config, scene, goal_text, goal, resolutions, &bound, pool, clock));
         }
         if moving.is_empty() {
             return Err(PlanError::Config(format!("the goal does not hold, and every object it relates stays where it is ({})", goal.fixed.join(", "))));
@@ -258,19 +270,6 @@ impl Planner {
         Ok(Plan { output, goal, trace, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: choice.chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: bound.moved, unseen_rests })
     }
 
-    /// The plan of a goal that already holds: nothing moves, feasible, no candidate drawn.
-    #[allow(clippy::too_many_arguments)]
-    fn zero_motion(&self, scene: &Scene, goal_text: &str, goal: Goal, grounded: Vec<crate::language::grounding::Resolution>, bound: &BoundScene, pool: CandidatePool, mut clock: StageClock) -> Plan {
-        clock.lap("checks");
-        let unmoved = vec![false; bound.labels.len()];
-        let choice = Choice::default();
-        let mut output = output::describe(output::Described { scene, goal_text, goal: &goal, grounded, config: &self.config, pool: &pool, order: &[0], choice: &choice, moved: &unmoved, rounds: 0, feasible: true, timing_ms: clock.finish() });
-        output.candidates = CandidateCounts { rounds: 0, ..CandidateCounts::default() };
-        output.already_met = true;
-        let prepared = &bound.prepared;
-        Plan { output, goal, trace: None, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: 0, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: unmoved, unseen_rests: Vec::new() }
-    }
-
     /// The goal's losses on the bound scene: relational always (it judges the relations), the
     /// text loss with sbert guidance.
     fn goal_score(&self, goal: &Goal, goal_text: &str, bound: &BoundScene, guided: bool) -> Result<GoalScore, PlanError> {
@@ -283,6 +282,20 @@ impl Planner {
         Ok(GoalScore { relational, text, guided, by_text: self.config.guidance == GuidanceMode::Sbert })
     }
 }
+
+/// The plan of a goal that already holds: nothing moves, feasible, no candidate drawn.
+#[allow(clippy::too_many_arguments)]
+fn zero_motion(config: &PlannerConfig, scene: &Scene, goal_text: &str, goal: Goal, grounded: Vec<crate::language::grounding::Resolution>, bound: &BoundScene, pool: CandidatePool, mut clock: StageClock) -> Plan {
+    clock.lap("checks");
+    let unmoved = vec![false; bound.labels.len()];
+    let choice = Choice::default();
+    let mut output = output::describe(output::Described { scene, goal_text, goal: &goal, grounded, config, pool: &pool, order: &[0], choice: &choice, moved: &unmoved, rounds: 0, feasible: true, timing_ms: clock.finish() });
+    output.candidates = CandidateCounts { rounds: 0, ..CandidateCounts::default() };
+    output.already_met = true;
+    let prepared = &bound.prepared;
+    Plan { output, goal, trace: None, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: 0, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: unmoved, unseen_rests: Vec::new() }
+}
+
 
 impl TextGuidance {
     fn load(config: &PlannerConfig, device: &Device) -> Result<TextGuidance, PlanError> {
