@@ -1,8 +1,10 @@
 //! Segmented single-view scenes: the `Scene` type and its PLY form (docs/formats.md "Scene PLY").
 
 mod ply;
+mod sidecar;
 
-pub use ply::{ply_bytes, read_ply, read_ply_bytes, write_ply, PlyEncoding};
+pub use ply::{ply_bytes, read_ply, read_ply_bytes, write_ply, PlyEncoding, SEGMENT_PROPERTIES};
+pub use sidecar::{sidecar_path, LabelSidecar};
 
 use crate::geometry::{Aabb, Point};
 use thiserror::Error;
@@ -116,8 +118,10 @@ pub enum SceneError {
     NotPly,
     #[error("bad PLY header: {0}")]
     Header(String),
-    #[error("PLY has no `segment` vertex property (required: an integer segment id per point)")]
+    #[error("PLY has no per-point segment property (required: an integer vertex property named one of segment, instance, instance_id, label, objectId)")]
     MissingSegment,
+    #[error("label sidecar {path}: {reason}")]
+    Sidecar { path: String, reason: String },
     #[error("PLY vertex {property} property missing (required: float x, y, z)")]
     MissingCoordinate { property: &'static str },
     #[error("PLY body ends early: header declares {declared} vertices, found {found}")]

@@ -5,7 +5,7 @@
 //! one precise [`SceneError`]. Against `ply-rs-bw` it is faster and refuses what it should
 //! (docs/architecture.md, "Reading PLY"; `tools/ply_compare.rs`).
 
-use super::{Scene, SceneError, Segment};
+use super::{LabelSidecar, Scene, SceneError, Segment};
 use crate::geometry::Point;
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -118,16 +118,37 @@ struct VertexLayout {
     types: Vec<Scalar>,
 }
 
-/// Reads a scene PLY file.
+/// Names of the per-point segment property, in the order looked for: this project's, then
+/// those of Open3D-, ScanNet- and Replica-style exports.
+pub const SEGMENT_PROPERTIES: [&str; 5] = ["segment", "instance", "instance_id", "label", "objectId"];
+
+/// Reads a scene PLY file. When its header names no segment (no `comment segment` lines) and
+/// a label sidecar `NAME.labels.json` lies beside it ([`LabelSidecar`]), the sidecar names
+/// the segments and marks the environment.
 pub fn read_ply(path: impl AsRef<Path>) -> Result<Scene, SceneError> {
     let path = path.as_ref();
     let bytes = std::fs::read(path).map_err(|source| SceneError::Io { path: path.display().to_string(), source })?;
-    read_ply_bytes(&bytes)
+    let (mut scene, named) = read_ply_bytes_named(&bytes)?;
+    let sidecar = super::sidecar_path(path);
+    if sidecar.is_file() {
+        if named {
+            scene.warnings.push(format!("{} ignored: the PLY header names its segments", sidecar.display()));
+        } else {
+            LabelSidecar::read(&sidecar)?.apply(&mut scene);
+        }
+    }
+    Ok(scene)
 }
 
 /// Reads a scene PLY from memory.
 pub fn read_ply_bytes(bytes: &[u8]) -> Result<Scene, SceneError> {
+    read_ply_bytes_named(bytes).map(|(scene, _)| scene)
+}
+
+/// [`read_ply_bytes`], and whether the header named any segment.
+fn read_ply_bytes_named(bytes: &[u8]) -> Result<(Scene, bool), SceneError> {
     let header = parse_header(bytes)?;
+    let named = !header.names.is_empty();
     let vertex_index = header
         .elements
         .iter()
@@ -151,7 +172,7 @@ pub fn read_ply_bytes(bytes: &[u8]) -> Result<Scene, SceneError> {
             &mut raw,
         )?,
     }
-    Ok(assemble(raw, header.names, header.camera))
+    Ok((assemble(raw, header.names, header.camera), named))
 }
 
 /// Vertex data as read, before grouping by segment.
@@ -283,9 +304,9 @@ fn vertex_layout(el: &Element) -> Result<VertexLayout, SceneError> {
     let x = find("x").ok_or(SceneError::MissingCoordinate { property: "x" })?;
     let y = find("y").ok_or(SceneError::MissingCoordinate { property: "y" })?;
     let z = find("z").ok_or(SceneError::MissingCoordinate { property: "z" })?;
-    let segment = find("segment").ok_or(SceneError::MissingSegment)?;
+    let segment = SEGMENT_PROPERTIES.iter().find_map(|name| find(name)).ok_or(SceneError::MissingSegment)?;
     if !types[segment].is_integer() {
-        return Err(SceneError::Header("`segment` property must be an integer type".into()));
+        return Err(SceneError::Header("the segment property must be an integer type".into()));
     }
     let rgb = match (find("red"), find("green"), find("blue")) {
         (Some(r), Some(g), Some(b)) => Some([r, g, b]),
