@@ -130,3 +130,78 @@ fn an_inline_cloud_plans_like_its_file() {
     let plan = |id: &str| comparable(replies.iter().find(|r| r["id"] == id).unwrap()["plan"].clone());
     assert_eq!(plan("inline"), plan("file"));
 }
+
+/// One HTTP/1.1 exchange on loopback: (status code, body).
+fn http(port: u16, method: &str, path: &str, body: &str) -> (u16, String) {
+    use std::io::Read;
+    let mut s = std::net::TcpStream::connect(("127.0.0.1", port)).unwrap();
+    write!(s, "{method} {path} HTTP/1.1\r\nHost: localhost\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len()).unwrap();
+    let mut text = String::new();
+    s.read_to_string(&mut text).unwrap();
+    let status = text.split_whitespace().nth(1).and_then(|c| c.parse().ok()).unwrap_or(0);
+    let body = text.split_once("\r\n\r\n").map(|(_, b)| b.to_string()).unwrap_or_default();
+    (status, body)
+}
+
+#[test]
+fn http_answers_concurrent_clients_and_stops_on_sigterm() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rearrange"))
+        .current_dir(root())
+        .args(["serve", "--http", "0", "--workers", "2"])
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    stderr.read_line(&mut line).unwrap();
+    let port: u16 = line.trim().rsplit(':').next().and_then(|p| p.parse().ok()).unwrap_or_else(|| panic!("no port in {line:?}"));
+    assert!(line.contains("127.0.0.1"), "a bare port listens on loopback: {line}");
+    assert_eq!(http(port, "GET", "/health", ""), (200, "{\"status\":\"ok\"}".to_string()));
+    let expected = cli_plan(CASES[0].0, CASES[0].1, CASES[0].2);
+    let clients: Vec<_> = (0..4)
+        .map(|c| {
+            std::thread::spawn(move || {
+                (0..6)
+                    .map(|k| {
+                        let body = if k % 2 == 0 {
+                            serde_json::json!({"id": c * 10 + k, "scene": CASES[0].0, "goal": CASES[0].1, "options": {"samples": 8, "retries": 0, "seed": CASES[0].2}}).to_string()
+                        } else {
+                            "{\"id\": 1, \"scene\": ".to_string()
+                        };
+                        (k, http(port, "POST", "/plan", &body))
+                    })
+                    .collect::<Vec<_>>()
+            })
+        })
+        .collect();
+    for c in clients {
+        for (k, (status, body)) in c.join().unwrap() {
+            let reply: serde_json::Value = serde_json::from_str(&body).unwrap_or_else(|e| panic!("{e}: {body}"));
+            if k % 2 == 0 {
+                assert_eq!(status, 200, "{body}");
+                assert_eq!(comparable(reply["plan"].clone()), expected);
+            } else {
+                assert_eq!((status, reply["error"]["kind"].as_str()), (400, Some("bad_input")), "{body}");
+            }
+        }
+    }
+    let term = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
+    assert!(term.success());
+    assert!(child.wait().unwrap().success(), "SIGTERM ends the server with exit 0");
+}
+
+#[test]
+fn stdio_ends_on_sigterm_with_exit_zero() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_rearrange")).current_dir(root()).args(["serve", "--stdio", "--workers", "1"]).stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
+    let mut stdin = child.stdin.take().unwrap();
+    writeln!(stdin, "{}", serde_json::json!({"id": 7, "scene": "scenes/shelf.ply", "goal": "mustard left of can", "options": {"samples": 8, "retries": 0}})).unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut reply = String::new();
+    out.read_line(&mut reply).unwrap();
+    assert!(reply.contains("\"id\":7"), "{reply}");
+    // stdin stays open: only the signal ends it.
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    assert!(child.wait().unwrap().success());
+    drop(stdin);
+}

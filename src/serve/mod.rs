@@ -7,12 +7,15 @@
 //! command line, `"feasible": false` included; a request that cannot be planned gets an
 //! [`ErrorReply`] and the server goes on.
 
+pub mod http;
+
 use crate::geometry::Point;
 use crate::plan::{PlanError, PlanOptions, PlanOutput, Planner};
 use crate::scene::{read_ply, Scene, Segment};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::io::{BufRead, Read, Write};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 
 /// Longest request line accepted (bytes): a 500 000-point cloud inline fits.
@@ -87,7 +90,7 @@ pub struct ErrorReply {
 }
 
 impl Reply {
-    fn error(id: serde_json::Value, kind: &str, message: impl Into<String>) -> Reply {
+    pub(crate) fn error(id: serde_json::Value, kind: &str, message: impl Into<String>) -> Reply {
         Reply { id, plan: None, error: Some(ErrorReply { kind: kind.into(), message: message.into() }) }
     }
 }
@@ -161,18 +164,36 @@ pub fn answer(planner: &Planner, line: &str) -> Reply {
 }
 
 /// Reads request lines from `input` and writes one reply line per request to `output`, with
-/// `workers` requests planned at a time; returns when the input ends and every request read
-/// has its reply. A line over [`MAX_REQUEST_BYTES`] gets an error reply.
-pub fn serve_lines<R: BufRead, W: Write + Send>(planner: &Planner, input: R, output: W, workers: usize) -> std::io::Result<usize> {
+/// `workers` requests planned at a time. Returns the number of replies once the input has
+/// ended and every request read is answered, or, once `stop` is set (SIGTERM), as soon as the
+/// requests being planned are answered (requests read but not started get no reply). A line
+/// over [`MAX_REQUEST_BYTES`] or not UTF-8 gets an error reply.
+pub fn serve_lines<R, W>(planner: &Planner, input: R, output: W, workers: usize, stop: &AtomicBool) -> usize
+where
+    R: BufRead + Send + 'static,
+    W: Write + Send,
+{
     let (tx, rx) = std::sync::mpsc::sync_channel::<Result<String, Reply>>(workers.max(1));
+    // The reader runs on its own thread: a stop must not wait for a blocked read of stdin.
+    std::thread::spawn(move || read_requests(input, tx));
     let rx = Mutex::new(rx);
     let out = Mutex::new(output);
-    let answered = Mutex::new(0usize);
-    std::thread::scope(|scope| -> std::io::Result<()> {
+    let answered = AtomicUsize::new(0);
+    std::thread::scope(|scope| {
         for _ in 0..workers.max(1) {
             scope.spawn(|| loop {
-                let next = rx.lock().map_err(|_| ()).and_then(|r| r.recv().map_err(|_| ()));
-                let Ok(item) = next else { break };
+                if stop.load(Ordering::SeqCst) {
+                    break;
+                }
+                let next = match rx.lock() {
+                    Ok(r) => r.recv_timeout(std::time::Duration::from_millis(100)),
+                    Err(_) => break,
+                };
+                let item = match next {
+                    Ok(item) => item,
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => continue,
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+                };
                 let reply = match item {
                     Ok(line) => answer(planner, &line),
                     Err(reply) => reply,
@@ -181,37 +202,39 @@ pub fn serve_lines<R: BufRead, W: Write + Send>(planner: &Planner, input: R, out
                 if let Ok(mut w) = out.lock() {
                     let _ = writeln!(w, "{text}").and_then(|_| w.flush());
                 }
-                if let Ok(mut n) = answered.lock() {
-                    *n += 1;
-                }
+                answered.fetch_add(1, Ordering::SeqCst);
             });
         }
-        let mut reader = input;
-        let mut buf = Vec::new();
-        loop {
-            buf.clear();
-            let n = (&mut reader).take(MAX_REQUEST_BYTES as u64 + 1).read_until(b'\n', &mut buf)?;
-            if n == 0 {
-                break;
-            }
-            let item = if buf.len() > MAX_REQUEST_BYTES && buf.last() != Some(&b'\n') {
-                // Skip the rest of the oversized line.
-                let mut sink = Vec::new();
-                reader.read_until(b'\n', &mut sink)?;
-                Err(Reply::error(serde_json::Value::Null, "bad_input", format!("request longer than {MAX_REQUEST_BYTES} bytes")))
-            } else {
-                match String::from_utf8(std::mem::take(&mut buf)) {
-                    Ok(line) if line.trim().is_empty() => continue,
-                    Ok(line) => Ok(line),
-                    Err(_) => Err(Reply::error(serde_json::Value::Null, "bad_input", "request is not UTF-8")),
-                }
-            };
-            if tx.send(item).is_err() {
-                break;
-            }
+    });
+    answered.load(Ordering::SeqCst)
+}
+
+/// Sends each request line of `input` (or the error reply of a line that cannot be one) to
+/// the workers, until the input ends, cannot be read, or nobody listens.
+fn read_requests<R: BufRead>(mut reader: R, tx: std::sync::mpsc::SyncSender<Result<String, Reply>>) {
+    let mut buf = Vec::new();
+    loop {
+        buf.clear();
+        let Ok(n) = (&mut reader).take(MAX_REQUEST_BYTES as u64 + 1).read_until(b'\n', &mut buf) else { break };
+        if n == 0 {
+            break;
         }
-        drop(tx);
-        Ok(())
-    })?;
-    Ok(answered.into_inner().unwrap_or(0))
+        let item = if buf.len() > MAX_REQUEST_BYTES && buf.last() != Some(&b'\n') {
+            // Skip the rest of the oversized line.
+            let mut sink = Vec::new();
+            if reader.read_until(b'\n', &mut sink).is_err() {
+                break;
+            }
+            Err(Reply::error(serde_json::Value::Null, "bad_input", format!("request longer than {MAX_REQUEST_BYTES} bytes")))
+        } else {
+            match String::from_utf8(std::mem::take(&mut buf)) {
+                Ok(line) if line.trim().is_empty() => continue,
+                Ok(line) => Ok(line),
+                Err(_) => Err(Reply::error(serde_json::Value::Null, "bad_input", "request is not UTF-8")),
+            }
+        };
+        if tx.send(item).is_err() {
+            break;
+        }
+    }
 }
