@@ -6,7 +6,7 @@ use crate::eval::bench::{bench_markdown, run_bench, BenchSettings, DEFAULT_REPS,
 use crate::eval::report::{write_json, write_text};
 use crate::eval::{EvalError, HELD_OUT_SEED_BASE};
 use crate::model::sentence::DEFAULT_MINILM_DIR;
-use crate::plan::{DEFAULT_MODEL, DEFAULT_SAMPLES};
+use crate::plan::{PlannerConfig, DEFAULT_MODEL, DEFAULT_SAMPLES};
 use std::path::PathBuf;
 
 /// Flags of `rearrange bench`.
@@ -58,6 +58,37 @@ pub struct BenchArgs {
     /// Hide the progress bar.
     #[arg(long)]
     pub no_progress: bool,
+    /// Instead: time serving against the command line on the shipped scenes (`--runs`
+    /// requests per scene, seeds from `--seed`).
+    #[arg(long)]
+    pub serve: bool,
+}
+
+/// The serve benchmark's requests: each shipped scene's goal, `runs` seeds each.
+const SERVE_CASES: [(&str, &str); 4] = [
+    ("scenes/shelf.ply", "mustard left of can"),
+    ("scenes/kitchen.ply", "put the banana on the top shelf and the mug right of the bowl"),
+    ("scenes/five_objects.ply", "mug in front of cracker box"),
+    ("scenes/three_objects.ply", "wood block between master chef can and foam brick"),
+];
+
+fn run_serve_bench(args: &BenchArgs) -> Result<i32, CliError> {
+    let requests: Vec<String> = (0..args.runs as u64)
+        .flat_map(|k| SERVE_CASES.iter().map(move |(scene, goal)| serde_json::json!({"scene": scene, "goal": goal, "options": {"seed": args.seed + k}}).to_string()))
+        .collect();
+    let bin = std::env::current_exe().map_err(CliError::input)?;
+    let config = PlannerConfig { model: args.model.clone(), ..PlannerConfig::default() };
+    let dir = std::env::current_dir().map_err(CliError::input)?;
+    let b = crate::serve::bench::bench_serve(&bin, &dir, &config, &requests).map_err(CliError::input)?;
+    let md = crate::serve::bench::serve_bench_markdown(&b);
+    if let Some(path) = &args.json {
+        write_json(path, &b).map_err(cli_error)?;
+    }
+    if let Some(path) = &args.out_md {
+        write_text(path, &md).map_err(cli_error)?;
+    }
+    println!("{md}");
+    Ok(0)
 }
 
 fn cli_error(e: EvalError) -> CliError {
@@ -69,6 +100,9 @@ fn cli_error(e: EvalError) -> CliError {
 
 /// Runs the benchmark, prints the Markdown tables, writes `--json` / `--out-md`.
 pub fn run(args: &BenchArgs) -> Result<i32, CliError> {
+    if args.serve {
+        return run_serve_bench(args);
+    }
     if let Some(scene) = &args.scene {
         if !scene.is_file() {
             return Err(CliError::input(format!("{}: no such file", scene.display())));

@@ -7,6 +7,7 @@
 //! command line, `"feasible": false` included; a request that cannot be planned gets an
 //! [`ErrorReply`] and the server goes on.
 
+pub mod bench;
 pub mod http;
 
 use crate::geometry::Point;
