@@ -114,14 +114,22 @@ struct TextGuidance {
     config: TextMapConfig,
 }
 
-/// The planner: weights loaded once, then any number of plans.
+/// The planner: weights loaded once, then any number of plans. This example runs as a test,
+/// on the shipped model and scene:
 ///
-/// ```no_run
+/// ```
 /// use rearrange::{read_ply, Planner, PlannerConfig};
 /// let planner = Planner::load(&PlannerConfig::default())?;
 /// let scene = read_ply("scenes/shelf.ply")?;
 /// let plan = planner.plan(&scene, "mustard left of can")?;
+/// assert!(plan.output.feasible);
 /// assert_eq!(plan.output.objects.len(), scene.objects().count());
+/// let moved: Vec<&str> = plan.output.objects.iter().filter(|o| o.moved).map(|o| o.label.as_str()).collect();
+/// assert_eq!(moved, ["mustard_bottle"], "the goal's subject moves, the can stays");
+/// // A plan reads back from its JSON (the contract types are serde types).
+/// let json = serde_json::to_string(&plan.output)?;
+/// let back: rearrange::PlanOutput = serde_json::from_str(&json)?;
+/// assert_eq!(back, plan.output);
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub struct Planner {
