@@ -15,11 +15,17 @@ fn root() -> PathBuf {
 /// Per entity path (without the leading `/`): the set of `diffusion_step` ticks it has data at
 /// (empty for static-only entities).
 fn read_back(path: &Path) -> BTreeMap<String, BTreeSet<i64>> {
+    read_stores(path).0
+}
+
+/// The recording's entities (as [`read_back`]) and every chunk of its blueprint, printed.
+fn read_stores(path: &Path) -> (BTreeMap<String, BTreeSet<i64>>, Option<String>) {
     let mut file = std::fs::File::open(path).unwrap();
     let stores = rerun::ChunkStore::from_rrd_reader(&rerun::ChunkStoreConfig::DEFAULT, &mut file).unwrap();
-    assert_eq!(stores.len(), 1, "one recording per file");
+    let recordings: Vec<_> = stores.iter().filter(|(id, _)| id.kind() == rerun::StoreKind::Recording).collect();
+    assert_eq!(recordings.len(), 1, "one recording per file");
     let mut out: BTreeMap<String, BTreeSet<i64>> = BTreeMap::new();
-    for store in stores.values() {
+    for (_, store) in recordings {
         for chunk in store.iter_physical_chunks() {
             let entry = out.entry(chunk.entity_path().to_string().trim_start_matches('/').to_string()).or_default();
             for (name, col) in chunk.timelines() {
@@ -29,7 +35,8 @@ fn read_back(path: &Path) -> BTreeMap<String, BTreeSet<i64>> {
             }
         }
     }
-    out
+    let blueprint = stores.iter().find(|(id, _)| id.kind() == rerun::StoreKind::Blueprint).map(|(_, store)| store.iter_physical_chunks().map(|c| format!("{c}")).collect::<Vec<_>>().join("\n"));
+    (out, blueprint)
 }
 
 fn config(samples: usize, steps: usize) -> PlannerConfig {
@@ -59,9 +66,17 @@ fn plan_recording_has_every_step_candidate_and_entity() {
     let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
     assert_eq!(left, [std::ffi::OsString::from("plan.rrd")], "no partial file left");
 
-    let entities = read_back(&rrd);
+    let (entities, blueprint) = read_stores(&rrd);
+    // The default layout travels with the recording and names its views.
+    let blueprint = blueprint.expect("a blueprint store in the recording");
+    for name in rearrange::viz::blueprint::VIEW_NAMES {
+        assert!(blueprint.contains(name), "the blueprint lacks the view {name:?}");
+    }
+    for query in ["+ /plan/chosen/**", "- /world/camera/**", "+ /plan/loss/**"] {
+        assert!(blueprint.contains(query), "the blueprint lacks the query {query:?}");
+    }
     let labels = scene.object_labels();
-    for must in ["world", "world/camera", "plan/goal", "plan/noise_level", "plan/final/summary", "plan/relations/0_left_of"] {
+    for must in ["world", "world/camera", "plan/goal", "plan/noise_level", "plan/final/summary", "plan/relations/0_left_of", "plan/ghost/mustard_bottle", "plan/motion/mustard_bottle"] {
         assert!(entities.contains_key(must), "missing {must}: {:?}", entities.keys().collect::<Vec<_>>());
     }
     for s in scene.env() {

@@ -17,11 +17,16 @@
 //! | `plan/final/cNN/<label>` | candidate NN after projection and snap, coloured by check outcome | `diffusion_step` = last + 1 |
 //! | `plan/final/summary` | table of every candidate's outcome | `diffusion_step` = last + 1 |
 //! | `plan/chosen/<label>` | the chosen plan: full cloud moved by its transform | `diffusion_step` = last + 1 |
+//! | `plan/ghost/<label>` | a moved object of the chosen plan at its observed pose, faint | `diffusion_step` = last + 1 |
+//! | `plan/motion/<label>` | arrow from the moved object's observed centre to its target | `diffusion_step` = last + 1 |
 //! | `plan/relations/<k>_<relation>` | arrow from subject to object, green = holds, red = fails | `diffusion_step` = last + 1 |
+//!
+//! Every plan recording carries a default layout ([`blueprint::plan_blueprint`]).
 //!
 //! `diffusion_step` counts every network evaluation the sampler records: tick
 //! `step · recurrence + repeat`, so Universal Guidance's self-recurrence repeats each get a tick.
 
+pub mod blueprint;
 pub mod plot;
 
 use crate::plan::Plan;
@@ -32,6 +37,9 @@ use rerun::RecordingStream;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use thiserror::Error;
+
+/// Opacity (of 255) of the chosen plan's objects drawn at their observed poses.
+const GHOST_ALPHA: u8 = 60;
 
 /// The timeline the sampler's steps are logged on.
 pub const TIMELINE: &str = "diffusion_step";
@@ -164,6 +172,7 @@ pub fn record_scene(target: &Target, scene: &Scene, truth: Option<&Truth>) -> Re
 /// Records a finished plan (made with `PlannerConfig::trace`) on `scene` to `target`.
 pub fn record_plan(target: &Target, scene: &Scene, plan: &Plan) -> Result<(), VizError> {
     let rec = Recording::open(target)?;
+    blueprint::plan_blueprint(plan.chosen).send(&rec.stream, rerun::blueprint::BlueprintActivation::default()).map_err(rr)?;
     log_scene(&rec.stream, scene)?;
     log_plan(&rec.stream, scene, plan)?;
     rec.finish()
@@ -414,7 +423,8 @@ pub fn log_plan(rec: &RecordingStream, scene: &Scene, plan: &Plan) -> Result<(),
         for (i, m) in ts.iter().enumerate().take(n) {
             let path = format!("plan/final/{cand}/{}", names[i]);
             rec.log(path.as_str(), &transform(m)).map_err(rr)?;
-            let label = if i == 0 { format!("{cand} {}", outcome.name()) } else { String::new() };
+            // One caption, on the chosen candidate: 32 overlapping captions hide the shelf.
+            let label = if i == 0 && c == plan.chosen { format!("{cand} {} (chosen)", outcome.name()) } else { String::new() };
             let mut points = rerun::Points3D::new(clouds[i].iter().copied()).with_colors([color(outcome.color())]).with_radii([0.003f32]);
             if !label.is_empty() {
                 points = points.with_labels([label]);
@@ -445,6 +455,22 @@ pub fn log_plan(rec: &RecordingStream, scene: &Scene, plan: &Plan) -> Result<(),
         let pts: Vec<[f32; 3]> = seg.points.iter().map(xyz).collect();
         rec.log(path.as_str(), &rerun::Points3D::new(pts).with_colors([color(object_color(i))]).with_radii([0.004f32]).with_labels([seg.label.as_str()]))
             .map_err(rr)?;
+    }
+    // The chosen plan's objects as observed, faint, and an arrow from each observed centre to
+    // its target.
+    for (i, seg) in objects.iter().enumerate().filter(|(i, _)| plan.moved.get(*i).copied().unwrap_or(false)) {
+        let [r, g, b] = object_color(i);
+        let ghost: Vec<[f32; 3]> = subsample(&seg.points, SAMPLE_CLOUD_POINTS);
+        rec.log(format!("plan/ghost/{}", names[i]).as_str(), &rerun::Points3D::new(ghost).with_colors([rerun::Color::from_unmultiplied_rgba(r, g, b, GHOST_ALPHA)]).with_radii([0.003f32]))
+            .map_err(rr)?;
+        let from = seg.centroid();
+        let to = chosen.get(i).map(|m| m.transform_point(&from)).unwrap_or(from);
+        let v = to - from;
+        rec.log(
+            format!("plan/motion/{}", names[i]).as_str(),
+            &rerun::Arrows3D::from_vectors([[v.x, v.y, v.z]]).with_origins([xyz(&from)]).with_colors([color([r, g, b])]).with_radii([0.004f32]),
+        )
+        .map_err(rr)?;
     }
     let centre = |label: &str| -> Option<Point3<f32>> {
         let i = objects.iter().position(|s| s.label == label)?;
