@@ -299,3 +299,17 @@ fn a_level_is_one_shape_in_parse_and_plan_and_must_exist_in_both() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("shelf level 5 does not exist: the shelf has 4 boards"), "{args:?}");
     }
 }
+
+#[test]
+fn a_scene_over_the_object_budget_is_one_line_that_names_the_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("twelve.ply");
+    let gen = rearrange(&["gen-scene", "--seed", "770901", "--objects", "12", "--out", scene.to_str().unwrap()]);
+    assert!(gen.status.success(), "{}", String::from_utf8_lossy(&gen.stderr));
+    let labels = rearrange::read_ply(&scene).unwrap().object_labels();
+    let goal = format!("the {} on the top shelf", labels[0].replace('_', " "));
+    let out = rearrange(&["--scene", scene.to_str().unwrap(), "--goal", &goal]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim(), "error: the scene has 12 object segments; the planner handles at most 8 (the network's object budget)");
+}

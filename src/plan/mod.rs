@@ -207,6 +207,10 @@ impl Planner {
     fn plan_configured(&self, scene: &Scene, goal_text: &str, config: &PlannerConfig) -> Result<Plan, PlanError> {
         let mut clock = StageClock::start();
         scene.validate()?;
+        let objects = scene.objects().count();
+        if objects > crate::model::scene::MAX_OBJECTS {
+            return Err(PlanError::Config(format!("the scene has {objects} object segments; the planner handles at most {} (the network's object budget)", crate::model::scene::MAX_OBJECTS)));
+        }
         let grounded = parse_goal_grounded(scene, goal_text, &config.sentence_encoder)?;
         if let Some(requested) = config.move_labels.as_deref().filter(|r| !r.is_empty()) {
             if let Some(kept) = requested.iter().find(|r| grounded.goal.fixed.contains(r)) {
