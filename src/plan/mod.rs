@@ -62,6 +62,9 @@ pub enum PlanError {
     Sampler(String),
     #[error("{0}")]
     Config(String),
+    /// The goal does not hold and every object it relates is one the goal says stays.
+    #[error("the goal does not hold, and every object it relates stays where it is ({})", .0.join(", "))]
+    NothingMayMove(Vec<String>),
     /// The sentence encoder or ψ could not be loaded or used.
     #[error("sbert guidance: {0}")]
     TextGuidance(String),
@@ -251,7 +254,7 @@ impl Planner {
             return Ok(zero_motion(config, scene, goal_text, goal, resolutions, &bound, pool, clock));
         }
         if moving.is_empty() {
-            return Err(PlanError::Config(format!("the goal does not hold, and every object it relates stays where it is ({})", goal.fixed.join(", "))));
+            return Err(PlanError::NothingMayMove(goal.fixed.clone()));
         }
 
         let (mut pool, mut choice, mut trace, mut rounds) = (CandidatePool::default(), Choice::default(), None, 0);

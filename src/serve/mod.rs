@@ -130,7 +130,7 @@ impl InlineScene {
 fn error_kind(e: &PlanError) -> &'static str {
     match e {
         PlanError::Model(_) | PlanError::Sampler(_) | PlanError::TextGuidance(_) => "internal",
-        PlanError::Config(m) if m.starts_with("the goal does not hold") => "infeasible",
+        PlanError::NothingMayMove(_) => "infeasible",
         _ => "bad_input",
     }
 }
@@ -237,5 +237,26 @@ fn read_requests<R: BufRead>(mut reader: R, tx: std::sync::mpsc::SyncSender<Resu
         if tx.send(item).is_err() {
             break;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn planning_errors_map_to_reply_kinds() {
+        assert_eq!(error_kind(&PlanError::NothingMayMove(vec!["mug".into()])), "infeasible");
+        assert_eq!(error_kind(&PlanError::Config("the number of samples must be at least 1".into())), "bad_input");
+        assert_eq!(error_kind(&PlanError::Sampler("nan".into())), "internal");
+    }
+
+    #[test]
+    fn an_inline_scene_groups_points_by_segment_and_refuses_mismatched_lengths() {
+        let inline = InlineScene { points: vec![[0.0; 3], [1.0; 3], [2.0; 3]], segments: vec![3, 0, 3], labels: BTreeMap::from([("3".into(), "mug".into())]), env: vec![0], camera: None };
+        let scene = inline.to_scene().unwrap();
+        assert_eq!(scene.segments.iter().map(|s| (s.id, s.is_env, s.points.len(), s.label.as_str())).collect::<Vec<_>>(), [(0, true, 1, "shelf env"), (3, false, 2, "mug")]);
+        let bad = InlineScene { segments: vec![0], ..inline };
+        assert!(bad.to_scene().unwrap_err().contains("3 points but 1 segment ids"));
     }
 }
