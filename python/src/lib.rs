@@ -54,25 +54,31 @@ impl NativePlanner {
         let points: Vec<[f32; 3]> = points.chunks_exact(12).map(|c| [0, 4, 8].map(|k| f32::from_le_bytes([c[k], c[k + 1], c[k + 2], c[k + 3]]))).collect();
         let segments: Vec<u32> = segments.chunks_exact(4).map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]])).collect();
         let labels: BTreeMap<String, String> = serde_json::from_str(labels).map_err(|e| PyValueError::new_err(format!("labels: {e}")))?;
-        let options: PlanOptions = serde_json::from_str(options).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
+        let options = parse_options(options)?;
         let scene = InlineScene { points, segments, labels, env, camera }.to_scene().map_err(|e| PyValueError::new_err(format!("scene: {e}")))?;
-        let goal = goal.to_string();
-        let plan = py.detach(|| self.inner.plan_with(&scene, &goal, &options)).map_err(py_error)?;
-        let mut output = plan.output;
-        output.scene = "arrays".to_string();
-        serde_json::to_string(&output).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+        self.plan_json(py, &scene, goal, &options, "arrays")
     }
 
     /// Plans `goal` on the scene PLY at `path`; `options` as for `plan_buffers`.
     fn plan_file(&self, py: Python<'_>, path: PathBuf, goal: &str, options: &str) -> PyResult<String> {
         let scene = rearrange::read_ply(&path).map_err(|e| PyValueError::new_err(format!("{}: {e}", path.display())))?;
-        let options: PlanOptions = serde_json::from_str(options).map_err(|e| PyValueError::new_err(format!("options: {e}")))?;
-        let goal = goal.to_string();
-        let plan = py.detach(|| self.inner.plan_with(&scene, &goal, &options)).map_err(py_error)?;
+        self.plan_json(py, &scene, goal, &parse_options(options)?, &path.display().to_string())
+    }
+}
+
+impl NativePlanner {
+    /// Plans with the GIL released; the plan JSON with its scene named `name`.
+    fn plan_json(&self, py: Python<'_>, scene: &rearrange::Scene, goal: &str, options: &PlanOptions, name: &str) -> PyResult<String> {
+        let plan = py.detach(|| self.inner.plan_with(scene, goal, options)).map_err(py_error)?;
         let mut output = plan.output;
-        output.scene = path.display().to_string();
+        output.scene = name.to_string();
         serde_json::to_string(&output).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }
+}
+
+/// `PlanOptions` from a JSON object.
+fn parse_options(options: &str) -> PyResult<PlanOptions> {
+    serde_json::from_str(options).map_err(|e| PyValueError::new_err(format!("options: {e}")))
 }
 
 /// Reads a scene PLY: (points float32 bytes, segments uint32 bytes, labels JSON, env ids,

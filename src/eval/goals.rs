@@ -65,6 +65,28 @@ fn canonical(r: &Relation) -> (String, Vec<String>) {
     (kind.name().to_string(), args)
 }
 
+/// The first `want` relations of `rels` that are distinct up to mirroring ([`canonical`]).
+fn distinct(rels: impl IntoIterator<Item = Relation>, want: usize) -> Vec<Relation> {
+    let mut chosen: Vec<Relation> = Vec::new();
+    let mut keys = Vec::new();
+    for r in rels {
+        if chosen.len() == want {
+            break;
+        }
+        let key = canonical(&r);
+        if !keys.contains(&key) {
+            keys.push(key);
+            chosen.push(r);
+        }
+    }
+    chosen
+}
+
+/// Whether `text` parses, against `labels`, to exactly the relations `meant` (in any order).
+fn parses_as(text: &str, labels: &[String], meant: &[Relation]) -> bool {
+    language::parse(text, &language::objects_from_labels(labels)).is_ok_and(|g| g.relations.len() == meant.len() && meant.iter().all(|r| g.relations.contains(r)))
+}
+
 /// Candidate relations over the scene's labels, involving at least one of `moved`.
 fn candidates(scene: &TruthScene, moved: &[usize]) -> Vec<Relation> {
     let n = scene.len();
@@ -129,29 +151,13 @@ pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64
         }
         fresh.shuffle(rng);
         stale.shuffle(rng);
-        let mut chosen: Vec<Relation> = Vec::new();
-        let mut keys = Vec::new();
-        for r in fresh.into_iter().chain(stale) {
-            if chosen.len() == want {
-                break;
-            }
-            let key = canonical(&r);
-            if keys.contains(&key) {
-                continue;
-            }
-            keys.push(key);
-            chosen.push(r);
-        }
+        let chosen = distinct(fresh.into_iter().chain(stale), want);
         if chosen.is_empty() {
             continue;
         }
         let put = rng.random_bool(0.5);
         let text = phrase_goal(&chosen, put);
-        let objects = language::objects_from_labels(&scene.labels);
-        let parses_as_intended = match language::parse(&text, &objects) {
-            Ok(g) => g.relations.len() == chosen.len() && chosen.iter().all(|r| g.relations.contains(r)),
-            Err(_) => false,
-        };
+        let parses_as_intended = parses_as(&text, &scene.labels, &chosen);
         return Ok(GeneratedGoal {
             text,
             relations: chosen,
@@ -171,21 +177,12 @@ pub fn held_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene) -> Option<Gen
     let mut held: Vec<Relation> = candidates(scene, &all).into_iter().filter(|r| judge_relations(scene, &geom, std::slice::from_ref(r))[0].holds).collect();
     held.shuffle(rng);
     let want = rng.random_range(1..=MAX_GOAL_RELATIONS);
-    let mut chosen: Vec<Relation> = Vec::new();
-    let mut keys = Vec::new();
-    for r in held {
-        let key = canonical(&r);
-        if chosen.len() < want && !keys.contains(&key) {
-            keys.push(key);
-            chosen.push(r);
-        }
-    }
+    let chosen = distinct(held, want);
     if chosen.is_empty() || !judge_relations(scene, &geom, &chosen).iter().all(|v| v.holds) {
         return None;
     }
     let text = phrase_goal(&chosen, rng.random_bool(0.5));
-    let objects = language::objects_from_labels(&scene.labels);
-    let parses_as_intended = language::parse(&text, &objects).is_ok_and(|g| g.relations.len() == chosen.len() && chosen.iter().all(|r| g.relations.contains(r)));
+    let parses_as_intended = parses_as(&text, &scene.labels, &chosen);
     Some(GeneratedGoal { text, relations: chosen, parses_as_intended, witness_moved: Vec::new() })
 }
 

@@ -199,13 +199,10 @@ impl CandidatePool {
         let met = |i: usize| by_text || self.goal_met[i];
         let acceptable = |i: usize| self.reports[i].passed && met(i);
         let least_motion = |i: usize| acceptable(i) && !by_text;
-        let key = |i: usize| {
-            let r = &self.reports[i];
-            let calm = least_motion(i) && r.margin_m >= RANK_MARGIN_M;
-            (!acceptable(i), !r.passed, !met(i), least_motion(i) && !self.motion[i].faces_kept, !calm)
-        };
+        // Acceptable with margin enough for motion to decide the rank.
+        let calm = |i: usize| least_motion(i) && self.reports[i].margin_m >= RANK_MARGIN_M;
+        let key = |i: usize| (!acceptable(i), !self.reports[i].passed, !met(i), least_motion(i) && !self.motion[i].faces_kept, !calm(i));
         let by_motion = |i: usize, j: usize| {
-            let calm = |k: usize| least_motion(k) && self.reports[k].margin_m >= RANK_MARGIN_M;
             if calm(i) && calm(j) {
                 self.motion[i].cost_m.total_cmp(&self.motion[j].cost_m)
             } else {
