@@ -1,20 +1,24 @@
-//! The object catalogue: YCB-like household objects as closed meshes built in code, with
-//! names, synonyms, categories, density, mass, a parry collider and stable poses. The
-//! simulator places them, perception fits their shapes to seen objects, and the pose model
-//! gives each catalogue name a label slot; segment labels map to catalogue names by
-//! [`label_lookups`].
+//! The object catalogue: household objects with names, synonyms, categories, mass, a parry
+//! collider and stable poses. The planner knows the catalogue's objects by name: perception
+//! and the known-shape settle use their shapes, and the pose model gives each name a label
+//! slot; segment labels map to catalogue names by [`label_lookups`].
+//!
+//! A catalogue object's shape is built in code (lofts, revolves, tubes, boxes) to the real
+//! object's size. The simulator's [`library`] holds more shapes than the catalogue: the real
+//! scans ([`scan`], YCB) of the catalogue's objects, scans meant for training data only, and
+//! leave-out scans that only the real-scan evaluation uses, as objects no catalogue holds.
 //!
 //! Object frame: origin at the centre of mass, z up in the object's canonical upright pose
-//! (boxes and bottles standing, the banana lying flat), x the object's depth and y its width as
-//! listed in the issue (e.g. cracker_box 60 x 158 x 210 mm = x · y · z).
+//! (procedural boxes and bottles standing, the banana lying flat; a scan's axes as scanned).
 
 pub mod mesh;
+pub mod scan;
 pub mod stable;
 
 pub use mesh::Mesh;
 
 use mesh::{cuboid, ering, loft, ring, swept_tube, LoftLayout, Ring};
-use stable::{stable_poses, StablePose};
+use stable::{stable_poses_within, StablePose, COPLANAR_COS, SCAN_COPLANAR_COS};
 use crate::geometry::convert::to_glam;
 use crate::geometry::{Point, Vec3};
 use parry3d::mass_properties::MassProperties;
@@ -32,15 +36,30 @@ const HOLLOW_SECTORS: u32 = 16;
 /// Millimetres per metre (the issue gives dimensions in mm).
 const MM: f32 = 0.001;
 
+/// Where a shape comes from and who may see it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShapeSource {
+    /// Built in code: the catalogue's shape.
+    Procedural,
+    /// A real scan ([`scan`]) in the given group.
+    Scan(scan::ScanGroup),
+}
+
 /// One catalog object.
 pub struct CatalogObject {
     /// snake_case label (`mustard_bottle`).
     pub name: &'static str,
+    /// Unique id of the shape in the [`library`]: the name for catalogue shapes, `scan:<label>`
+    /// for scans (truth sidecars record it).
+    pub shape_id: &'static str,
+    /// Where the shape comes from.
+    pub source: ShapeSource,
     /// Words a user may call it by (`mustard`, `bottle`).
     pub synonyms: &'static [&'static str],
     /// Category words (`bottle`, `condiment`).
     pub categories: &'static [&'static str],
-    /// Density (kg/m³), chosen so the mass is near the real YCB object's.
+    /// Density (kg/m³): the real object's mass over the scan's volume, or for procedural
+    /// shapes chosen so the mass is near the real object's.
     pub density: f32,
     /// Mass (kg) = density × mesh volume.
     pub mass: f32,
@@ -119,10 +138,56 @@ const SPECS: &[Spec] = &[
     Spec { name: "foam_brick", synonyms: &["foam", "brick"], categories: &["block", "toy"], density: 150.0, color: [220, 50, 50], build: || boxy(50.0, 75.0, 50.0) },
 ];
 
-/// All catalog objects (built once, on first use).
+/// Colours of scanned objects outside the catalogue (the scans carry none), by library order.
+const SCAN_COLORS: [[u8; 3]; 6] = [[120, 60, 160], [40, 160, 120], [230, 120, 40], [70, 130, 200], [200, 200, 200], [160, 90, 60]];
+
+/// The catalogue: the objects the planner knows by name (built once, on first use).
 pub fn catalog() -> &'static [CatalogObject] {
     static CATALOG: OnceLock<Vec<CatalogObject>> = OnceLock::new();
-    CATALOG.get_or_init(|| SPECS.iter().map(build_object).collect())
+    CATALOG.get_or_init(|| {
+        SPECS
+            .iter()
+            .map(|spec| {
+                let looks = Looks { name: spec.name, shape_id: spec.name, synonyms: spec.synonyms, categories: spec.categories, color: spec.color };
+                build_object(looks, ShapeSource::Procedural, (spec.build)(), Density::Uniform(spec.density))
+            })
+            .collect()
+    })
+}
+
+/// Every shape the simulator may place: the catalogue first (same indices as [`catalog`]),
+/// then every scan ([`scan::scans`] order). A scan of a catalogue object carries the
+/// catalogue's name, synonyms and colour, so a scene of it reads like one of the catalogue's.
+pub fn library() -> &'static [&'static CatalogObject] {
+    static LIBRARY: OnceLock<Vec<&'static CatalogObject>> = OnceLock::new();
+    LIBRARY.get_or_init(|| {
+        let mut all: Vec<&'static CatalogObject> = catalog().iter().collect();
+        let mut others = 0;
+        for s in scan::scans() {
+            let name = s.info.label.as_str();
+            let id: &'static str = Box::leak(format!("scan:{name}").into_boxed_str());
+            let looks = match lookup(name) {
+                Some(known) => Looks { name: known.name, shape_id: id, synonyms: known.synonyms, categories: known.categories, color: known.color },
+                None => {
+                    others += 1;
+                    Looks { name, shape_id: id, synonyms: &[], categories: &[], color: SCAN_COLORS[(others - 1) % SCAN_COLORS.len()] }
+                }
+            };
+            let shape = Shape { mesh: s.mesh.clone(), pieces: s.pieces.clone(), physics: None };
+            all.push(Box::leak(Box::new(build_object(looks, ShapeSource::Scan(s.info.group), shape, Density::FromMass(s.info.mass_kg)))));
+        }
+        all
+    })
+}
+
+/// Library indices of the shapes from `source`.
+pub fn library_indices(source: ShapeSource) -> Vec<usize> {
+    library().iter().enumerate().filter(|(_, o)| o.source == source).map(|(i, _)| i).collect()
+}
+
+/// The library index of the shape with this [`CatalogObject::shape_id`].
+pub fn library_index(shape_id: &str) -> Option<usize> {
+    library().iter().position(|o| o.shape_id == shape_id)
 }
 
 /// The catalog object with this exact snake_case name.
@@ -135,13 +200,33 @@ pub fn index_of(name: &str) -> Option<usize> {
     catalog().iter().position(|o| o.name == name)
 }
 
-fn build_object(spec: &Spec) -> CatalogObject {
-    let Shape { mut mesh, pieces, physics } = (spec.build)();
+/// What a catalogue entry is called and how it looks.
+struct Looks {
+    name: &'static str,
+    shape_id: &'static str,
+    synonyms: &'static [&'static str],
+    categories: &'static [&'static str],
+    color: [u8; 3],
+}
+
+/// How an object's mass follows from its shape.
+enum Density {
+    /// Uniform density (kg/m³): mass = density × volume.
+    Uniform(f32),
+    /// The real object's mass (kg): density = mass / volume.
+    FromMass(f32),
+}
+
+fn build_object(looks: Looks, source: ShapeSource, shape: Shape, density: Density) -> CatalogObject {
+    let Shape { mut mesh, pieces, physics } = shape;
     // Centre the frame on the centre of mass.
     let com = mesh.center_of_mass();
     mesh.translate(-com.coords);
     let volume = mesh.volume();
-    let mass = spec.density * volume;
+    let (density, mass) = match density {
+        Density::Uniform(d) => (d, d * volume),
+        Density::FromMass(m) => (m / volume, m),
+    };
     let verts: Vec<Vector> = mesh.vertices.iter().map(to_glam).collect();
     let compound_of = |ps: &Vec<Vec<Point>>| -> SharedShape {
         let parts: Vec<(Pose, SharedShape)> = ps
@@ -157,31 +242,42 @@ fn build_object(spec: &Spec) -> CatalogObject {
     let convex = pieces.is_none();
     let collider = match &pieces {
         // Internal invariant: every catalog mesh is a non-degenerate solid, so its hull exists.
-        None => convex_collider(&verts).expect("catalog mesh has a convex hull"), // invariant: catalog meshes are built in code with volume
+        None => convex_collider(&verts).expect("catalog mesh has a convex hull"), // invariant: closed meshes with volume (built in code or tested assets)
         Some(ps) => compound_of(ps),
     };
     let physics_collider = match &physics {
         None => collider.clone(),
         Some(ps) => compound_of(ps),
     };
-    // Mass properties from the exact mesh. Every catalog object is symmetric enough that its
-    // principal axes are the object axes, so the diagonal of the tensor is used directly
-    // (parry's eigen-decomposition path gave mismatched principal frames here).
-    let inertia = mesh.inertia(spec.density);
-    let mass_properties =
-        MassProperties::new(Vector::ZERO, mass, Vector::new(inertia[(0, 0)], inertia[(1, 1)], inertia[(2, 2)]));
+    // Mass properties from the exact mesh: the diagonal of the tensor when the object axes are
+    // principal (procedural shapes are symmetric, and parry's eigen-decomposition gave
+    // arbitrary frames for their repeated moments), else the full tensor.
+    let inertia = mesh.inertia(density);
+    let off_diagonal = inertia[(0, 1)].abs().max(inertia[(0, 2)].abs()).max(inertia[(1, 2)].abs());
+    let mass_properties = if off_diagonal <= PRINCIPAL_TOLERANCE * inertia.diagonal().max() {
+        MassProperties::new(Vector::ZERO, mass, Vector::new(inertia[(0, 0)], inertia[(1, 1)], inertia[(2, 2)]))
+    } else {
+        MassProperties::with_inertia_matrix(Vector::ZERO, mass, parry3d::math::Matrix::from_cols_array_2d(&[
+            [inertia[(0, 0)], inertia[(1, 0)], inertia[(2, 0)]],
+            [inertia[(0, 1)], inertia[(1, 1)], inertia[(2, 1)]],
+            [inertia[(0, 2)], inertia[(1, 2)], inertia[(2, 2)]],
+        ]))
+    };
     // Internal invariant: builders produce non-empty, index-valid meshes.
     let trimesh = SharedShape::new(TriMesh::new(verts.clone(), mesh.triangles.clone()).expect("catalog mesh is a valid trimesh")); // invariant: closed meshes built in code
-    let stable = stable_poses(&mesh, &Point::origin());
+    let coplanar = if matches!(source, ShapeSource::Scan(_)) { SCAN_COPLANAR_COS } else { COPLANAR_COS };
+    let stable = stable_poses_within(&mesh, &Point::origin(), coplanar);
     let bounding_radius = mesh.vertices.iter().map(|v| v.coords.norm()).fold(0.0, f32::max);
     CatalogObject {
-        name: spec.name,
-        synonyms: spec.synonyms,
-        categories: spec.categories,
-        density: spec.density,
+        name: looks.name,
+        shape_id: looks.shape_id,
+        source,
+        synonyms: looks.synonyms,
+        categories: looks.categories,
+        density,
         mass,
         volume,
-        color: spec.color,
+        color: looks.color,
         mesh,
         collider,
         physics_collider,
@@ -192,6 +288,10 @@ fn build_object(spec: &Spec) -> CatalogObject {
         bounding_radius,
     }
 }
+
+/// Off-diagonal inertia below this share of the largest moment counts as zero (object axes
+/// principal).
+const PRINCIPAL_TOLERANCE: f32 = 1e-3;
 
 /// Cosine above which a hull vertex's incident triangles count as one flat facet.
 const FLAT_VERTEX_COS: f32 = 0.999_99;
@@ -472,14 +572,59 @@ mod tests {
         }
     }
 
+    fn procedural(name: &str) -> &'static CatalogObject {
+        lookup(name).unwrap()
+    }
+
+    fn scanned(label: &str) -> &'static CatalogObject {
+        library()[library_index(&format!("scan:{label}")).unwrap()]
+    }
+
+    #[test]
+    fn library_holds_the_catalogue_first_then_the_scans() {
+        let lib = library();
+        for (i, o) in catalog().iter().enumerate() {
+            assert!(std::ptr::eq(lib[i], o), "catalogue index {i} is the library's");
+            assert_eq!(o.source, ShapeSource::Procedural);
+            let s = scanned(o.name);
+            assert_eq!((s.name, s.source), (o.name, ShapeSource::Scan(scan::ScanGroup::Catalogue)), "each catalogue object has its scan");
+        }
+        let mut ids: Vec<&str> = lib.iter().map(|o| o.shape_id).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), lib.len(), "shape ids are unique");
+        let leave_out = library_indices(ShapeSource::Scan(scan::ScanGroup::LeaveOut));
+        assert!(leave_out.len() >= 5);
+        for i in leave_out {
+            assert!(lookup(lib[i].name).is_none(), "{} is a leave-out shape but the catalogue knows it", lib[i].name);
+        }
+        // Scans carry the real objects' masses (YCB): the cracker box is 411 g.
+        assert!((scanned("cracker_box").mass - 0.411).abs() < 1e-6);
+    }
+
+    #[test]
+    fn scans_keep_the_real_objects_size() {
+        // Extents of the closed scans against the YCB set's own (mm, any axis order), within 3 mm.
+        for (name, ycb) in [("cracker_box", [72.0, 164.0, 213.0]), ("master_chef_can", [102.0, 102.0, 140.0]), ("banana", [109.0, 178.0, 37.0])] {
+            let (lo, hi) = scanned(name).mesh.bounds();
+            let mut ext = [(hi.x - lo.x) * 1e3, (hi.y - lo.y) * 1e3, (hi.z - lo.z) * 1e3];
+            let mut want = ycb;
+            ext.sort_by(f32::total_cmp);
+            want.sort_by(f32::total_cmp);
+            for (e, w) in ext.iter().zip(want) {
+                assert!((e - w).abs() < 3.0, "{name}: {ext:?} vs {want:?}");
+            }
+        }
+    }
+
     #[test]
     fn volumes_near_analytic() {
-        let can = lookup("tomato_soup_can").unwrap();
+        let can = procedural("tomato_soup_can");
         let cyl = PI * 0.033f32.powi(2) * 0.101;
         assert!((can.volume / cyl - 1.0).abs() < 0.03, "{}", can.volume / cyl);
-        let b = lookup("cracker_box").unwrap();
+        let b = procedural("cracker_box");
         assert!((b.volume - 0.060 * 0.158 * 0.210).abs() < 1e-7);
-        let orange = lookup("orange").unwrap();
+        let orange = procedural("orange");
         let sphere = 4.0 / 3.0 * PI * 0.0365f32.powi(3);
         assert!((orange.volume / sphere - 1.0).abs() < 0.04, "{}", orange.volume / sphere);
         // Masses in the range of the real objects (kg).

@@ -47,10 +47,23 @@ struct Facet {
     solid_angle: f64,
 }
 
+/// Hull triangles of a scanned surface within this angle (cosine of 3°) of a facet's first
+/// triangle join it: a scan's flat faces carry about a millimetre of noise, which would split
+/// one face of a box into dozens of slightly tilted facets, none with the real face's margin.
+pub const SCAN_COPLANAR_COS: f64 = 0.998_63;
+
 /// Stable poses of `mesh` (object frame) with centre of mass `com`, most probable first.
 /// The frame origin need not be the COM; heights are of the frame origin. Returns an empty
 /// list for degenerate (flat) meshes.
 pub fn stable_poses(mesh: &Mesh, com: &Point) -> Vec<StablePose> {
+    stable_poses_within(mesh, com, COPLANAR_COS)
+}
+
+/// [`stable_poses`] with hull triangles merged into one facet when their normals' cosine to
+/// the facet's first triangle exceeds `coplanar_cos` ([`SCAN_COPLANAR_COS`] for scans). A
+/// facet's normal is the area-weighted mean of its triangles'; its resting height is the hull's
+/// support function along it, `h(n) = max_v n·v`, exact for planar facets.
+pub fn stable_poses_within(mesh: &Mesh, com: &Point, coplanar_cos: f64) -> Vec<StablePose> {
     let pts: Vec<_> = mesh.vertices.iter().map(to_glam).collect();
     let Ok((hv, ht)) = parry3d::transformation::try_convex_hull(&pts) else {
         return Vec::new();
@@ -60,7 +73,7 @@ pub fn stable_poses(mesh: &Mesh, com: &Point) -> Vec<StablePose> {
     }
     let c = com.coords.cast::<f64>();
     let v: Vec<Vector3<f64>> = hv.iter().map(|p| Vector3::new(p.x as f64, p.y as f64, p.z as f64)).collect();
-    let facets = merge_facets(&v, &ht, &c);
+    let facets = merge_facets(&v, &ht, &c, coplanar_cos);
     if facets.is_empty() {
         return Vec::new();
     }
@@ -118,7 +131,7 @@ pub fn stable_poses(mesh: &Mesh, com: &Point) -> Vec<StablePose> {
         let rotation = rotation_to_down(&n);
         // Height of the frame origin: the plane is at distance n·(origin_pt) from the origin
         // along n, so after putting n down the origin sits that far above the plane.
-        let height = f.normal.dot(&f.origin) as f32;
+        let height = v.iter().map(|p| f.normal.dot(p)).fold(f64::NEG_INFINITY, f64::max) as f32;
         out.push(StablePose { rotation, height, probability: prob[i] as f32, normal: n, margin: margins[i].max(0.0) as f32 });
     }
     out.sort_by(|a, b| b.probability.total_cmp(&a.probability));
@@ -155,7 +168,7 @@ fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) 
 }
 
 /// Groups coplanar, edge-adjacent hull triangles into facets with boundary edges and solid angles.
-fn merge_facets(v: &[Vector3<f64>], tris: &[[u32; 3]], c: &Vector3<f64>) -> Vec<Facet> {
+fn merge_facets(v: &[Vector3<f64>], tris: &[[u32; 3]], c: &Vector3<f64>, coplanar_cos: f64) -> Vec<Facet> {
     let normals: Vec<Vector3<f64>> = tris
         .iter()
         .map(|t| {
@@ -177,13 +190,22 @@ fn merge_facets(v: &[Vector3<f64>], tris: &[[u32; 3]], c: &Vector3<f64>) -> Vec<
             continue;
         }
         group[seed] = ngroups;
+        // Compared with the region's running mean normal, so that a noisy flat face joins
+        // whole whichever of its triangles seeds it.
+        let area_normal = |t: usize| {
+            let (a, b, cc) = (v[tris[t][0] as usize], v[tris[t][1] as usize], v[tris[t][2] as usize]);
+            (b - a).cross(&(cc - a))
+        };
+        let mut sum = area_normal(seed);
         let mut stack = vec![seed];
         while let Some(t) = stack.pop() {
             let tri = tris[t];
             for k in 0..3 {
                 if let Some(&nb) = edge_owner.get(&(tri[(k + 1) % 3], tri[k])) {
-                    if group[nb] == usize::MAX && normals[nb].dot(&normals[seed]) > COPLANAR_COS {
+                    let mean = sum.try_normalize(1e-24).unwrap_or(normals[seed]);
+                    if group[nb] == usize::MAX && normals[nb].dot(&mean) > coplanar_cos {
                         group[nb] = ngroups;
+                        sum += area_normal(nb);
                         stack.push(nb);
                     }
                 }

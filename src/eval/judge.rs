@@ -25,7 +25,7 @@ use crate::geometry::{Aabb, Board, Iso, Point};
 use crate::language::Relation;
 use crate::plan::ObjectOutcome;
 use crate::relations::{sorted_boards, ObjectGeometry};
-use crate::catalog::index_of;
+use crate::catalog::library_index;
 use crate::sim::place::{settle_placements, Placed, SETTLE_MAX_SHIFT, SETTLE_MAX_TURN};
 use crate::sim::shelf::Shelf;
 use crate::sim::truth::Truth;
@@ -80,7 +80,7 @@ impl TruthScene {
         let boards = sorted_boards(&shelf.boards);
         let mut placed = Vec::with_capacity(truth.objects.len());
         for o in &truth.objects {
-            let object = index_of(&o.catalog_name).ok_or_else(|| EvalError::UnknownObject(o.catalog_name.clone()))?;
+            let object = library_index(&o.catalog_name).ok_or_else(|| EvalError::UnknownObject(o.catalog_name.clone()))?;
             placed.push(Placed { object, pose: iso_from_matrix(&matrix_from_rows(&o.pose)), board: o.board });
         }
         Ok(TruthScene {

@@ -10,8 +10,9 @@
 //! are cast), keeping only rays whose first hit is that object. So every visible object gets
 //! a useful number of points whatever its size or distance, while occlusion stays exact.
 
-use crate::catalog::catalog;
+use crate::catalog::library;
 use super::place::Placed;
+use super::sensor::SensorNoise;
 use super::shelf::{Shelf, SHELF_FRONT_X};
 use crate::geometry::convert::{to_glam, to_pose, vec_to_glam};
 use crate::geometry::{Point, Vec3};
@@ -72,19 +73,21 @@ pub struct CameraConfig {
     pub object_spacing: f32,
     /// Most rays cast per object (the spacing is coarsened to stay within it).
     pub max_object_rays: u32,
-    /// Depth noise standard deviation (m).
+    /// Depth noise standard deviation (m), the same at every range.
     pub noise_sigma: f32,
+    /// A real sensor's errors ([`SensorNoise`]); when set it replaces `noise_sigma`.
+    pub sensor: Option<SensorNoise>,
 }
 
 impl CameraConfig {
     /// Dense settings for example scenes (`gen-scene`).
     pub fn scene() -> CameraConfig {
-        CameraConfig { width: 200, height: 150, object_spacing: 0.003, max_object_rays: 6000, noise_sigma: DEPTH_NOISE }
+        CameraConfig { width: 200, height: 150, object_spacing: 0.003, max_object_rays: 6000, noise_sigma: DEPTH_NOISE, sensor: None }
     }
 
     /// Cheap settings for training data (clouds are subsampled to 512/2048 points anyway).
     pub fn dataset() -> CameraConfig {
-        CameraConfig { width: 96, height: 72, object_spacing: 0.004, max_object_rays: 2500, noise_sigma: DEPTH_NOISE }
+        CameraConfig { width: 96, height: 72, object_spacing: 0.004, max_object_rays: 2500, noise_sigma: DEPTH_NOISE, sensor: None }
     }
 }
 
@@ -202,6 +205,16 @@ struct World<'a> {
 }
 
 impl World<'_> {
+    /// |cos| of the angle between `ray` and the normal of the surface it hits at `t`: object
+    /// `object`, or the shelf when `None` (1 when the normal cannot be found).
+    fn incidence(&self, ray: &Ray, t: f32, object: Option<usize>) -> f32 {
+        let hit = match object {
+            Some(k) => self.objects[k].shape.cast_ray_and_get_normal(&self.objects[k].pose, ray, t + 1e-3, true),
+            None => self.shelf.iter().filter_map(|(pose, cub)| cub.cast_ray_and_get_normal(pose, ray, t + 1e-3, true)).min_by(|a, b| a.time_of_impact.total_cmp(&b.time_of_impact)),
+        };
+        hit.map(|h| h.normal.dot(ray.dir).abs()).unwrap_or(1.0)
+    }
+
     /// Nearest hit `(toi, Some(object) | None for shelf)` before `max`, skipping object `skip`.
     fn nearest(&self, ray: &Ray, max: f32, skip: Option<usize>) -> Option<(f32, Option<usize>)> {
         let mut best: Option<(f32, Option<usize>)> = None;
@@ -231,13 +244,13 @@ impl World<'_> {
 
 /// Renders the shelf and the placed objects from `camera`.
 pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, objects: &[Placed], cfg: &CameraConfig) -> Observation {
-    let cat = catalog();
+    let cat = library();
     let world = World {
         shelf: shelf.boxes.iter().map(|b| b.collider()).collect(),
         objects: objects
             .iter()
             .map(|p| {
-                let o = &cat[p.object];
+                let o = cat[p.object];
                 Target { pose: to_pose(&p.pose), shape: o.trimesh.as_ref(), center: vec_to_glam(&p.pose.translation.vector), radius: o.bounding_radius }
             })
             .collect(),
@@ -260,7 +273,14 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
             let (u, v) = ((i as f32 + 0.5) * sx, (j as f32 + 0.5) * sy);
             let ray = Ray::new(origin, dir_of(u, v));
             if let Some((t, None)) = world.nearest(&ray, MAX_RANGE, None) {
-                out.env.push(point_at(&ray, t, noise.sample(rng)));
+                match &cfg.sensor {
+                    None => out.env.push(point_at(&ray, t, noise.sample(rng))),
+                    Some(s) => {
+                        if let Some(r) = s.range(rng, t, world.incidence(&ray, t, None)) {
+                            out.env.push(point_at(&ray, r, 0.0));
+                        }
+                    }
+                }
             }
         }
     }
@@ -286,7 +306,17 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
                 if sphere_entry(&ray, target.center, target.radius).is_some() {
                     if let Some(t) = target.shape.cast_ray(&target.pose, &ray, MAX_RANGE, true) {
                         if world.nearest(&ray, t, Some(k)).is_none() {
-                            out.objects[k].push(point_at(&ray, t, noise.sample(rng)));
+                            match &cfg.sensor {
+                                None => out.objects[k].push(point_at(&ray, t, noise.sample(rng))),
+                                Some(s) => {
+                                    let next = Ray::new(origin, dir_of(u + spacing_px, v));
+                                    let t_next = world.nearest(&next, MAX_RANGE, None).map(|(t, _)| t);
+                                    let r = s.flying(rng, t, t_next).or_else(|| s.range(rng, t, world.incidence(&ray, t, Some(k))));
+                                    if let Some(r) = r {
+                                        out.objects[k].push(point_at(&ray, r, 0.0));
+                                    }
+                                }
+                            }
                         }
                     }
                 }
@@ -294,6 +324,9 @@ pub fn render<R: Rng + ?Sized>(rng: &mut R, camera: &Camera, shelf: &Shelf, obje
             }
             v += spacing_px;
         }
+    }
+    if let Some(s) = &cfg.sensor {
+        s.bleed(rng, &mut out);
     }
     out
 }
@@ -338,7 +371,7 @@ mod tests {
         let shelf = Shelf::build(0.8, 0.4, &[0.1, 0.5], 0.02, 0.02, true, None);
         let mk = |name: &str, x: f32| {
             let o = index_of(name).unwrap();
-            let sp = &catalog()[o].stable_poses.iter().find(|p| p.normal.z < -0.99).unwrap().clone();
+            let sp = &library()[o].stable_poses.iter().find(|p| p.normal.z < -0.99).unwrap().clone();
             let pose = crate::geometry::Iso::from_parts(
                 nalgebra::Translation3::new(x, 0.0, 0.1 + sp.height),
                 nalgebra::UnitQuaternion::from_rotation_matrix(&sp.rotation),

@@ -6,11 +6,12 @@
 
 pub mod camera;
 pub mod place;
+pub mod sensor;
 pub mod shelf;
 pub mod truth;
 
 pub use camera::{Camera, CameraConfig, Observation};
-pub use crate::catalog::{catalog, lookup, CatalogObject, Mesh};
+pub use crate::catalog::{catalog, library, lookup, CatalogObject, Mesh};
 pub use place::Placed;
 pub use shelf::Shelf;
 pub use truth::Truth;
@@ -58,9 +59,9 @@ pub fn unique_labels(objects: &[usize]) -> Vec<String> {
             let k = seen.entry(o).or_insert(0);
             *k += 1;
             if *k == 1 {
-                catalog()[o].name.to_string()
+                library()[o].name.to_string()
             } else {
-                format!("{}_{}", catalog()[o].name, k)
+                format!("{}_{}", library()[o].name, k)
             }
         })
         .collect()
@@ -168,7 +169,7 @@ pub fn scene_and_truth(seed: u64, obs: &Observed) -> (Scene, Truth) {
         truth_objects.push(truth::TruthObject {
             segment: id,
             label: scene.segments[k + 1].label.clone(),
-            catalog_name: o.name.to_string(),
+            catalog_name: o.shape_id.to_string(),
             mass: o.mass,
             board: p.board,
             pose: matrix_rows(&p.pose.to_homogeneous()),

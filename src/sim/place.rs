@@ -2,7 +2,7 @@
 //! below the board above, no interpenetration (exact parry3d test), then a rapier3d settle
 //! that rejects arrangements in which anything moves more than 1 cm or 5° in 1 s.
 
-use crate::catalog::{catalog, CatalogObject};
+use crate::catalog::{library, CatalogObject};
 use super::shelf::Shelf;
 use super::SimError;
 use crate::geometry::convert::to_pose;
@@ -58,7 +58,7 @@ pub const FRICTION: f32 = 0.7;
 /// One placed object: catalog index, world pose of its frame, board it stands on.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Placed {
-    /// Index into `catalog()`.
+    /// Index into `catalog::library()` (the catalogue's objects keep their `catalog()` index).
     pub object: usize,
     /// World pose of the object frame (world = pose × local).
     pub pose: Iso,
@@ -73,7 +73,7 @@ pub const UPRIGHT_COS: f32 = 0.9;
 impl Placed {
     /// The catalog entry.
     pub fn catalog(&self) -> &'static CatalogObject {
-        &catalog()[self.object]
+        library()[self.object]
     }
 
     /// Tilt (degrees) of the nearest resting face off level: the least angle, over the
@@ -146,7 +146,7 @@ fn sample_pose<R: Rng + ?Sized>(rng: &mut R, obj: &CatalogObject) -> usize {
 
 /// One random candidate pose for `obj` on a random board that can hold it, or `None`.
 fn candidate<R: Rng + ?Sized>(rng: &mut R, shelf: &Shelf, object: usize) -> Option<(Placed, (Point, Point))> {
-    let obj = &catalog()[object];
+    let obj = library()[object];
     let sp = &obj.stable_poses[sample_pose(rng, obj)];
     let yaw = rng.random_range(0.0..std::f32::consts::TAU);
     let rot = Rotation3::from_axis_angle(&Vec3::z_axis(), yaw) * sp.rotation;
@@ -223,6 +223,11 @@ pub struct PlacementSettle {
 /// nearly at rest after `SETTLE_EARLY_TIME`. The generator settles at
 /// [`GENERATOR_SETTLE_DT`], the truth judge at [`crate::eval::judge::JUDGE_SETTLE_DT`].
 pub fn settle_placements(shelf: &Shelf, placed: &[Placed], dt: f32) -> PlacementSettle {
+    settle_to_rest(shelf, placed, dt).0
+}
+
+/// [`settle_placements`], also returning where the objects came to rest.
+pub fn settle_to_rest(shelf: &Shelf, placed: &[Placed], dt: f32) -> (PlacementSettle, Vec<Placed>) {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -9.81);
     world.integration_parameters.dt = dt;
@@ -268,13 +273,21 @@ pub fn settle_placements(shelf: &Shelf, placed: &[Placed], dt: f32) -> Placement
         report.time = step as f32 * dt;
         if report.max_shift > SETTLE_MAX_SHIFT || report.max_turn > SETTLE_MAX_TURN {
             report.stable = false;
-            return report;
+            break;
         }
         if at_rest && report.time >= SETTLE_EARLY_TIME {
             break;
         }
     }
-    report
+    let rested = placed
+        .iter()
+        .zip(&bodies)
+        .map(|(p, (h, _))| {
+            let pose = world.bodies.get(*h).map(|b| crate::geometry::convert::to_iso(b.position())).unwrap_or(p.pose);
+            Placed { pose, ..p.clone() }
+        })
+        .collect();
+    (report, rested)
 }
 
 /// Places `objects` (catalog indices) around `fixed` (kept as they are) so that the whole
@@ -301,7 +314,7 @@ mod tests {
     #[test]
     fn a_banana_on_its_stable_pose_is_level_and_upright_and_flipped_it_is_not() {
         let banana = index_of("banana").unwrap();
-        let sp = &catalog()[banana].stable_poses[0];
+        let sp = &library()[banana].stable_poses[0];
         let flat = Placed { object: banana, pose: Iso::from_parts(Vec3::zeros().into(), nalgebra::UnitQuaternion::from_rotation_matrix(&sp.rotation)), board: 0 };
         assert!(flat.resting_face_tilt_deg() < 1e-3, "{}", flat.resting_face_tilt_deg());
         let tipped = Rotation3::from_axis_angle(&Vec3::x_axis(), 10f32.to_radians()) * sp.rotation;

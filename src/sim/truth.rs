@@ -46,7 +46,8 @@ pub struct TruthObject {
     pub segment: u32,
     /// Segment label (catalog name, `_2`, `_3`... for repeated objects).
     pub label: String,
-    /// Catalog name.
+    /// The shape's library id (`catalog::CatalogObject::shape_id`): the catalogue name for a
+    /// scan, `procedural:<name>` for a procedural twin.
     pub catalog_name: String,
     /// Mass (kg).
     pub mass: f32,
