@@ -32,6 +32,9 @@ pub enum SuiteArg {
     Corpus,
     /// Goals that already hold on each scene: the share of zero-motion plans.
     Held,
+    /// Shelves of real scanned objects (half with objects no catalogue holds), sensor noise,
+    /// a builder apart from the training generator; seeds from 9000000.
+    Real,
 }
 
 /// Flags of `rearrange eval`.
@@ -43,9 +46,10 @@ pub struct EvalArgs {
     /// Held-out scenes.
     #[arg(long, default_value_t = 50)]
     pub scenes: usize,
-    /// First held-out scene seed (training uses dataset seeds from 1000000).
-    #[arg(long, default_value_t = HELD_OUT_SEED_BASE)]
-    pub seed_base: u64,
+    /// First held-out scene seed (training uses dataset seeds from 1000000) [default: 7000000,
+    /// 9000000 for the real suite].
+    #[arg(long)]
+    pub seed_base: Option<u64>,
     /// Candidates per plan (prior suite: samples per scene).
     #[arg(long, default_value_t = 32)]
     pub samples: usize,
@@ -100,9 +104,10 @@ pub struct EvalArgs {
 
 /// Runs the chosen comparison, writes `<out>/<suite>.{json,md}` and plots, prints the table.
 pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
+    let seed_base = args.seed_base.unwrap_or(if matches!(args.suite, SuiteArg::Real) { crate::eval::real::REAL_SEED_BASE } else { HELD_OUT_SEED_BASE });
     let settings = EvalSettings {
         scenes: args.scenes,
-        seed_base: args.seed_base,
+        seed_base,
         ddpm_model: args.model.clone().unwrap_or_else(|| {
             PathBuf::from(if matches!(args.suite, SuiteArg::Prior) { crate::prior::DEFAULT_PRIOR_MODEL } else { DEFAULT_DDPM_MODEL })
         }),
@@ -140,10 +145,15 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             write_json(&out.join("held.json"), &r).map_err(fail)?;
             ("held".to_string(), crate::eval::intent::held_goal_markdown(&r, &settings))
         }
+        SuiteArg::Real => {
+            let r = crate::eval::real::run_real(&settings).map_err(fail)?;
+            write_json(&out.join("real.json"), &r).map_err(fail)?;
+            ("real".to_string(), crate::eval::real::real_markdown(&r))
+        }
         SuiteArg::Agreement => {
             let pc = default_config(&settings);
             let prior_cfg = crate::plan::PlannerConfig { sampler: crate::sampler::SamplerConfig { steps: 8, ..pc.sampler.clone() }, ..pc };
-            let a = run_agreement(args.seed_base, args.scenes, args.agreement_prior, prior_cfg.model.exists().then_some(&prior_cfg), !args.no_progress).map_err(fail)?;
+            let a = run_agreement(seed_base, args.scenes, args.agreement_prior, prior_cfg.model.exists().then_some(&prior_cfg), !args.no_progress).map_err(fail)?;
             write_json(&out.join("agreement.json"), &a).map_err(fail)?;
             ("agreement".to_string(), agreement_markdown(&a))
         }

@@ -83,7 +83,7 @@ fn distinct(rels: impl IntoIterator<Item = Relation>, want: usize) -> Vec<Relati
 }
 
 /// Whether `text` parses, against `labels`, to exactly the relations `meant` (in any order).
-fn parses_as(text: &str, labels: &[String], meant: &[Relation]) -> bool {
+pub(crate) fn parses_as(text: &str, labels: &[String], meant: &[Relation]) -> bool {
     language::parse(text, &language::objects_from_labels(labels)).is_ok_and(|g| g.relations.len() == meant.len() && meant.iter().all(|r| g.relations.contains(r)))
 }
 

@@ -26,6 +26,7 @@ pub mod intent;
 pub mod judge;
 pub mod language;
 pub mod prior;
+pub mod real;
 pub mod report;
 pub mod shape_fit;
 
