@@ -249,12 +249,14 @@ fn build_object(looks: Looks, source: ShapeSource, shape: Shape, density: Densit
         None => collider.clone(),
         Some(ps) => compound_of(ps),
     };
-    // Mass properties from the exact mesh: the diagonal of the tensor when the object axes are
-    // principal (procedural shapes are symmetric, and parry's eigen-decomposition gave
-    // arbitrary frames for their repeated moments), else the full tensor.
+    // Mass properties from the exact mesh. Procedural shapes use the diagonal of the tensor
+    // (they are symmetric enough that the object axes are principal, and parry's
+    // eigen-decomposition gave arbitrary frames for their repeated moments); a scan uses the
+    // full tensor unless its axes are principal too.
     let inertia = mesh.inertia(density);
     let off_diagonal = inertia[(0, 1)].abs().max(inertia[(0, 2)].abs()).max(inertia[(1, 2)].abs());
-    let mass_properties = if off_diagonal <= PRINCIPAL_TOLERANCE * inertia.diagonal().max() {
+    let principal = source == ShapeSource::Procedural || off_diagonal <= PRINCIPAL_TOLERANCE * inertia.diagonal().max();
+    let mass_properties = if principal {
         MassProperties::new(Vector::ZERO, mass, Vector::new(inertia[(0, 0)], inertia[(1, 1)], inertia[(2, 2)]))
     } else {
         MassProperties::with_inertia_matrix(Vector::ZERO, mass, parry3d::math::Matrix::from_cols_array_2d(&[
