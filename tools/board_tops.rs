@@ -4,7 +4,8 @@
 //! planner's refinements (`EnvModel::from_points_seen_from`) alongside, and the boards it
 //! estimates where there is none.
 //!
-//! `cargo run --release --example board_tops -- [SCENES] [FIRST_SEED]` (default 200 from seed 7000000).
+//! `cargo run --release --example board_tops -- [SCENES] [FIRST_SEED] [real]` (default 200 from
+//! seed 7000000; `real`: the real-scan suite's scenes, `eval::real::build_real_scene`).
 use rearrange::eval::{quantile, scene_objects, GeneratedScene, HELD_OUT_SEED_BASE};
 use rearrange::physics::check::PLACEMENT_CLEARANCE_M;
 use rearrange::{perception::EnvModel, physics::SceneModel};
@@ -19,10 +20,11 @@ fn nearest(tops: impl Iterator<Item = f32>, z: f32) -> Option<(usize, f32)> {
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n: u64 = std::env::args().nth(1).map(|s| s.parse()).transpose()?.unwrap_or(200);
     let first: u64 = std::env::args().nth(2).map(|s| s.parse()).transpose()?.unwrap_or(HELD_OUT_SEED_BASE);
+    let real = std::env::args().nth(3).as_deref() == Some("real");
     let mut rows: Vec<(&str, f32, f32)> = Vec::new();
     let (mut missed, mut phantom) = (0, 0);
     for seed in first..first + n {
-        let g = GeneratedScene::generate(seed, scene_objects(seed))?;
+        let g = if real { rearrange::eval::real::build_real_scene(seed)? } else { GeneratedScene::generate(seed, scene_objects(seed))? };
         let model = SceneModel::build(&g.scene, &[])?;
         let raw = EnvModel::from_points_seen_from(&g.scene.env_points(), g.scene.camera.as_ref())?;
         let cam_z = g.scene.camera.map(|c| c.z).unwrap_or(f32::NAN);

@@ -112,11 +112,17 @@ fn candidates(scene: &TruthScene, moved: &[usize]) -> Vec<Relation> {
 
 /// Draws a goal of `1..=MAX_GOAL_RELATIONS` relations for `scene` (see the module docs).
 pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64) -> Result<GeneratedGoal, EvalError> {
+    generate_goal_of(rng, scene, seed, 1..=MAX_GOAL_RELATIONS, None)
+}
+
+/// [`generate_goal`] with the number of relations drawn from `relations` and, when `kinds` is
+/// given, only relations of those kinds.
+pub fn generate_goal_of<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64, relations: std::ops::RangeInclusive<usize>, kinds: Option<&[RelationKind]>) -> Result<GeneratedGoal, EvalError> {
     let n = scene.len();
     if n < 2 {
         return Err(EvalError::Goal(format!("scene {seed} has fewer than two objects")));
     }
-    let want = rng.random_range(1..=MAX_GOAL_RELATIONS);
+    let want = rng.random_range(relations);
     for _ in 0..WITNESS_ATTEMPTS {
         let k = rng.random_range(1..=MAX_WITNESS_OBJECTS.min(n - 1));
         let mut idx: Vec<usize> = (0..n).collect();
@@ -132,7 +138,10 @@ pub fn generate_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene, seed: u64
         }
         let wgeom = TruthScene::geometry(&witness);
         let cgeom = TruthScene::geometry(&scene.placed);
-        let cands = candidates(scene, &moved);
+        let mut cands = candidates(scene, &moved);
+        if let Some(kinds) = kinds {
+            cands.retain(|r| kinds.contains(&r.relation));
+        }
         // Each candidate judged as a goal of its own (a goal's other relations can relax
         // its level requirement, `relations::needs_same_level`).
         let alone = |geom: &[crate::relations::ObjectGeometry]| -> Vec<super::judge::RelationVerdict> { cands.iter().flat_map(|r| judge_relations(scene, geom, std::slice::from_ref(r))).collect() };

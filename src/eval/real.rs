@@ -14,11 +14,14 @@
 //!   [`crate::sim::place::GENERATOR_SETTLE_DT`]) and the objects keep the poses they came to
 //!   rest in; an arrangement is used when a second settle from there stays at rest.
 //!
-//! Goals come from the same witness sampler as the default suite ([`generate_goal`]); a goal of
-//! one horizontal relation is put in a public benchmark's sentence form, "Place the X to the
-//! left of the Y on the shelf.".
+//! Goals, by seed: three in four are one horizontal relation from the default suite's witness
+//! sampler ([`generate_goal_of`]), put in a public benchmark's sentence form, "Place the X to
+//! the left of the Y on the shelf."; one in four is a stacking goal, "Place the X on top of
+//! the Y.", for a random pair, judged possible when the builder can rest X on Y's top
+//! ([`stack_witness`]). A possible stacking goal succeeds when the plan meets it and is truly
+//! valid; an impossible one succeeds when the planner refuses it (no feasible claim).
 
-use super::goals::{generate_goal, parses_as, GeneratedGoal};
+use super::goals::{generate_goal_of, parses_as, GeneratedGoal};
 use super::harness::{default_config, plan_episode, summarise, planner_config, ConfigSummary, EpisodeResult, EvalSettings, Episode};
 use super::judge::{GeneratedScene, TruthScene};
 use super::{EvalError, GOAL_SEED_SALT};
@@ -29,6 +32,7 @@ use crate::plan::Planner;
 use crate::scene::MIN_OBJECT_POINTS;
 use crate::sim::camera::{render, Camera, CameraConfig};
 use crate::sim::place::{place_once, settle_placements, settle_to_rest};
+
 use crate::sim::sensor::SensorNoise;
 use crate::sim::shelf::{Shelf, SHELF_FRONT_X};
 use crate::sim::{scene_and_truth, Observed};
@@ -48,6 +52,63 @@ pub const REAL_SCENE_OBJECTS: usize = 4;
 const REAL_SALT: u64 = 0x5CA7_5CA7;
 /// Shelf and arrangement attempts before a scene is given up.
 const ATTEMPTS: usize = 12;
+
+/// Horizontal relations a one-relation goal is drawn from.
+const HORIZONTAL: [RelationKind; 4] = [RelationKind::LeftOf, RelationKind::RightOf, RelationKind::InFrontOf, RelationKind::Behind];
+
+/// Whether real-scan scene `seed` gets a stacking goal (one pair of seeds in four, so that
+/// scenes with and without leave-out objects get them alike).
+pub fn has_stacking_goal(seed: u64) -> bool {
+    (seed / 2) % 4 == 1
+}
+
+/// Rests tried per stacking witness (usable stable poses, most probable first) × yaws.
+const STACK_RESTS: usize = 3;
+/// Yaws tried per rest of a stacking witness.
+const STACK_YAWS: usize = 2;
+
+/// Whether object `a` of `scene` can rest on top of object `b` (indices): some usable rest of
+/// `a` ([`STACK_RESTS`] most probable, [`STACK_YAWS`] yaws each), centred over `b`'s top and
+/// released 1 mm above it, after a [`REAL_SETTLE_DT`] settle to rest is judged truly valid with
+/// `on_top_of(a, b)` holding and `a` supported by `b`, by the same judge that grades the plans.
+/// Returns the transform of `a` that does it.
+pub fn stack_witness(scene: &TruthScene, a: usize, b: usize) -> Option<nalgebra::Matrix4<f32>> {
+    use crate::sim::place::usable_pose;
+    let pb = &scene.placed[b];
+    let top_pts: Vec<Point> = pb.catalog().mesh.vertices.iter().map(|v| pb.pose * v).collect();
+    let top = top_pts.iter().map(|p| p.z).fold(f32::NEG_INFINITY, f32::max);
+    let near_top: Vec<&Point> = top_pts.iter().filter(|p| p.z > top - 0.01).collect();
+    let cx = near_top.iter().map(|p| p.x).sum::<f32>() / near_top.len() as f32;
+    let cy = near_top.iter().map(|p| p.y).sum::<f32>() / near_top.len() as f32;
+    let obj = scene.placed[a].catalog();
+    let relation = crate::language::Relation::new(RelationKind::OnTopOf, &[&scene.labels[a], &scene.labels[b]]);
+    let mut rests: Vec<_> = obj.stable_poses.iter().filter(|p| usable_pose(p)).take(STACK_RESTS).collect();
+    if rests.is_empty() {
+        rests.extend(obj.stable_poses.first());
+    }
+    for rest in rests {
+        for k in 0..STACK_YAWS {
+            let yaw = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), std::f32::consts::PI * k as f32 / STACK_YAWS as f32);
+            let rot = yaw * nalgebra::UnitQuaternion::from_rotation_matrix(&rest.rotation);
+            let mut pose = crate::geometry::Iso::from_parts(nalgebra::Translation3::new(cx, cy, 0.0), rot);
+            let low = obj.mesh.vertices.iter().map(|v| (pose * v).z).fold(f32::INFINITY, f32::min);
+            pose.translation.vector.z = top - low + 0.001;
+            let mut witness = scene.placed.clone();
+            witness[a].pose = pose;
+            let (_, rested) = settle_to_rest(&scene.shelf, &witness, REAL_SETTLE_DT);
+            let t = (rested[a].pose * scene.placed[a].pose.inverse()).to_homogeneous();
+            let mut transforms = scene.identity();
+            transforms[a] = t;
+            let v = super::judge::judge(scene, &transforms, std::slice::from_ref(&relation));
+            // Resting on `b` itself (a bowl turned over an orange stands on the board).
+            let on_b = v.objects[a].support == Some(super::judge::SupportKind::Object(scene.labels[b].clone()));
+            if v.physically_valid && v.goal_met && on_b {
+                return Some(t);
+            }
+        }
+    }
+    None
+}
 
 /// Whether real-scan scene `seed` holds leave-out objects (every even seed).
 pub fn has_leave_out(seed: u64) -> bool {
@@ -127,6 +188,20 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
     Err(EvalError::Config(format!("real-scan scene {seed}: no arrangement came to rest in {ATTEMPTS} attempts")))
 }
 
+/// A stacking goal for a random ordered pair of `scene`'s objects, and whether the builder
+/// could rest the first on the second ([`stack_witness`]).
+fn stacking_goal<R: Rng + ?Sized>(rng: &mut R, scene: &TruthScene) -> (GeneratedGoal, bool) {
+    let n = scene.len();
+    let a = rng.random_range(0..n);
+    let b = (a + rng.random_range(1..n)) % n;
+    let (la, lb) = (&scene.labels[a], &scene.labels[b]);
+    let relation = crate::language::Relation::new(RelationKind::OnTopOf, &[la, lb]);
+    let text = format!("Place the {} on top of the {}.", la.replace('_', " "), lb.replace('_', " "));
+    let parses_as_intended = parses_as(&text, &scene.labels, std::slice::from_ref(&relation));
+    let possible = stack_witness(scene, a, b).is_some();
+    (GeneratedGoal { text, relations: vec![relation], parses_as_intended, witness_moved: vec![la.clone()] }, possible)
+}
+
 /// The benchmark's sentence for a one-relation horizontal goal, `None` for other goals.
 fn benchmark_sentence(goal: &GeneratedGoal) -> Option<String> {
     let [r] = goal.relations.as_slice() else { return None };
@@ -152,8 +227,11 @@ fn benchmark_sentence(goal: &GeneratedGoal) -> Option<String> {
 pub enum GoalClass {
     /// One horizontal relation, in the benchmark's sentence form.
     Horizontal,
-    /// Any goal with an `on_top_of` relation.
+    /// "Place the X on top of the Y." where the builder could rest X on Y.
     Stacking,
+    /// A stacking goal the builder could not rest (a ball, a fruit, no clearance): the planner
+    /// should refuse it.
+    ImpossibleStacking,
     /// Other goals (several relations, levels).
     Other,
 }
@@ -202,26 +280,30 @@ pub fn run_real(settings: &EvalSettings) -> Result<RealReport, EvalError> {
         bar.inc(1);
         let made = build_real_scene(seed).and_then(|scene| {
             let mut rng = crate::sim::rng_for(seed ^ GOAL_SEED_SALT);
-            let mut goal = generate_goal(&mut rng, &scene.judge, seed)?;
-            if let Some(text) = benchmark_sentence(&goal) {
-                goal.parses_as_intended = parses_as(&text, &scene.judge.labels, &goal.relations);
-                goal.text = text;
-            }
-            Ok(Episode { scene, goal })
+            let (goal, possible) = if has_stacking_goal(seed) {
+                stacking_goal(&mut rng, &scene.judge)
+            } else {
+                let mut goal = generate_goal_of(&mut rng, &scene.judge, seed, 1..=1, Some(&HORIZONTAL))?;
+                if let Some(text) = benchmark_sentence(&goal) {
+                    goal.parses_as_intended = parses_as(&text, &scene.judge.labels, &goal.relations);
+                    goal.text = text;
+                }
+                (goal, true)
+            };
+            Ok((Episode { scene, goal }, possible))
         });
-        let ep = match made {
+        let (ep, possible) = match made {
             Ok(ep) => ep,
             Err(e) => {
                 skipped.push((seed, e.to_string()));
                 continue;
             }
         };
-        let class = if ep.goal.relations.iter().any(|r| r.relation == RelationKind::OnTopOf) {
-            GoalClass::Stacking
-        } else if benchmark_sentence(&ep.goal).is_some() {
-            GoalClass::Horizontal
-        } else {
-            GoalClass::Other
+        let class = match (has_stacking_goal(seed), possible) {
+            (true, true) => GoalClass::Stacking,
+            (true, false) => GoalClass::ImpossibleStacking,
+            _ if benchmark_sentence(&ep.goal).is_some() => GoalClass::Horizontal,
+            _ => GoalClass::Other,
         };
         let result = plan_episode(&planner, &ep, Instant::now());
         episodes.push(RealEpisode { leave_out: has_leave_out(seed), class, result });
@@ -230,7 +312,7 @@ pub fn run_real(settings: &EvalSettings) -> Result<RealReport, EvalError> {
     let of = |keep: &dyn Fn(&RealEpisode) -> bool| -> Vec<EpisodeResult> { episodes.iter().filter(|e| keep(e)).map(|e| e.result.clone()).collect() };
     let mut groups = Vec::new();
     for (name, leave_out) in [("catalogue objects only", false), ("with leave-out objects", true)] {
-        for class in [GoalClass::Horizontal, GoalClass::Stacking, GoalClass::Other] {
+        for class in [GoalClass::Horizontal, GoalClass::Stacking, GoalClass::ImpossibleStacking, GoalClass::Other] {
             let rs = of(&|e| e.leave_out == leave_out && e.class == class);
             if !rs.is_empty() {
                 groups.push((format!("{name}, {class:?}").to_lowercase(), summarise(&cfg, &rs)));
@@ -272,6 +354,15 @@ pub fn real_markdown(r: &RealReport) -> String {
     for (name, c) in &r.groups {
         md.push_str(&row(name, c));
     }
+    let impossible: Vec<&RealEpisode> = r.episodes.iter().filter(|e| e.class == GoalClass::ImpossibleStacking).collect();
+    let possible: Vec<&RealEpisode> = r.episodes.iter().filter(|e| e.class == GoalClass::Stacking).collect();
+    md.push_str(&format!(
+        "\nStacking: {} of {} possible stacking goals met and truly valid; {} of {} impossible ones refused (no feasible claim).\n",
+        possible.iter().filter(|e| e.result.goal_met && e.result.physically_valid).count(),
+        possible.len(),
+        impossible.iter().filter(|e| !e.result.feasible).count(),
+        impossible.len()
+    ));
     let false_claims: Vec<&RealEpisode> = r.episodes.iter().filter(|e| e.result.feasible && !e.result.physically_valid).collect();
     if !false_claims.is_empty() {
         md.push_str("\nClaimed feasible but not truly valid:\n\n");
@@ -310,6 +401,33 @@ mod tests {
             assert!((0.6..1.3).contains(&(hi.y - lo.y)), "{}", hi.y - lo.y);
         }
         assert_eq!(build_real_scene(REAL_SEED_BASE).unwrap().scene.segments[1].points, build_real_scene(REAL_SEED_BASE).unwrap().scene.segments[1].points, "deterministic by seed");
+    }
+
+    #[test]
+    fn a_box_rests_on_a_box_but_not_on_a_ball() {
+        // Over a few built scenes: some small box can rest on some flat-topped object (where
+        // the board above leaves room), and no box rests on a ball (a cup turned over one can).
+        let (mut box_on_box, mut on_ball) = (0, 0);
+        for seed in REAL_SEED_BASE..REAL_SEED_BASE + 16 {
+            let g = build_real_scene(seed).unwrap();
+            let labels = &g.judge.labels;
+            let of = |names: &[&str]| -> Vec<usize> { (0..labels.len()).filter(|&i| names.contains(&labels[i].as_str())).collect() };
+            for a in of(&["foam_brick", "gelatin_box", "pudding_box", "tuna_fish_can"]) {
+                for b in of(&["cracker_box", "wood_block", "pudding_box", "potted_meat_can", "master_chef_can", "sugar_box"]) {
+                    if a != b && stack_witness(&g.judge, a, b).is_some() {
+                        box_on_box += 1;
+                    }
+                }
+            }
+            let boxes = of(&["foam_brick", "gelatin_box", "pudding_box", "cracker_box", "sugar_box", "wood_block", "potted_meat_can", "duplo"]);
+            for b in of(&["softball", "racquetball"]) {
+                for &a in &boxes {
+                    assert!(stack_witness(&g.judge, a, b).is_none(), "seed {seed}: {} rests on a {}", labels[a], labels[b]);
+                    on_ball += 1;
+                }
+            }
+        }
+        assert!(box_on_box > 0 && on_ball > 0, "{box_on_box} box-on-box witnesses, {on_ball} balls tried");
     }
 
     #[test]

@@ -82,6 +82,23 @@ pub const BOTTOM_PROBE_ANGLE_RAD: f32 = 0.01;
 pub const BOTTOM_PROBE_GAP_M: f32 = 0.02;
 /// Lowest seen points probed per object (evenly picked).
 pub const BOTTOM_PROBES: usize = 40;
+/// A segment's lowest point is the lowest with at least [`LOW_CLUSTER_POINTS`] of the
+/// segment's points within this height (m) above it: a real sensor's mixed points at depth
+/// edges and points bled from the board's front edge lie alone below an object's bottom.
+pub const LOW_CLUSTER_M: f32 = 0.004;
+/// Points (the lowest included) that make a segment's lowest point ([`LOW_CLUSTER_M`]).
+pub const LOW_CLUSTER_POINTS: usize = 4;
+
+/// The lowest height of `points` that [`LOW_CLUSTER_POINTS`] of them support within
+/// [`LOW_CLUSTER_M`] (the plain minimum for fewer points); infinite for no finite point.
+pub fn robust_low(points: &[Point]) -> f32 {
+    let mut z: Vec<f32> = points.iter().map(|p| p.z).filter(|z| z.is_finite()).collect();
+    z.sort_by(f32::total_cmp);
+    if z.len() < LOW_CLUSTER_POINTS {
+        return z.first().copied().unwrap_or(f32::INFINITY);
+    }
+    (0..=z.len() - LOW_CLUSTER_POINTS).find(|&i| z[i + LOW_CLUSTER_POINTS - 1] - z[i] <= LOW_CLUSTER_M).map(|i| z[i]).unwrap_or(z[0])
+}
 
 /// Whether object `k` of `objects` (lowest seen height `z_min`) has its bottom hidden behind
 /// another object: for most of its lowest seen points, the camera ray to a point
@@ -134,7 +151,7 @@ pub fn perceive(scene: &Scene) -> Result<PerceivedScene, PerceptionError> {
     // under it (no board within the snap range, no other object below) marks one.
     let lows: Vec<(Point, f32)> = segments
         .iter()
-        .map(|s| (s.centroid(), s.points.iter().map(|p| p.z).filter(|z| z.is_finite()).fold(f32::INFINITY, f32::min)))
+        .map(|s| (s.centroid(), robust_low(&s.points)))
         .collect();
     // Objects seen standing on another object (its points right below their lowest).
     let stacked: Vec<bool> = lows
