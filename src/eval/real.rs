@@ -12,7 +12,8 @@
 //!   pixels, segmentation bleed).
 //! - **Rest**: proposals are settled at [`REAL_SETTLE_DT`] (the generator uses
 //!   [`crate::sim::place::GENERATOR_SETTLE_DT`]) and the objects keep the poses they came to
-//!   rest in; an arrangement is used when a second settle from there stays at rest.
+//!   rest in; an arrangement is used when a second settle from there moves nothing by more
+//!   than [`TRUTH_REST_SHIFT_M`] or [`TRUTH_REST_TURN_DEG`] (the judge allows 1 cm and 5°).
 //!
 //! Goals, by seed: three in four are one horizontal relation from the default suite's witness
 //! sampler ([`generate_goal_of`]), put in a public benchmark's sentence form, "Place the X to
@@ -46,6 +47,10 @@ use std::time::Instant;
 pub const REAL_SEED_BASE: u64 = 9_000_000;
 /// Settle step (s) of the real-scan builder: 1/240 s.
 pub const REAL_SETTLE_DT: f32 = 1.0 / 240.0;
+/// The builder's truth is at rest when a settle from it moves no object further than this (m).
+pub const TRUTH_REST_SHIFT_M: f32 = 0.005;
+/// ... and turns none by more than this (degrees).
+pub const TRUTH_REST_TURN_DEG: f32 = 2.5;
 /// Objects per real-scan scene.
 pub const REAL_SCENE_OBJECTS: usize = 4;
 /// Salt of the builder's random choices.
@@ -63,9 +68,9 @@ pub fn has_stacking_goal(seed: u64) -> bool {
 }
 
 /// Rests tried per stacking witness (usable stable poses, most probable first) × yaws.
-const STACK_RESTS: usize = 3;
+pub const STACK_RESTS: usize = 3;
 /// Yaws tried per rest of a stacking witness.
-const STACK_YAWS: usize = 2;
+pub const STACK_YAWS: usize = 2;
 
 /// Whether object `a` of `scene` can rest on top of object `b` (indices): some usable rest of
 /// `a` ([`STACK_RESTS`] most probable, [`STACK_YAWS`] yaws each), centred over `b`'s top and
@@ -172,7 +177,9 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
                 r.pose.translation.vector.z += top - low;
             }
         }
-        if !settle_placements(&shelf, &rested, REAL_SETTLE_DT).stable {
+        // At rest: a second settle from there moves nothing by more than a few millimetres.
+        let check = settle_placements(&shelf, &rested, REAL_SETTLE_DT);
+        if check.max_shift > TRUTH_REST_SHIFT_M || check.max_turn > TRUTH_REST_TURN_DEG.to_radians() {
             continue;
         }
         let camera = real_camera(&mut rng, &shelf, &cfg);
@@ -186,6 +193,20 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
         return Ok(GeneratedScene { seed, scene, truth, judge });
     }
     Err(EvalError::Config(format!("real-scan scene {seed}: no arrangement came to rest in {ATTEMPTS} attempts")))
+}
+
+/// The goal the suite gives real-scan scene `seed` (module docs), and whether it is possible.
+pub fn suite_goal(seed: u64, scene: &TruthScene) -> Result<(GeneratedGoal, bool), EvalError> {
+    let mut rng = crate::sim::rng_for(seed ^ GOAL_SEED_SALT);
+    if has_stacking_goal(seed) {
+        return Ok(stacking_goal(&mut rng, scene));
+    }
+    let mut goal = generate_goal_of(&mut rng, scene, seed, 1..=1, Some(&HORIZONTAL))?;
+    if let Some(text) = benchmark_sentence(&goal) {
+        goal.parses_as_intended = parses_as(&text, &scene.labels, &goal.relations);
+        goal.text = text;
+    }
+    Ok((goal, true))
 }
 
 /// A stacking goal for a random ordered pair of `scene`'s objects, and whether the builder
@@ -279,17 +300,7 @@ pub fn run_real(settings: &EvalSettings) -> Result<RealReport, EvalError> {
     for seed in settings.seed_base..settings.seed_base + settings.scenes as u64 {
         bar.inc(1);
         let made = build_real_scene(seed).and_then(|scene| {
-            let mut rng = crate::sim::rng_for(seed ^ GOAL_SEED_SALT);
-            let (goal, possible) = if has_stacking_goal(seed) {
-                stacking_goal(&mut rng, &scene.judge)
-            } else {
-                let mut goal = generate_goal_of(&mut rng, &scene.judge, seed, 1..=1, Some(&HORIZONTAL))?;
-                if let Some(text) = benchmark_sentence(&goal) {
-                    goal.parses_as_intended = parses_as(&text, &scene.judge.labels, &goal.relations);
-                    goal.text = text;
-                }
-                (goal, true)
-            };
+            let (goal, possible) = suite_goal(seed, &scene.judge)?;
             Ok((Episode { scene, goal }, possible))
         });
         let (ep, possible) = match made {
@@ -409,7 +420,8 @@ mod tests {
         // the board above leaves room), and no box rests on a ball (a cup turned over one can).
         let (mut box_on_box, mut on_ball) = (0, 0);
         for seed in REAL_SEED_BASE..REAL_SEED_BASE + 16 {
-            let g = build_real_scene(seed).unwrap();
+            // Some seeds find no arrangement at rest (the suite skips and counts them).
+            let Ok(g) = build_real_scene(seed) else { continue };
             let labels = &g.judge.labels;
             let of = |names: &[&str]| -> Vec<usize> { (0..labels.len()).filter(|&i| names.contains(&labels[i].as_str())).collect() };
             for a in of(&["foam_brick", "gelatin_box", "pudding_box", "tuna_fish_can"]) {

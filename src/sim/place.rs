@@ -223,11 +223,17 @@ pub struct PlacementSettle {
 /// nearly at rest after `SETTLE_EARLY_TIME`. The generator settles at
 /// [`GENERATOR_SETTLE_DT`], the truth judge at [`crate::eval::judge::JUDGE_SETTLE_DT`].
 pub fn settle_placements(shelf: &Shelf, placed: &[Placed], dt: f32) -> PlacementSettle {
-    settle_to_rest(shelf, placed, dt).0
+    simulate(shelf, placed, dt, true).0
 }
 
-/// [`settle_placements`], also returning where the objects came to rest.
+/// Simulates like [`settle_placements`] but without stopping at the thresholds: until every
+/// body is nearly at rest (after `SETTLE_EARLY_TIME`) or `SETTLE_TIME` has passed. Returns the
+/// report (its `stable` judged at the end) and where the objects ended.
 pub fn settle_to_rest(shelf: &Shelf, placed: &[Placed], dt: f32) -> (PlacementSettle, Vec<Placed>) {
+    simulate(shelf, placed, dt, false)
+}
+
+fn simulate(shelf: &Shelf, placed: &[Placed], dt: f32, stop_at_thresholds: bool) -> (PlacementSettle, Vec<Placed>) {
     let mut world = PhysicsWorld::new();
     world.gravity = Vector::new(0.0, 0.0, -9.81);
     world.integration_parameters.dt = dt;
@@ -273,7 +279,9 @@ pub fn settle_to_rest(shelf: &Shelf, placed: &[Placed], dt: f32) -> (PlacementSe
         report.time = step as f32 * dt;
         if report.max_shift > SETTLE_MAX_SHIFT || report.max_turn > SETTLE_MAX_TURN {
             report.stable = false;
-            break;
+            if stop_at_thresholds {
+                break;
+            }
         }
         if at_rest && report.time >= SETTLE_EARLY_TIME {
             break;
