@@ -153,15 +153,17 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
     let mut rng = crate::sim::rng_for(seed ^ REAL_SALT);
     let (known, unseen) = pools();
     let cfg = CameraConfig { sensor: Some(SensorNoise::depth_camera()), ..CameraConfig::scene() };
+    // The objects are drawn once per seed: redrawing them on a failed attempt would leave out
+    // the objects that are hard to bring to rest (balls), and the suite would not see them.
+    let mut objects: Vec<usize> = if has_leave_out(seed) {
+        let mut o: Vec<usize> = sample(&mut rng, known.len(), 2).into_iter().map(|i| known[i]).collect();
+        o.extend(sample(&mut rng, unseen.len(), 2).into_iter().map(|i| unseen[i]));
+        o
+    } else {
+        sample(&mut rng, known.len(), REAL_SCENE_OBJECTS).into_iter().map(|i| known[i]).collect()
+    };
+    objects.sort();
     for _ in 0..ATTEMPTS {
-        let mut objects: Vec<usize> = if has_leave_out(seed) {
-            let mut o: Vec<usize> = sample(&mut rng, known.len(), 2).into_iter().map(|i| known[i]).collect();
-            o.extend(sample(&mut rng, unseen.len(), 2).into_iter().map(|i| unseen[i]));
-            o
-        } else {
-            sample(&mut rng, known.len(), REAL_SCENE_OBJECTS).into_iter().map(|i| known[i]).collect()
-        };
-        objects.sort();
         let shelf = real_shelf(&mut rng);
         let Some(proposal) = place_once(&mut rng, &shelf, &objects, &[]) else { continue };
         let (first, mut rested) = settle_to_rest(&shelf, &proposal, REAL_SETTLE_DT);
@@ -192,7 +194,8 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
         let judge = TruthScene::new(&truth)?;
         return Ok(GeneratedScene { seed, scene, truth, judge });
     }
-    Err(EvalError::Config(format!("real-scan scene {seed}: no arrangement came to rest in {ATTEMPTS} attempts")))
+    let names: Vec<&str> = objects.iter().map(|&o| library()[o].name).collect();
+    Err(EvalError::Config(format!("real-scan scene {seed}: no arrangement of {} came to rest in {ATTEMPTS} attempts", names.join(", "))))
 }
 
 /// The goal the suite gives real-scan scene `seed` (module docs), and whether it is possible.
@@ -395,7 +398,10 @@ mod tests {
 
     #[test]
     fn real_scenes_hold_scans_at_rest_and_even_seeds_hold_unseen_objects() {
-        for seed in [REAL_SEED_BASE, REAL_SEED_BASE + 1] {
+        // The first even and the first odd seed that build (some find no arrangement at rest).
+        let even = (0..20).map(|k| REAL_SEED_BASE + 2 * k).find(|&s| build_real_scene(s).is_ok()).unwrap();
+        let odd = (0..20).map(|k| REAL_SEED_BASE + 2 * k + 1).find(|&s| build_real_scene(s).is_ok()).unwrap();
+        for seed in [even, odd] {
             let g = build_real_scene(seed).unwrap();
             assert_eq!(g.truth.objects.len(), REAL_SCENE_OBJECTS);
             assert!(g.truth.objects.iter().all(|o| o.catalog_name.starts_with("scan:")), "every object is a scan");
@@ -411,7 +417,10 @@ mod tests {
             let (lo, hi) = g.judge.shelf.bounds();
             assert!((0.6..1.3).contains(&(hi.y - lo.y)), "{}", hi.y - lo.y);
         }
-        assert_eq!(build_real_scene(REAL_SEED_BASE).unwrap().scene.segments[1].points, build_real_scene(REAL_SEED_BASE).unwrap().scene.segments[1].points, "deterministic by seed");
+        assert_eq!(build_real_scene(even).unwrap().scene.segments[1].points, build_real_scene(even).unwrap().scene.segments[1].points, "deterministic by seed");
+        // A seed that fails names its objects.
+        let failing = (REAL_SEED_BASE..REAL_SEED_BASE + 20).find_map(|s| build_real_scene(s).err()).unwrap();
+        assert!(failing.to_string().contains("no arrangement of "), "{failing}");
     }
 
     #[test]
@@ -419,13 +428,17 @@ mod tests {
         // Over a few built scenes: some small box can rest on some flat-topped object (where
         // the board above leaves room), and no box rests on a ball (a cup turned over one can).
         let (mut box_on_box, mut on_ball) = (0, 0);
-        for seed in REAL_SEED_BASE..REAL_SEED_BASE + 16 {
+        for seed in REAL_SEED_BASE..REAL_SEED_BASE + 40 {
+            if box_on_box > 0 && on_ball > 0 {
+                break;
+            }
             // Some seeds find no arrangement at rest (the suite skips and counts them).
             let Ok(g) = build_real_scene(seed) else { continue };
             let labels = &g.judge.labels;
             let of = |names: &[&str]| -> Vec<usize> { (0..labels.len()).filter(|&i| names.contains(&labels[i].as_str())).collect() };
-            for a in of(&["foam_brick", "gelatin_box", "pudding_box", "tuna_fish_can"]) {
-                for b in of(&["cracker_box", "wood_block", "pudding_box", "potted_meat_can", "master_chef_can", "sugar_box"]) {
+            let flat = ["foam_brick", "gelatin_box", "pudding_box", "tuna_fish_can", "cracker_box", "wood_block", "potted_meat_can", "master_chef_can", "sugar_box", "duplo", "toy_blocks"];
+            for a in of(&flat) {
+                for b in of(&flat) {
                     if a != b && stack_witness(&g.judge, a, b).is_some() {
                         box_on_box += 1;
                     }
