@@ -95,11 +95,9 @@ pub fn stack_witness(scene: &TruthScene, a: usize, b: usize) -> Option<nalgebra:
         for k in 0..STACK_YAWS {
             let yaw = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), std::f32::consts::PI * k as f32 / STACK_YAWS as f32);
             let rot = yaw * nalgebra::UnitQuaternion::from_rotation_matrix(&rest.rotation);
-            let mut pose = crate::geometry::Iso::from_parts(nalgebra::Translation3::new(cx, cy, 0.0), rot);
-            let low = obj.mesh.vertices.iter().map(|v| (pose * v).z).fold(f32::INFINITY, f32::min);
-            pose.translation.vector.z = top - low + 0.001;
             let mut witness = scene.placed.clone();
-            witness[a].pose = pose;
+            witness[a].pose = crate::geometry::Iso::from_parts(nalgebra::Translation3::new(cx, cy, 0.0), rot);
+            witness[a].pose.translation.vector.z = top - witness[a].lowest_z() + 0.001;
             let (_, rested) = settle_to_rest(&scene.shelf, &witness, REAL_SETTLE_DT);
             let t = (rested[a].pose * scene.placed[a].pose.inverse()).to_homogeneous();
             let mut transforms = scene.identity();
@@ -166,14 +164,14 @@ pub fn build_real_scene(seed: u64) -> Result<GeneratedScene, EvalError> {
     for _ in 0..ATTEMPTS {
         let shelf = real_shelf(&mut rng);
         let Some(proposal) = place_once(&mut rng, &shelf, &objects, &[]) else { continue };
-        let (first, mut rested) = settle_to_rest(&shelf, &proposal, REAL_SETTLE_DT);
+        let (_, mut rested) = settle_to_rest(&shelf, &proposal, REAL_SETTLE_DT);
         // Objects may roll or rock into place, but not fall off or topple.
-        if rested.iter().zip(&proposal).any(|(r, p)| (r.pose.translation.vector - p.pose.translation.vector).norm() > 0.05) || !first.max_turn.is_finite() {
+        if rested.iter().zip(&proposal).any(|(r, p)| (r.pose.translation.vector - p.pose.translation.vector).norm() > 0.05) {
             continue;
         }
         // The contact solver leaves objects sunk by its slop: lift each onto its board.
         for r in &mut rested {
-            let low = r.catalog().mesh.vertices.iter().map(|v| (r.pose * v).z).fold(f32::INFINITY, f32::min);
+            let low = r.lowest_z();
             let top = shelf.boards[r.board].top_z;
             if low < top {
                 r.pose.translation.vector.z += top - low;
@@ -387,14 +385,15 @@ pub fn real_markdown(r: &RealReport) -> String {
     md
 }
 
-/// Labels of the objects in a real-scan scene that no catalogue holds.
-pub fn unseen_labels(scene: &GeneratedScene) -> Vec<String> {
-    scene.judge.labels.iter().zip(&scene.truth.objects).filter(|(_, o)| crate::catalog::library_index(&o.catalog_name).is_some_and(|i| library()[i].source == ShapeSource::Scan(ScanGroup::LeaveOut))).map(|(l, _)| l.clone()).collect()
-}
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Labels of the objects in a real-scan scene that no catalogue holds.
+    fn unseen_labels(scene: &GeneratedScene) -> Vec<String> {
+        scene.judge.labels.iter().zip(&scene.truth.objects).filter(|(_, o)| crate::catalog::library_index(&o.catalog_name).is_some_and(|i| library()[i].source == ShapeSource::Scan(ScanGroup::LeaveOut))).map(|(l, _)| l.clone()).collect()
+    }
 
     #[test]
     fn real_scenes_hold_scans_at_rest_and_even_seeds_hold_unseen_objects() {

@@ -89,6 +89,11 @@ impl Placed {
     pub fn up_z(&self) -> f32 {
         (self.pose.rotation * Vec3::z()).z
     }
+
+    /// Height (m) of the object's lowest mesh point under this pose.
+    pub fn lowest_z(&self) -> f32 {
+        self.catalog().mesh.vertices.iter().map(|v| (self.pose * v).z).fold(f32::INFINITY, f32::min)
+    }
 }
 
 /// World AABB of an object's mesh at `pose`.
@@ -351,7 +356,7 @@ mod tests {
                 let t = a.pose.translation.vector;
                 assert!(b.contains_xy(t.x, t.y, 0.0));
                 // The object's lowest point touches the board.
-                let low = a.catalog().mesh.vertices.iter().map(|v| (a.pose * v).z).fold(f32::INFINITY, f32::min);
+                let low = a.lowest_z();
                 assert!((low - b.top_z).abs() < 1e-4, "{} vs {}", low, b.top_z);
                 for c in &placed[i + 1..] {
                     assert!(!objects_intersect(a, c));
