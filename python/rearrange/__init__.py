@@ -22,7 +22,7 @@ from . import _rearrange
 __all__ = ["Planner", "read_ply"]
 
 
-def _options(seed, samples, top, retries, settle, move):
+def _options(seed, samples, top, retries, settle, move, up=None, camera_to_world=None):
     options = {"seed": int(seed)}
     for key, value in (("samples", samples), ("top", top), ("retries", retries)):
         if value is not None:
@@ -31,6 +31,10 @@ def _options(seed, samples, top, retries, settle, move):
         options["settle"] = bool(settle)
     if move is not None:
         options["move"] = [str(m) for m in move]
+    if up is not None:
+        options["up"] = [float(v) for v in np.asarray(up, dtype=float).reshape(3)]
+    if camera_to_world is not None:
+        options["camera_to_world"] = np.asarray(camera_to_world, dtype=float).reshape(4, 4).tolist()
     return json.dumps(options)
 
 
@@ -43,12 +47,16 @@ class Planner:
         self._native = _rearrange.NativePlanner(None if model is None else str(model), samples)
 
     def plan(self, points, segments, labels, goal, env=(0,), camera=None, seed=0,
-             samples=None, top=None, retries=None, settle=None, move=None):
+             samples=None, top=None, retries=None, settle=None, move=None, up=None,
+             camera_to_world=None):
         """Plans `goal` on a segmented cloud.
 
-        points: (N, 3) array of x, y, z in the shelf frame (metres); segments: (N,) integer
-        segment id per point; labels: {segment id: label} for the objects; env: the shelf's
-        segment ids; camera: the viewpoint (x, y, z) or None. Returns the plan as a dict.
+        points: (N, 3) array of x, y, z in any rigid frame (metres; the shelf frame is found
+        from the points, docs/formats.md "Frames"); segments: (N,) integer segment id per
+        point; labels: {segment id: label} for the objects; env: the shelf's segment ids;
+        camera: the viewpoint (x, y, z) or None; up: the up direction in the points' frame;
+        camera_to_world: a 4x4 from the points' frame (the camera's) to a z-up world.
+        Returns the plan as a dict, its transforms in the points' frame.
         """
         pts = np.ascontiguousarray(points, dtype="<f4")
         if pts.ndim != 2 or pts.shape[1] != 3:
@@ -62,12 +70,13 @@ class Planner:
         names = json.dumps({str(int(k)): str(v) for k, v in dict(labels).items()})
         cam = None if camera is None else [float(c) for c in camera]
         text = self._native.plan_buffers(pts.tobytes(), seg.tobytes(), names, [int(e) for e in env],
-                                         cam, str(goal), _options(seed, samples, top, retries, settle, move))
+                                         cam, str(goal), _options(seed, samples, top, retries, settle, move, up, camera_to_world))
         return json.loads(text)
 
-    def plan_file(self, path, goal, seed=0, samples=None, top=None, retries=None, settle=None, move=None):
+    def plan_file(self, path, goal, seed=0, samples=None, top=None, retries=None, settle=None, move=None,
+                  up=None, camera_to_world=None):
         """Plans `goal` on the scene PLY at `path` (docs/formats.md, "Scene PLY")."""
-        return json.loads(self._native.plan_file(str(path), str(goal), _options(seed, samples, top, retries, settle, move)))
+        return json.loads(self._native.plan_file(str(path), str(goal), _options(seed, samples, top, retries, settle, move, up, camera_to_world)))
 
 
 def read_ply(path):

@@ -23,6 +23,8 @@ class Planner:
         retries: Optional[int] = ...,
         settle: Optional[bool] = ...,
         move: Optional[Iterable[str]] = ...,
+        up: Optional[Sequence[float]] = ...,
+        camera_to_world: Optional[npt.ArrayLike] = ...,
     ) -> Plan: ...
     def plan_file(
         self,
@@ -34,6 +36,8 @@ class Planner:
         retries: Optional[int] = ...,
         settle: Optional[bool] = ...,
         move: Optional[Iterable[str]] = ...,
+        up: Optional[Sequence[float]] = ...,
+        camera_to_world: Optional[npt.ArrayLike] = ...,
     ) -> Plan: ...
 
 def read_ply(path: Path) -> dict[str, Any]: ...

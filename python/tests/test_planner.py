@@ -66,3 +66,19 @@ def test_bad_input_raises_value_error(planner):
         planner.plan(scene["points"][:, :2], scene["segments"], scene["labels"], "mustard left of can")
     with pytest.raises(ValueError, match="no such file|cannot read"):
         rearrange.read_ply(ROOT / "scenes" / "missing.ply")
+
+
+def test_points_in_a_turned_frame_plan_in_that_frame(planner):
+    scene = rearrange.read_ply(SHELF)
+    # A robot base frame: the shelf turned 90° about up and shifted; camera moved with it.
+    turn = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    shift = np.array([1.5, -0.5, 0.3])
+    points = scene["points"] @ turn.T + shift
+    camera = np.asarray(scene["camera"]) @ turn.T + shift
+    plan = planner.plan(points, scene["segments"], scene["labels"], "mustard left of can",
+                        env=scene["env"], camera=camera, up=[0, 0, 1])
+    assert plan["feasible"] and plan["frame"]["up_from"] == "up_hint"
+    assert np.allclose(plan["frame"]["into"], [0, 1, 0], atol=0.01)
+    with pytest.raises(ValueError, match="up direction"):
+        planner.plan(points, scene["segments"], scene["labels"], "mustard left of can",
+                     env=scene["env"], camera=camera, up=[1, 0, 1])

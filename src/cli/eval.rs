@@ -35,6 +35,9 @@ pub enum SuiteArg {
     /// Shelves of real scanned objects (half with objects no catalogue holds), sensor noise,
     /// a builder apart from the training generator; seeds from 9000000.
     Real,
+    /// The same scenes moved rigidly (random motions, the camera's optical frame): the share
+    /// of plans equal to the original's, and joint success per frame.
+    Frames,
 }
 
 /// Flags of `rearrange eval`.
@@ -144,6 +147,11 @@ pub fn run(args: &EvalArgs) -> Result<i32, CliError> {
             let r = crate::eval::intent::run_held_goals(&settings).map_err(fail)?;
             write_json(&out.join("held.json"), &r).map_err(fail)?;
             ("held".to_string(), crate::eval::intent::held_goal_markdown(&r, &settings))
+        }
+        SuiteArg::Frames => {
+            let r = crate::eval::frames::run_frames(&settings).map_err(fail)?;
+            write_json(&out.join("frames.json"), &r).map_err(fail)?;
+            ("frames".to_string(), crate::eval::frames::frames_markdown(&r, &settings))
         }
         SuiteArg::Real => {
             let r = crate::eval::real::run_real(&settings).map_err(fail)?;

@@ -51,6 +51,14 @@ pub struct PlanArgs {
     /// feasible plan leaves them in place. An object the goal says stays cannot be named.
     #[arg(long = "move", num_args = 1..)]
     pub move_labels: Vec<String>,
+    /// The up direction (against gravity) in the scene's frame, e.g. `0,-1,0` for a camera's
+    /// optical frame; default: found from the surfaces the objects rest on.
+    #[arg(long, value_name = "X,Y,Z", value_parser = parse_up, allow_hyphen_values = true)]
+    pub up: Option<[f32; 3]>,
+    /// The scene is in the camera's frame, and FILE.json holds the 4x4 (row-major, `[[..],..]`)
+    /// from it to a world frame whose z is up.
+    #[arg(long, value_name = "FILE.json")]
+    pub camera_to_world: Option<PathBuf>,
     /// Ranked plans to report (best first).
     #[arg(long, default_value_t = 1)]
     pub top: usize,
@@ -136,6 +144,12 @@ impl PlanArgs {
         c.guidance_config.validate().map_err(CliError::input)?;
         c.textmap = self.textmap.clone();
         c.sentence_encoder = self.sentence_encoder.clone();
+        c.frame.up = self.up;
+        if let Some(path) = &self.camera_to_world {
+            let text = std::fs::read_to_string(path).map_err(|e| CliError::input(format!("{}: {e}", path.display())))?;
+            let m: [[f32; 4]; 4] = serde_json::from_str(&text).map_err(|e| CliError::input(format!("{}: expected a 4x4 matrix as [[a, b, c, d], ...]: {e}", path.display())))?;
+            c.frame.camera_to_world = Some(m);
+        }
         if !self.move_labels.is_empty() {
             c.move_labels = Some(self.move_labels.clone());
         }
@@ -183,8 +197,15 @@ pub fn run(args: &PlanArgs) -> Result<i32, CliError> {
     Ok(if plan.output.feasible { 0 } else { EXIT_INFEASIBLE })
 }
 
+/// `--up X,Y,Z`.
+fn parse_up(text: &str) -> Result<[f32; 3], String> {
+    let v: Vec<f32> = text.split(',').map(|t| t.trim().parse::<f32>()).collect::<Result<_, _>>().map_err(|e| format!("{text:?}: {e}"))?;
+    <[f32; 3]>::try_from(v).map_err(|_| format!("{text:?}: expected three numbers X,Y,Z"))
+}
+
 fn plan_error(e: PlanError, scene: &Path) -> CliError {
     match e {
+        e @ PlanError::Frame(_) => CliError::input(format!("{}: {e} (--up X,Y,Z gives the up direction, --camera-to-world FILE.json the camera's pose)", scene.display())),
         PlanError::Scene(e) => CliError::input(format!("{}: {e}", scene.display())),
         e @ PlanError::TextGuidance(_) => CliError::input(format!("{e} (train a map with `rearrange train-textmap` and give its folder with --textmap)")),
         other => CliError { code: EXIT_INPUT, message: other.to_string() },
@@ -267,6 +288,9 @@ fn print_summary(plan: &Plan, scene: &Scene) {
     );
     for r in &o.rejected_by {
         println!("  rejected by {}: {} {}", r.check, r.subject, r.detail);
+    }
+    if let Some(f) = &o.frame {
+        println!("{}", f.summary());
     }
     println!("time: {:.0} ms", o.timing_ms.get("total").copied().unwrap_or(0.0));
     println!("{}", if o.feasible { "feasible" } else { "INFEASIBLE: no candidate passed every check; the best one is shown" });

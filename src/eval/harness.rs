@@ -602,8 +602,9 @@ pub fn plan_episode(planner: &Planner, ep: &Episode, t0: Instant) -> EpisodeResu
             let latency = t0.elapsed().as_secs_f64() * 1e3;
             let ts = ep.scene.judge.transforms_from_outcomes(&p.output.objects);
             let v = super::judge::judge(&ep.scene.judge, &ts, &ep.goal.relations);
-            // Diversity over candidates that passed the proxy checks.
-            let objs: Vec<&crate::scene::Segment> = scene.objects().collect();
+            // Diversity over candidates that passed the proxy checks (in the plan's shelf frame).
+            let shelf_scene = p.frame.scene(scene);
+            let objs: Vec<&crate::scene::Segment> = shelf_scene.objects().collect();
             let moved: Vec<usize> = p.output.objects.iter().enumerate().filter(|(_, o)| o.moved).map(|(i, _)| i).collect();
             let centres: Vec<Vec<nalgebra::Point3<f32>>> = p
                 .candidates

@@ -9,6 +9,7 @@
 //! - [`baseline`]: an optimisation-only planner with no learned prior.
 //! - [`prior`]: quality of unguided prior samples against a random stable-pose baseline.
 //! - [`agreement`]: agreement of the proxy-based checks with the truth verdict.
+//! - [`frames`]: the same scenes in other rigid frames, and whether they give the same plan.
 //! - [`report`]: Markdown, JSON and PNG plots.
 //! - [`bench`](mod@bench): hot-path and end-to-end timings (`rearrange bench`).
 //!
@@ -19,6 +20,7 @@
 pub mod agreement;
 pub mod baseline;
 pub mod corpus;
+pub mod frames;
 pub mod bench;
 pub mod goals;
 pub mod harness;

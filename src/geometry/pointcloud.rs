@@ -9,13 +9,36 @@ fn dist2(a: &[f32; 3], b: &[f32; 3]) -> f32 {
     dx * dx + dy * dy + dz * dz
 }
 
+/// Relative tolerance within which a symmetric shape's distances are a tie
+/// ([`first_near_max`], [`farthest_point_indices_of_shape`]): a box's vertices are
+/// equidistant up to rounding, and which one rounding favours depends on the frame.
+pub const SHAPE_TIE_REL: f32 = 1e-4;
+
+/// The first index whose value is within `rel` (relative) of the maximum, and the maximum.
+/// With `rel = 0` this is the first index of the maximum.
+pub fn first_near_max(values: &[f32], rel: f32) -> (usize, f32) {
+    let max = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let i = values.iter().position(|&v| v >= max - max.abs() * rel).unwrap_or(0);
+    (i, max)
+}
+
+/// [`farthest_point_indices`] for the vertices of a shape, where distances tie by symmetry:
+/// near-ties ([`SHAPE_TIE_REL`]) go to the earliest vertex.
+pub fn farthest_point_indices_of_shape(points: &[[f32; 3]], count: usize) -> Vec<usize> {
+    farthest_point_indices_within(points, count, SHAPE_TIE_REL)
+}
+
 /// Indices of `count` points chosen by farthest-point sampling, starting at index 0.
 ///
 /// FPS greedily picks the point whose distance to the already chosen set,
-/// `d(p) = min_j |p - c_j|`, is largest. When the cloud has fewer than `count` points,
+/// `d(p) = min_j |p - c_j|`, is largest (the first of equal ones). When the cloud has fewer than `count` points,
 /// every index is taken and the list is filled by cycling through them again.
 /// Returns an empty list for an empty cloud.
 pub fn farthest_point_indices(points: &[[f32; 3]], count: usize) -> Vec<usize> {
+    farthest_point_indices_within(points, count, 0.0)
+}
+
+fn farthest_point_indices_within(points: &[[f32; 3]], count: usize, rel: f32) -> Vec<usize> {
     let n = points.len();
     if n == 0 || count == 0 {
         return Vec::new();
@@ -29,17 +52,10 @@ pub fn farthest_point_indices(points: &[[f32; 3]], count: usize) -> Vec<usize> {
     for _ in 0..count {
         chosen.push(current);
         let c = points[current];
-        let mut best = (0usize, -1.0f32);
         for (i, p) in points.iter().enumerate() {
-            let d = dist2(p, &c);
-            if d < nearest[i] {
-                nearest[i] = d;
-            }
-            if nearest[i] > best.1 {
-                best = (i, nearest[i]);
-            }
+            nearest[i] = nearest[i].min(dist2(p, &c));
         }
-        current = best.0;
+        current = first_near_max(&nearest, rel).0;
     }
     chosen
 }

@@ -17,7 +17,7 @@
 //!   estimated by [`EnvModel::from_points`] from the environment cloud alone (no camera, so
 //!   training scenes and user scenes are treated alike), at most [`MAX_SUPPORTS`], ascending.
 
-use crate::geometry::pointcloud::{farthest_point_indices, nearest_indices, random_subset_indices};
+use crate::geometry::pointcloud::{farthest_point_indices, farthest_point_indices_of_shape, nearest_indices, random_subset_indices};
 use super::{ModelConfig, ModelError, PoseNormalizer};
 use crate::geometry::footprint::footprint_yaw;
 use crate::geometry::{Point, Pose9};
@@ -176,7 +176,7 @@ impl PreparedScene {
                     None => centred.clone(),
                 };
                 // Exactly COMPLETED_POINTS indices (cycled when the shape has fewer points).
-                for i in farthest_point_indices(&whole, COMPLETED_POINTS) {
+                for i in farthest_point_indices_of_shape(&whole, COMPLETED_POINTS) {
                     completed_points.extend_from_slice(&whole[i]);
                 }
             }

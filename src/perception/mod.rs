@@ -10,11 +10,13 @@
 
 pub mod env;
 pub mod error;
+pub mod frame;
 pub mod perceive;
 pub mod proxy;
 pub mod size_prior;
 
 pub use env::{ColliderKind, EnvModel, ShelfCollider, Wall, WallSide};
 pub use error::PerceptionError;
+pub use frame::{FrameError, FrameHint, FrameOutcome, IntoSource, ShelfFrame, UpSource};
 pub use perceive::{known_bottom_bound, perceive, PerceivedScene, PLACEMENT_CLEARANCE_M, SNAP_RANGE_M, SUPPORT_TOL_M};
 pub use proxy::{complete_by_symmetry, Completion, ObjectProxy, StableFace};

@@ -32,6 +32,7 @@
 //! the object stands on when its lowest points were hidden), in the *centred frame* (world
 //! axes, origin at the observed centroid).
 
+use crate::geometry::pointcloud::{first_near_max, SHAPE_TIE_REL};
 use crate::geometry::convert::{to_glam, to_point};
 use super::error::PerceptionError;
 use crate::geometry::polygon;
@@ -355,7 +356,10 @@ impl ObjectProxy {
             return Err(degenerate("zero-volume hull".into()));
         }
         let mass_centre = to_point(mp.local_com);
-        let hull_points: Vec<Point> = hull.points().iter().map(|v| to_point(*v)).collect();
+        let mut hull_points: Vec<Point> = hull.points().iter().map(|v| to_point(*v)).collect();
+        // The hull's vertex order follows rounding inside the hull algorithm; the network reads
+        // a subsample that depends on it, so the vertices are put in an order of their own.
+        hull_points.sort_by_key(|p| p.coords.map(|v| (v / VERTEX_ORDER_GRID_M).round() as i64).data.0[0]);
         let local_bounds = Aabb::from_points(&hull_points).ok_or_else(|| degenerate("empty hull".into()))?;
         let tri_pts: Vec<Point> = verts.iter().map(|v| to_point(*v)).collect();
         let mut stable_faces = stable_faces(&tri_pts, &tris, &hull_points, &mass_centre);
@@ -518,21 +522,22 @@ fn voxel_thin(points: &[Point], voxel: f32) -> Vec<Point> {
     kept
 }
 
-/// Farthest-point sampling of at most `k` points, deterministic.
+/// Grid (m) on which hull vertices are ordered (lexicographically by x, y, z cell), so the
+/// order does not follow rounding in the hull algorithm.
+const VERTEX_ORDER_GRID_M: f32 = 1e-4;
+
+/// Farthest-point sampling of at most `k` points, deterministic; near-ties
+/// ([`SHAPE_TIE_REL`]) go to the earliest point.
 pub(crate) fn farthest_point_sample(points: &[Point], k: usize) -> Vec<Point> {
     if points.len() <= k {
         return points.to_vec();
     }
-    let start = points
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.coords.norm_squared().total_cmp(&b.1.coords.norm_squared()))
-        .map(|(i, _)| i)
-        .unwrap_or(0);
+    let norms: Vec<f32> = points.iter().map(|p| p.coords.norm_squared()).collect();
+    let start = first_near_max(&norms, SHAPE_TIE_REL).0;
     let mut dist: Vec<f32> = points.iter().map(|p| (p - points[start]).norm_squared()).collect();
     let mut out = vec![points[start]];
     while out.len() < k {
-        let (idx, d) = dist.iter().enumerate().fold((0, -1.0f32), |acc, (i, &d)| if d > acc.1 { (i, d) } else { acc });
+        let (idx, d) = first_near_max(&dist, SHAPE_TIE_REL);
         if d <= 0.0 {
             break;
         }

@@ -410,7 +410,11 @@ impl SizePrior {
                 sum += d.clamp(-SOLID_CLIP_M, SOLID_CLIP_M).powi(2);
             }
             let rms = (sum / sample.len() as f32).sqrt();
-            if best.is_none_or(|b| rms < b.rms_m) {
+            // A symmetric object fits as well turned by its symmetry (a box by 180°): such ties,
+            // decided by rounding alone, go to the yaw nearest the line of sight, so the choice
+            // does not depend on the frame the points came in.
+            let better = |b: &SolidFit| rms < b.rms_m - SOLID_TIE_M || (rms <= b.rms_m + SOLID_TIE_M && yaw_from_sight(fit.yaw_rad) < yaw_from_sight(b.front.yaw_rad));
+            if best.is_none_or(|b| better(&b)) {
                 best = Some(SolidFit { front: *fit, bottom_z: bottom, rms_m: rms });
             }
         }
@@ -420,6 +424,15 @@ impl SizePrior {
 
 /// Front fits tried in 3-D by [`SizePrior::fit_solid`].
 pub const SOLID_CANDIDATES: usize = 64;
+/// 3-D misfits (m) closer than this are a tie in [`SizePrior::fit_solid`].
+pub const SOLID_TIE_M: f32 = 1e-4;
+
+/// `|yaw|` wrapped to `[0, π]`: how far a fit's yaw turns from the line of sight.
+fn yaw_from_sight(yaw: f32) -> f32 {
+    let w = yaw.rem_euclid(std::f32::consts::TAU);
+    w.min(std::f32::consts::TAU - w)
+}
+
 /// Seen points (at most, by stride) scored by [`SizePrior::fit_solid`].
 pub const SOLID_POINTS: usize = 256;
 /// Largest hull distance (m) one point adds to the 3-D misfit.

@@ -93,6 +93,10 @@ pub struct PlannerConfig {
     /// ([`crate::diffusion::ExpertMix`]); `None` samples `model` alone.
     #[serde(default)]
     pub expert: Option<PoseExpert>,
+    /// What is known of the input's frame (gravity, camera pose); the shelf frame is estimated
+    /// from the points where it is silent ([`crate::perception::frame`]).
+    #[serde(default)]
+    pub frame: crate::perception::FrameHint,
 }
 
 /// A second model that predicts `part` of the pose at the unit levels `t / T` up to `below`
@@ -137,6 +141,7 @@ impl Default for PlannerConfig {
             textmap: default_textmap_dir(),
             sentence_encoder: default_sentence_encoder_dir(),
             expert: None,
+            frame: crate::perception::FrameHint::default(),
         }
     }
 }
@@ -150,7 +155,7 @@ impl PlannerConfig {
 
 /// Per-plan settings that leave the loaded weights as they are: what a server's request may
 /// change ([`super::Planner::plan_with`]). Absent fields keep the planner's configuration.
-#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlanOptions {
     /// [`PlannerConfig::seed`].
@@ -171,6 +176,12 @@ pub struct PlanOptions {
     /// [`PlannerConfig::move_labels`].
     #[serde(default, rename = "move", skip_serializing_if = "Option::is_none")]
     pub move_labels: Option<Vec<String>>,
+    /// [`crate::perception::FrameHint::up`]: the up direction in the scene's frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub up: Option<[f32; 3]>,
+    /// [`crate::perception::FrameHint::camera_to_world`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub camera_to_world: Option<[[f32; 4]; 4]>,
 }
 
 impl PlanOptions {
@@ -200,6 +211,9 @@ impl PlanOptions {
         }
         if let Some(labels) = &self.move_labels {
             c.move_labels = Some(labels.clone());
+        }
+        if self.up.is_some() || self.camera_to_world.is_some() {
+            c.frame = crate::perception::FrameHint { up: self.up, camera_to_world: self.camera_to_world };
         }
         Ok(c)
     }

@@ -35,6 +35,7 @@ use crate::language::grounding::GroundedGoal;
 use crate::language::{Goal, LanguageError};
 use crate::model::sentence::SentenceEncoder;
 use crate::model::{ModelError, PoseNormalizer, PreparedScene};
+use crate::perception::ShelfFrame;
 use crate::physics::{CheckReport, PhysicsError};
 use crate::relations::{RelationError, RelationalLoss};
 use crate::scene::{Scene, SceneError};
@@ -58,6 +59,9 @@ pub enum PlanError {
     Model(#[from] ModelError),
     #[error("physics: {0}")]
     Physics(#[from] PhysicsError),
+    /// The shelf frame could not be found from the points.
+    #[error("shelf frame: {0}")]
+    Frame(#[from] crate::perception::FrameError),
     #[error("sampler: {0}")]
     Sampler(String),
     #[error("{0}")]
@@ -93,6 +97,9 @@ pub struct Plan {
     pub centroids: Vec<Point>,
     /// Whether the sampler moved each object, scene object order.
     pub moved: Vec<bool>,
+    /// The shelf frame the plan was made in: `candidates`, `centroids` and `normalizer` are in
+    /// it, `output`'s transforms in the input's frame.
+    pub frame: ShelfFrame,
     /// Labels of the moved objects that the chosen candidate rests on a side the camera did not
     /// see ([`crate::perception::ObjectProxy::rests_on_seen_side`]); for diagnosing claims.
     pub unseen_rests: Vec<String>,
@@ -206,10 +213,29 @@ impl Planner {
     }
 
     /// [`Planner::plan`] under `config`, which differs from the loaded one only in
-    /// [`PlanOptions`] fields.
+    /// [`PlanOptions`] fields: the scene is moved into its shelf frame, planned there, and the
+    /// plan's transforms are brought back to the input's frame.
     fn plan_configured(&self, scene: &Scene, goal_text: &str, config: &PlannerConfig) -> Result<Plan, PlanError> {
-        let mut clock = StageClock::start();
+        let start = Instant::now();
         scene.validate()?;
+        let frame = ShelfFrame::estimate(scene, &config.frame)?;
+        let frame_ms = start.elapsed().as_secs_f64() * 1e3;
+        let mut plan = self.plan_in_shelf_frame(&frame.scene(scene), goal_text, config)?;
+        let centroid = |id: u32| scene.by_id(id).map(|s| s.centroid()).unwrap_or_else(Point::origin);
+        let output = &mut plan.output;
+        for o in output.objects.iter_mut().chain(output.alternatives.iter_mut().flatten()) {
+            *o = o.in_input_frame(&frame, &centroid(o.segment));
+        }
+        output.frame = Some(frame.outcome());
+        output.timing_ms.insert("frame".to_string(), frame_ms);
+        *output.timing_ms.entry("total".to_string()).or_insert(0.0) += frame_ms;
+        plan.frame = frame;
+        Ok(plan)
+    }
+
+    /// [`Planner::plan_configured`] on a scene in its shelf frame.
+    fn plan_in_shelf_frame(&self, scene: &Scene, goal_text: &str, config: &PlannerConfig) -> Result<Plan, PlanError> {
+        let mut clock = StageClock::start();
         let objects = scene.objects().count();
         if objects > crate::model::scene::MAX_OBJECTS {
             return Err(PlanError::Config(format!("the scene has {objects} object segments; the planner handles at most {} (the network's object budget)", crate::model::scene::MAX_OBJECTS)));
@@ -282,7 +308,7 @@ impl Planner {
         let output = output::describe(output::Described { scene, goal_text, goal: &goal, grounded: resolutions, config, pool: &pool, order: &order, choice: &choice, moved: &bound.moved, rounds, feasible, timing_ms: clock.finish() });
         let unseen_rests = output::unseen_rests(&bound.scene_model, &pool.full[choice.chosen]);
         let prepared = &bound.prepared;
-        Ok(Plan { output, goal, trace, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: choice.chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: bound.moved, unseen_rests })
+        Ok(Plan { output, goal, trace, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: choice.chosen, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: bound.moved, frame: ShelfFrame::identity(), unseen_rests })
     }
 
     /// The goal's losses on the bound scene: relational always (it judges the relations), the
@@ -308,7 +334,7 @@ fn zero_motion(config: &PlannerConfig, scene: &Scene, goal_text: &str, goal: Goa
     output.candidates = CandidateCounts { rounds: 0, ..CandidateCounts::default() };
     output.already_met = true;
     let prepared = &bound.prepared;
-    Plan { output, goal, trace: None, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: 0, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: unmoved, unseen_rests: Vec::new() }
+    Plan { output, goal, trace: None, candidates: pool.full, reports: pool.reports, goal_met: pool.goal_met, chosen: 0, normalizer: prepared.normalizer, centroids: prepared.centroids.clone(), moved: unmoved, frame: ShelfFrame::identity(), unseen_rests: Vec::new() }
 }
 
 

@@ -77,6 +77,13 @@ pub struct ObjectOutcome {
 }
 
 impl ObjectOutcome {
+    /// This entry with its transform `T` replaced by `frame`'s `F⁻¹·T·F`, for an object whose
+    /// observed centroid in the input frame is `centroid`.
+    pub fn in_input_frame(&self, frame: &crate::perception::ShelfFrame, centroid: &Point) -> ObjectOutcome {
+        let t = frame.to_input(&crate::geometry::pose::matrix_from_rows(&self.transform));
+        ObjectOutcome::new(self.segment, &self.label, self.moved, &t, centroid)
+    }
+
     /// Entry for a segment with its transform; position, quaternion and the motion of the
     /// segment's observed `centroid` derive from it.
     pub fn new(segment: u32, label: &str, moved: bool, transform: &Matrix4<f32>, centroid: &Point) -> ObjectOutcome {
@@ -164,6 +171,10 @@ pub struct PlanOutput {
     /// Goal phrases the rule parser did not know, resolved by Sentence-BERT similarity.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub grounded: Vec<crate::language::grounding::Resolution>,
+    /// The shelf frame the plan was made in and how it was found; every transform above is in
+    /// the input's frame.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub frame: Option<crate::perception::FrameOutcome>,
     pub config: serde_json::Value,
     pub timing_ms: std::collections::BTreeMap<String, f64>,
 }
@@ -222,6 +233,7 @@ pub(crate) fn describe(d: Described) -> PlanOutput {
         kept_by_goal: d.goal.fixed.clone(),
         rejected_by,
         grounded: d.grounded,
+        frame: None,
         config: serde_json::to_value(d.config).unwrap_or(serde_json::Value::Null),
         timing_ms: d.timing_ms,
     }

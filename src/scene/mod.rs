@@ -80,6 +80,18 @@ impl Scene {
         self.segments.iter().find(|s| s.id == id)
     }
 
+    /// The scene moved rigidly by `iso`: every point and the camera.
+    pub fn transformed(&self, iso: &crate::geometry::Iso) -> Scene {
+        let mut out = self.clone();
+        for s in &mut out.segments {
+            for p in &mut s.points {
+                *p = iso * *p;
+            }
+        }
+        out.camera = self.camera.map(|c| iso * c);
+        out
+    }
+
     /// Labels of the object segments, for error messages.
     pub fn object_labels(&self) -> Vec<String> {
         self.objects().map(|s| s.label.clone()).collect()

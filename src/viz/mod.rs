@@ -169,10 +169,12 @@ pub fn record_scene(target: &Target, scene: &Scene, truth: Option<&Truth>) -> Re
     rec.finish()
 }
 
-/// Records a finished plan (made with `PlannerConfig::trace`) on `scene` to `target`.
+/// Records a finished plan (made with `PlannerConfig::trace`) on `scene` to `target`, in the
+/// shelf frame the plan was made in (z up, x into the shelf).
 pub fn record_plan(target: &Target, scene: &Scene, plan: &Plan) -> Result<(), VizError> {
     let rec = Recording::open(target)?;
     blueprint::plan_blueprint(plan.chosen).send(&rec.stream, rerun::blueprint::BlueprintActivation::default()).map_err(rr)?;
+    let scene = &plan.frame.scene(scene);
     log_scene(&rec.stream, scene)?;
     log_plan(&rec.stream, scene, plan)?;
     rec.finish()

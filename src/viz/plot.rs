@@ -18,12 +18,13 @@ fn rgb(c: [u8; 3]) -> RGBColor {
     RGBColor(c[0], c[1], c[2])
 }
 
-/// Draws `plan` on `scene` to a PNG: left, the shelf seen from above (robot at the bottom,
+/// Draws `plan` on `scene` (in its shelf frame) to a PNG: left, the shelf seen from above (robot at the bottom,
 /// its left on the left) with each candidate's moved-object centres over the sampler steps
 /// (lines, outcome colour) and final positions (dots; the chosen one ringed); right, log10
 /// guidance loss per candidate over `diffusion_step`.
 pub fn plot_plan(path: &Path, scene: &Scene, plan: &Plan) -> Result<(), VizError> {
     let text = ensure_font();
+    let scene = &plan.frame.scene(scene);
     let objects: Vec<&crate::scene::Segment> = scene.objects().collect();
     let env = scene.env_points();
     let (mut y0, mut y1, mut x0, mut x1) = (f32::INFINITY, f32::NEG_INFINITY, f32::INFINITY, f32::NEG_INFINITY);
