@@ -313,3 +313,34 @@ fn a_scene_over_the_object_budget_is_one_line_that_names_the_limit() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim(), "error: the scene has 12 object segments; the planner handles at most 8 (the network's object budget)");
 }
+
+#[test]
+fn two_segments_with_one_label_are_told_apart_by_the_goal() {
+    let dir = tempfile::tempdir().unwrap();
+    let generated = dir.path().join("two.ply");
+    let out = rearrange(&["gen-scene", "--with", "mug", "mug", "tomato_soup_can", "--seed", "5", "--out", generated.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Both mugs labelled `mug`, as a segmenter that only knows classes would write them.
+    let mut bytes = std::fs::read(&generated).unwrap();
+    let at = bytes.windows(22).position(|w| w == b"comment segment 2 mug_").unwrap();
+    bytes.splice(at..at + 23, b"comment segment 2 mug".iter().copied());
+    let scene_path = dir.path().join("same.ply");
+    std::fs::write(&scene_path, &bytes).unwrap();
+    let scene = rearrange::read_ply(&scene_path).unwrap();
+    assert_eq!(scene.object_labels(), ["mug", "mug_2", "tomato_soup_can"]);
+    let scene_arg = scene_path.to_str().unwrap();
+
+    let out = rearrange(&["--scene", scene_arg, "--goal", "mug left of can"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let error_lines: Vec<&str> = err.lines().filter(|l| l.starts_with("error:")).collect();
+    assert_eq!(error_lines.len(), 1, "{err}");
+    assert!(error_lines[0].contains("segment 1 at (") && error_lines[0].contains("segment 2 at ("), "{err}");
+
+    let y = |label: &str| scene.by_label(label).unwrap().centroid().y;
+    let left = if y("mug") > y("mug_2") { "mug" } else { "mug_2" };
+    let (_, plan) = plan_json(&["--scene", scene_arg, "--goal", "the left mug right of the can", "--samples", "8", "--retries", "0", "--json"]);
+    assert_eq!(plan.relations[0].relation.args, [left, "tomato_soup_can"]);
+    let moved: Vec<&str> = plan.objects.iter().filter(|o| o.moved).map(|o| o.label.as_str()).collect();
+    assert!(moved.first() == Some(&left), "{moved:?}");
+}

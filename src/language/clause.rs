@@ -260,11 +260,11 @@ impl ClauseBuilder<'_> {
             };
             match self.ground_obj(second)? {
                 Grounded::Objects(v) if v.len() == 1 => (a[0].clone(), v[0].clone(), 2),
-                Grounded::Objects(v) => return Err(LanguageError::Ambiguous { phrase: second.join(" "), candidates: v, objects: g.labels.clone() }),
+                Grounded::Objects(v) => return Err(LanguageError::Ambiguous { phrase: second.join(" "), details: g.details(&v), candidates: v, objects: g.labels.clone() }),
                 _ => return Err(g.missing(phrase, "a second object (\"between B and C\")")),
             }
         } else {
-            return Err(LanguageError::Ambiguous { phrase: first.join(" "), candidates: a, objects: g.labels.clone() });
+            return Err(LanguageError::Ambiguous { phrase: first.join(" "), details: g.details(&a), candidates: a, objects: g.labels.clone() });
         };
         if self.m.negated {
             return Err(LanguageError::Unsupported("negated \"between\"".into()));

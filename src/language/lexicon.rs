@@ -124,3 +124,70 @@ pub fn is_in(list: &[&str], word: &str) -> bool {
 pub fn synonyms(word: &str) -> impl Iterator<Item = &'static str> + '_ {
     SYNONYMS.iter().filter(move |(w, _)| *w == word).flat_map(|(_, s)| s.iter().copied())
 }
+
+/// Colour words a noun phrase may use, with the colour name they mean
+/// ([`colour_name`]'s names).
+pub const COLOUR_WORDS: &[(&str, &str)] = &[
+    ("red", "red"), ("orange", "orange"), ("yellow", "yellow"), ("green", "green"), ("blue", "blue"), ("purple", "purple"), ("violet", "purple"),
+    ("pink", "pink"), ("brown", "brown"), ("black", "black"), ("white", "white"), ("grey", "grey"), ("gray", "grey"), ("silver", "grey"),
+];
+
+/// The colour name a word means, if it is a colour word.
+pub fn colour_word(w: &str) -> Option<&'static str> {
+    COLOUR_WORDS.iter().find(|(k, _)| *k == w).map(|(_, v)| *v)
+}
+
+/// The name of an RGB colour (0-255 per channel): black or white or grey when dark or
+/// unsaturated, else its hue's name (brown for a dark orange or red).
+pub fn colour_name(rgb: [f32; 3]) -> &'static str {
+    let [r, g, b] = rgb.map(|v| (v / 255.0).clamp(0.0, 1.0));
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    let (value, saturation) = (max, if max > 0.0 { (max - min) / max } else { 0.0 });
+    if value < 0.2 {
+        return "black";
+    }
+    if saturation < 0.2 {
+        return if value > 0.8 { "white" } else { "grey" };
+    }
+    let d = max - min;
+    let hue = if max == r { 60.0 * ((g - b) / d).rem_euclid(6.0) } else if max == g { 60.0 * ((b - r) / d + 2.0) } else { 60.0 * ((r - g) / d + 4.0) };
+    match hue {
+        h if !(15.0..345.0).contains(&h) => if value < 0.5 { "brown" } else { "red" },
+        h if h < 40.0 => if value < 0.6 { "brown" } else { "orange" },
+        h if h < 70.0 => "yellow",
+        h if h < 170.0 => "green",
+        h if h < 260.0 => "blue",
+        h if h < 300.0 => "purple",
+        _ => "pink",
+    }
+}
+
+/// How a size or place word orders objects of one kind ("the bigger box", "the left can").
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LookOrder {
+    Larger,
+    Smaller,
+    /// The viewer's left: larger y.
+    Left,
+    Right,
+    /// Nearer the viewer: smaller x.
+    Front,
+    Back,
+    Higher,
+    Lower,
+}
+
+/// The order a size or place word of a noun phrase means, if it is one.
+pub fn look_order(w: &str) -> Option<LookOrder> {
+    Some(match w {
+        "big" | "bigger" | "biggest" | "large" | "larger" | "largest" => LookOrder::Larger,
+        "small" | "smaller" | "smallest" | "little" | "tiny" => LookOrder::Smaller,
+        "left" | "leftmost" => LookOrder::Left,
+        "right" | "rightmost" => LookOrder::Right,
+        "front" | "nearest" | "nearer" | "closest" | "closer" => LookOrder::Front,
+        "back" | "rear" | "farthest" | "farther" | "furthest" | "further" => LookOrder::Back,
+        "top" | "upper" | "higher" | "highest" | "topmost" => LookOrder::Higher,
+        "bottom" | "lower" | "lowest" | "bottommost" => LookOrder::Lower,
+        _ => return None,
+    })
+}

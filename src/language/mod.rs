@@ -44,7 +44,7 @@ use clause::*;
 pub use satisfiable::check_satisfiable;
 
 /// An object the goal may name: its label, the words that name it and its categories.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ObjectInfo {
     /// Scene label, snake_case (`tomato_soup_can`).
     pub label: String,
@@ -52,6 +52,45 @@ pub struct ObjectInfo {
     pub words: Vec<String>,
     /// Categories it belongs to (`["can"]`).
     pub categories: Vec<String>,
+    /// How it looks in the scene, when grounded against one: what tells apart objects a noun
+    /// phrase names alike ("the red mug", "the left can").
+    pub look: Option<ObjectLook>,
+}
+
+/// Where an object is and how it looks, from its segment's points (shelf frame).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObjectLook {
+    /// Segment id.
+    pub segment: u32,
+    /// Centroid of its points (m).
+    pub centroid: [f32; 3],
+    /// Volume of its points' bounding box (m³): what "the bigger box" compares.
+    pub size: f32,
+    /// Name of its points' mean colour ([`lexicon::colour_name`]), when they have colours.
+    pub colour: Option<&'static str>,
+}
+
+impl ObjectLook {
+    /// The look of a segment.
+    pub fn of(segment: &crate::scene::Segment) -> ObjectLook {
+        let c = segment.centroid();
+        let size = segment.bounds().map_or(0.0, |b| {
+            let e = b.extents();
+            e.x * e.y * e.z
+        });
+        let colour = segment.colors.as_ref().filter(|c| !c.is_empty()).map(|cs| {
+            let sum = cs.iter().fold([0f32; 3], |a, c| [a[0] + c[0] as f32, a[1] + c[1] as f32, a[2] + c[2] as f32]);
+            let n = cs.len() as f32;
+            lexicon::colour_name([sum[0] / n, sum[1] / n, sum[2] / n])
+        });
+        ObjectLook { segment: segment.id, centroid: [c.x, c.y, c.z], size, colour }
+    }
+
+    /// "segment 5 at (0.62, 0.10, 0.71) m, red": for telling candidates apart in a message.
+    pub fn describe(&self) -> String {
+        let [x, y, z] = self.centroid;
+        format!("segment {} at ({x:.2}, {y:.2}, {z:.2}) m{}", self.segment, self.colour.map(|c| format!(", {c}")).unwrap_or_default())
+    }
 }
 
 impl ObjectInfo {
@@ -69,7 +108,7 @@ impl ObjectInfo {
         }
         categories.sort();
         categories.dedup();
-        ObjectInfo { label: label.to_string(), words, categories }
+        ObjectInfo { label: label.to_string(), words, categories, look: None }
     }
 
     /// Every token that names this object: label, words, their synonyms, categories.
@@ -93,14 +132,25 @@ impl ObjectInfo {
     }
 }
 
-/// The groundable objects of a scene (its object segments), words derived from labels.
+/// The groundable objects of a scene (its object segments), words derived from labels, with
+/// their looks.
 pub fn objects_from_scene(scene: &Scene) -> Vec<ObjectInfo> {
-    scene.objects().map(|s| ObjectInfo::from_label(&s.label)).collect()
+    scene.objects().map(|s| ObjectInfo { look: Some(ObjectLook::of(s)), ..ObjectInfo::from_label(&s.label) }).collect()
 }
 
 /// Objects from bare labels.
 pub fn objects_from_labels<S: AsRef<str>>(labels: &[S]) -> Vec<ObjectInfo> {
     labels.iter().map(|l| ObjectInfo::from_label(l.as_ref())).collect()
+}
+
+/// The candidates of an ambiguous phrase, each with its details when known.
+fn ambiguous_candidates(candidates: &[String], details: &[String]) -> String {
+    let each: Vec<String> = candidates.iter().enumerate().map(|(i, c)| match details.get(i) {
+        Some(d) => format!("{c} ({d})"),
+        None => c.clone(),
+    }).collect();
+    let hint = if details.is_empty() { "" } else { " (say which by its label, colour, size or place: \"the red mug\", \"the bigger box\", \"the left can\")" };
+    format!("{}{hint}", each.join(" or "))
 }
 
 /// What can be wrong with a goal sentence.
@@ -127,12 +177,14 @@ pub enum LanguageError {
         objects: Vec<String>,
     },
     /// A noun phrase names several objects.
-    #[error("\"{phrase}\" is ambiguous: it could be {}; objects: {}", .candidates.join(" or "), .objects.join(", "))]
+    #[error("\"{phrase}\" is ambiguous: it could be {}; objects: {}", ambiguous_candidates(.candidates, .details), .objects.join(", "))]
     Ambiguous {
         /// The phrase as written.
         phrase: String,
         /// The labels it could mean.
         candidates: Vec<String>,
+        /// Where each candidate is and how it looks ([`ObjectLook::describe`]), when known.
+        details: Vec<String>,
         /// The scene's object labels.
         objects: Vec<String>,
     },

@@ -24,13 +24,55 @@ pub(super) struct Grounder<'a> {
     pub(super) all_words: BTreeSet<String>,
     /// Noun phrases already resolved (by [`grounding`]) to a label.
     pub(super) overrides: &'a BTreeMap<String, String>,
+    /// Each object's look, when grounded against a scene.
+    pub(super) looks: Vec<Option<ObjectLook>>,
 }
 
 impl<'a> Grounder<'a> {
     pub(super) fn new(objects: &[ObjectInfo], overrides: &'a BTreeMap<String, String>) -> Grounder<'a> {
         let vocab: Vec<BTreeSet<String>> = objects.iter().map(ObjectInfo::vocabulary).collect();
         let all_words = vocab.iter().flatten().cloned().collect();
-        Grounder { labels: objects.iter().map(|o| o.label.clone()).collect(), vocab, all_words, overrides }
+        Grounder { labels: objects.iter().map(|o| o.label.clone()).collect(), vocab, all_words, overrides, looks: objects.iter().map(|o| o.look.clone()).collect() }
+    }
+
+    /// Where each of `labels` is and how it looks, when every one's look is known.
+    pub(super) fn details(&self, labels: &[String]) -> Vec<String> {
+        let looks: Option<Vec<String>> = labels.iter().map(|l| self.look_of(l).map(ObjectLook::describe)).collect();
+        looks.unwrap_or_default()
+    }
+
+    fn look_of(&self, label: &str) -> Option<&ObjectLook> {
+        self.labels.iter().position(|l| l == label).and_then(|i| self.looks[i].as_ref())
+    }
+
+    /// The one of `cands` that the phrase's colour, size or place words pick out, if any: the
+    /// candidates of a named colour, then the extreme one by the first size or place word
+    /// ("bigger": largest bounding box; "left": largest y, the viewer's left; "front": smallest
+    /// x; "top": largest z).
+    fn pick_by_look(&self, np: &[String], cands: &[String]) -> Option<String> {
+        let looks: Vec<(&String, &ObjectLook)> = cands.iter().map(|c| Some((c, self.look_of(c)?))).collect::<Option<_>>()?;
+        let colours: Vec<&str> = np.iter().filter_map(|w| lexicon::colour_word(w)).collect();
+        let mut kept: Vec<(&String, &ObjectLook)> = looks.iter().copied().filter(|(_, l)| colours.is_empty() || l.colour.is_some_and(|c| colours.contains(&c))).collect();
+        if kept.is_empty() {
+            kept = looks;
+        }
+        if kept.len() > 1 {
+            if let Some(key) = np.iter().find_map(|w| lexicon::look_order(w)) {
+                let score = |l: &ObjectLook| match key {
+                    lexicon::LookOrder::Larger => l.size,
+                    lexicon::LookOrder::Smaller => -l.size,
+                    lexicon::LookOrder::Left => l.centroid[1],
+                    lexicon::LookOrder::Right => -l.centroid[1],
+                    lexicon::LookOrder::Front => -l.centroid[0],
+                    lexicon::LookOrder::Back => l.centroid[0],
+                    lexicon::LookOrder::Higher => l.centroid[2],
+                    lexicon::LookOrder::Lower => -l.centroid[2],
+                };
+                let best = kept.iter().copied().max_by(|a, b| score(a.1).total_cmp(&score(b.1)))?;
+                kept = vec![best];
+            }
+        }
+        (kept.len() == 1).then(|| kept[0].0.clone())
     }
 
     pub(super) fn missing(&self, phrase: &str, what: &str) -> LanguageError {
@@ -82,8 +124,10 @@ impl<'a> Grounder<'a> {
         let cands: Vec<String> = counts.iter().zip(&self.labels).filter(|(c, _)| **c == best).map(|(_, l)| l.clone()).collect();
         if cands.len() == 1 || group {
             Ok(Grounded::Objects(cands))
+        } else if let Some(one) = self.pick_by_look(np, &cands) {
+            Ok(Grounded::Objects(vec![one]))
         } else {
-            Err(LanguageError::Ambiguous { phrase, candidates: cands, objects: self.labels.clone() })
+            Err(LanguageError::Ambiguous { phrase, details: self.details(&cands), candidates: cands, objects: self.labels.clone() })
         }
     }
 }

@@ -189,6 +189,15 @@ pub(super) fn match_at(toks: &[String], i: usize) -> Option<(usize, Phrase)> {
     None
 }
 
+/// Whether the bare "left"/"right" at `i`, where a noun phrase starts, is an adjective of the
+/// noun after it ("the left can"), not a relation: no preposition before it, and neither "of",
+/// "from", "hand", "side" nor the end of the clause after it.
+fn names_a_side_of_the_next_noun(toks: &[String], i: usize) -> bool {
+    let side = toks.get(i).is_some_and(|w| matches!(w.as_str(), "left" | "right" | "leftmost" | "rightmost"));
+    let next = toks.get(i + 1).map(String::as_str);
+    side && !matches!(next, None | Some("of" | "from" | "hand" | "side" | "end" | "part" | "half" | "edge" | "corner" | "area" | "next" | "behind" | "above" | "below" | "under" | "on" | "in" | "beside" | "by" | "near")) && next != Some(SEP)
+}
+
 /// All phrase occurrences, left to right, with "not" attached to the following phrase.
 pub(super) fn find_phrases(toks: &[String]) -> Vec<PhraseMatch> {
     let mut out = Vec::new();
@@ -197,6 +206,11 @@ pub(super) fn find_phrases(toks: &[String]) -> Vec<PhraseMatch> {
     while i < toks.len() {
         if toks[i] == "not" {
             negate = true;
+            i += 1;
+            continue;
+        }
+        let np_start = i == 0 || toks[i - 1] == SEP || out.last().is_some_and(|m: &PhraseMatch| m.end == i);
+        if np_start && names_a_side_of_the_next_noun(toks, i) {
             i += 1;
             continue;
         }

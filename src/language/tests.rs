@@ -320,3 +320,65 @@ fn a_contradiction_lists_the_scene_objects() {
     assert!(matches!(e, LanguageError::Unsatisfiable { .. }), "{e}");
     assert!(e.to_string().contains("objects: bowl, mug, banana"), "{e}");
 }
+
+/// Two mugs, a red one on the viewer's right and a blue, bigger one on the left, and a can.
+fn two_mugs() -> Vec<ObjectInfo> {
+    let look = |segment, y: f32, size, colour| Some(ObjectLook { segment, centroid: [0.7, y, 0.3], size, colour: Some(colour) });
+    let mut o = objects_from_labels(&["mug", "mug_2", "tomato_soup_can"]);
+    o[0].look = look(1, -0.2, 0.0004, "red");
+    o[1].look = look(2, 0.2, 0.0009, "blue");
+    o[2].look = look(3, 0.0, 0.0005, "red");
+    o
+}
+
+#[test]
+fn objects_of_one_kind_are_told_apart_by_colour_size_and_place() {
+    use RelationKind::*;
+    let o = two_mugs();
+    let subject = |text: &str| p(text, &o)[0].args[0].clone();
+    assert_eq!(subject("put the red mug left of the can"), "mug");
+    assert_eq!(subject("the blue mug in front of the can"), "mug_2");
+    assert_eq!(subject("the bigger mug right of the can"), "mug_2");
+    assert_eq!(subject("put the smaller mug behind the can"), "mug");
+    assert_eq!(subject("the left mug right of the can"), "mug_2");
+    assert_eq!(subject("put the right mug left of the can"), "mug");
+    // The reference too, and "left of" still reads as a relation after it.
+    assert_eq!(p("can left of the right mug", &o), vec![rel(LeftOf, &["tomato_soup_can", "mug"])]);
+    assert_eq!(p("put the leftmost mug to the left of the can", &o), vec![rel(LeftOf, &["mug_2", "tomato_soup_can"])]);
+    // A colour word that names another object's colour does not make the phrase ambiguous.
+    assert_eq!(p("the red can left of mug 2", &o), vec![rel(LeftOf, &["tomato_soup_can", "mug_2"])]);
+}
+
+#[test]
+fn an_ambiguous_phrase_lists_where_each_candidate_is_and_its_colour() {
+    let o = two_mugs();
+    for text in ["mug left of can", "the green mug left of the can"] {
+        match parse(text, &o) {
+            Err(e @ LanguageError::Ambiguous { .. }) => {
+                let m = e.to_string();
+                assert!(m.contains("mug (segment 1 at (0.70, -0.20, 0.30) m, red)") && m.contains("mug_2 (segment 2 at (0.70, 0.20, 0.30) m, blue)"), "{m}");
+            }
+            other => panic!("{text}: {other:?}"),
+        }
+    }
+    // Without looks (labels only) the message names the labels alone.
+    match parse("can left of mug", &objs()) {
+        Err(e @ LanguageError::Ambiguous { .. }) => assert!(!e.to_string().contains("segment"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn colours_are_named_by_hue_and_lightness() {
+    use lexicon::colour_name;
+    assert_eq!(colour_name([200.0, 30.0, 30.0]), "red");
+    assert_eq!(colour_name([240.0, 140.0, 20.0]), "orange");
+    assert_eq!(colour_name([230.0, 210.0, 40.0]), "yellow");
+    assert_eq!(colour_name([40.0, 160.0, 60.0]), "green");
+    assert_eq!(colour_name([30.0, 60.0, 200.0]), "blue");
+    assert_eq!(colour_name([120.0, 70.0, 30.0]), "brown");
+    assert_eq!(colour_name([20.0, 20.0, 20.0]), "black");
+    assert_eq!(colour_name([240.0, 240.0, 235.0]), "white");
+    assert_eq!(colour_name([128.0, 128.0, 130.0]), "grey");
+    assert_eq!(lexicon::colour_word("gray"), Some("grey"));
+}

@@ -28,7 +28,8 @@
 //! 5. **Roles.** Up is the gravity hint's nearest axis when one is given; otherwise the signed
 //!    axis on which most objects rest: an object rests on a plane perpendicular to `u` whose
 //!    offset lies at most [`REST_GAP_M`] below the object's lowest points along `u` (a board's
-//!    thickness more for an underside the camera sees from below) and whose extent, widened by
+//!    thickness more for an underside the camera sees from below; or the upper edge of a board's
+//!    front edge seen edge-on) and whose extent, widened by
 //!    [`REST_COVER_MARGIN_M`], covers the object's centre; ties go to the axis with more
 //!    distinct parallel planes. Into-the-shelf is the horizontal axis nearest the camera's line
 //!    of sight, pointing away from the camera; without a camera, the normal of a
@@ -78,6 +79,12 @@ pub const REST_OVERLAP_M: f64 = 0.008;
 pub const PLANE_BAND_M: f64 = 0.005;
 /// Thickest board (m): an object stands at most this far above a board's underside.
 pub const MAX_BOARD_THICKNESS_M: f64 = 0.035;
+/// Largest gap (m) along up within one edge strip.
+const STRIP_GAP_M: f64 = 0.01;
+/// Fewest points of an edge strip.
+const MIN_STRIP_POINTS: usize = 5;
+/// Shortest edge strip (m) that is a board's front edge.
+pub const MIN_STRIP_LENGTH_M: f64 = 0.15;
 /// Least distance (m) between two planes that count as separate boards or walls.
 const DISTINCT_PLANES_M: f64 = 0.05;
 /// How far (m) beyond a plane's seen points an object resting on it may stand: a board seen
@@ -428,6 +435,7 @@ fn right_angle_axes(normals: &[(usize, V3)], points: usize) -> Result<[V3; 3], F
 }
 
 /// A plane perpendicular to one of the axes: its points' indices and offset along the axis.
+#[derive(Clone)]
 struct Plane {
     points: Vec<usize>,
     offset: f64,
@@ -541,6 +549,52 @@ fn mean(points: &[V3]) -> V3 {
     points.iter().fold(V3::zeros(), |a, p| a + p) / points.len().max(1) as f64
 }
 
+/// A surface an object may rest on along a candidate up direction `u`: its top lies between
+/// `lo` and `hi` along `u`, over the extent of its points.
+struct Support<'p> {
+    lo: f64,
+    hi: f64,
+    points: std::borrow::Cow<'p, Plane>,
+}
+
+/// What objects may rest on along `s·axes[i]`: the planes perpendicular to it (a board's top,
+/// or the underside the camera sees from below, its top up to a board's thickness higher), and
+/// the thin strips of the other planes, a board's front edge seen edge-on (at most
+/// [`MAX_BOARD_THICKNESS_M`] across along `u`, at least [`MIN_STRIP_LENGTH_M`] long), whose
+/// upper edge is the board's top.
+fn supports<'p>(axes: &[V3; 3], families: &'p [Vec<Plane>], env: &[V3], i: usize, s: f64, camera: Option<&V3>) -> Vec<Support<'p>> {
+    let u = axes[i] * s;
+    let mut out: Vec<Support<'p>> = families[i]
+        .iter()
+        .map(|plane| {
+            let d = s * plane.offset;
+            let underside = camera.is_none_or(|c| u.dot(c) < d);
+            Support { lo: d, hi: if underside { d + MAX_BOARD_THICKNESS_M } else { d }, points: std::borrow::Cow::Borrowed(plane) }
+        })
+        .collect();
+    for j in (0..3).filter(|&j| j != i) {
+        let along = axes[3 - i - j];
+        for plane in &families[j] {
+            let mut by_u: Vec<(f64, usize)> = plane.points.iter().map(|&k| (u.dot(&env[k]), k)).collect();
+            by_u.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut start = 0;
+            for k in 1..=by_u.len() {
+                if k == by_u.len() || by_u[k].0 - by_u[k - 1].0 > STRIP_GAP_M {
+                    let run = &by_u[start..k];
+                    let (lo, hi) = (run[0].0, run[run.len() - 1].0);
+                    let (a_lo, a_hi) = run.iter().map(|&(_, q)| along.dot(&env[q])).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
+                    if run.len() >= MIN_STRIP_POINTS && hi - lo <= MAX_BOARD_THICKNESS_M && a_hi - a_lo >= MIN_STRIP_LENGTH_M {
+                        let strip = Plane { points: run.iter().map(|&(_, q)| q).collect(), offset: plane.offset };
+                        out.push(Support { lo: hi, hi, points: std::borrow::Cow::Owned(strip) });
+                    }
+                    start = k;
+                }
+            }
+        }
+    }
+    out
+}
+
 /// The signed axis `(index, ±1)` on which most objects rest (module docs, step 5); ties go to
 /// the axis with more distinct parallel planes (a shelf has more boards than side walls).
 fn resting_axis(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>) -> Result<(usize, f64), FrameError> {
@@ -552,19 +606,13 @@ fn resting_axis(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[
         let distinct = 1 + offsets.windows(2).filter(|w| w[1] - w[0] > DISTINCT_PLANES_M).count();
         for s in [1.0, -1.0] {
             let u = axes[i] * s;
+            let under = supports(axes, families, env, i, s, camera);
             let resting = objects
                 .iter()
                 .filter(|obj| {
                     let bottom = robust_low(&obj.iter().map(|p| u.dot(p)).collect::<Vec<_>>());
                     let centre = mean(obj);
-                    families[i].iter().any(|plane| {
-                        let d = s * plane.offset;
-                        // A plane the camera sees from below is a board's underside: its top is up to
-                        // a board's thickness higher.
-                        let underside = camera.is_none_or(|c| u.dot(c) < d);
-                        let top = if underside { d + MAX_BOARD_THICKNESS_M } else { d };
-                        bottom >= d - REST_OVERLAP_M && bottom <= top + REST_GAP_M && covers(env, plane, across, &centre, REST_COVER_MARGIN_M)
-                    })
+                    under.iter().any(|sup| bottom >= sup.lo - REST_OVERLAP_M && bottom <= sup.hi + REST_GAP_M && covers(env, &sup.points, across, &centre, REST_COVER_MARGIN_M))
                 })
                 .count();
             scores.push((i, s, resting, if families[i].is_empty() { 0 } else { distinct }));

@@ -80,6 +80,28 @@ impl Scene {
         self.segments.iter().find(|s| s.id == id)
     }
 
+    /// The scene with every object label unique: the second and later object segments
+    /// sharing a label (in id order) become `<label>_2`, `<label>_3`, ... (the first free
+    /// suffix), each with a warning. A goal then names one by that label or by what tells it
+    /// apart ("the red mug", "the left can", [`crate::language`]).
+    pub fn with_unique_labels(mut self) -> Scene {
+        let mut taken: std::collections::HashSet<String> = self.segments.iter().map(|s| s.label.clone()).collect();
+        let mut seen = std::collections::HashSet::new();
+        let mut warnings = Vec::new();
+        for s in self.segments.iter_mut().filter(|s| !s.is_env) {
+            if seen.insert(s.label.clone()) {
+                continue;
+            }
+            let label = (2..).map(|k| format!("{}_{k}", s.label)).find(|l| !taken.contains(l)).unwrap_or_default();
+            warnings.push(format!("segment {} is labelled `{}` like an earlier segment; reading it as `{label}`", s.id, s.label));
+            taken.insert(label.clone());
+            seen.insert(label.clone());
+            s.label = label;
+        }
+        self.warnings.extend(warnings);
+        self
+    }
+
     /// The scene moved rigidly by `iso`: every point and the camera.
     pub fn transformed(&self, iso: &crate::geometry::Iso) -> Scene {
         let mut out = self.clone();

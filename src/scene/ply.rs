@@ -434,7 +434,8 @@ fn skip_binary_element(body: &[u8], mut pos: usize, el: &Element, big: bool) -> 
     Ok(pos)
 }
 
-/// Groups raw vertices into segments, naming unnamed ids `segment_<id>` with a warning.
+/// Groups raw vertices into segments, naming unnamed ids `segment_<id>` and repeated object
+/// labels `<label>_2`, ... ([`Scene::with_unique_labels`]), each with a warning.
 fn assemble(raw: RawVertices, names: BTreeMap<u32, (String, bool)>, camera: Option<Point>) -> Scene {
     let mut by_id: BTreeMap<u32, Segment> = BTreeMap::new();
     let mut warnings = Vec::new();
@@ -451,7 +452,7 @@ fn assemble(raw: RawVertices, names: BTreeMap<u32, (String, bool)>, camera: Opti
             dst.push(src[i]);
         }
     }
-    Scene { segments: by_id.into_values().collect(), camera, warnings }
+    Scene { segments: by_id.into_values().collect(), camera, warnings }.with_unique_labels()
 }
 
 /// Writes a scene as PLY in the given encoding (colours included when every segment has them).
@@ -525,6 +526,19 @@ mod tests {
             camera: Some(Point::new(-0.5, 0.0, 0.6)),
             warnings: vec![],
         }
+    }
+
+    #[test]
+    fn repeated_object_labels_are_read_apart_with_a_warning() {
+        let text = "ply\nformat ascii 1.0\ncomment segment 0 shelf env\ncomment segment 1 mug\ncomment segment 2 mug\ncomment segment 3 mug_2\ncomment segment 4 mug\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\nproperty int segment\nend_header\n0 0 0 0\n0 0 0 1\n0 0 0 2\n0 0 0 3\n0 0 0 4\n";
+        let scene = read_ply_bytes(text.as_bytes()).unwrap();
+        let labels: Vec<&str> = scene.segments.iter().map(|s| s.label.as_str()).collect();
+        // `mug_2` is taken by segment 3, so the repeats take the next free suffixes.
+        assert_eq!(labels, ["shelf", "mug", "mug_3", "mug_2", "mug_4"]);
+        assert_eq!(scene.warnings.len(), 2, "{:?}", scene.warnings);
+        assert!(scene.warnings[0].contains("segment 2") && scene.warnings[0].contains("`mug_3`"), "{:?}", scene.warnings);
+        assert!(scene.validate().is_err(), "too few points, but no duplicate label");
+        assert!(!matches!(scene.validate(), Err(SceneError::DuplicateLabel(_))));
     }
 
     #[test]

@@ -97,7 +97,8 @@ impl Reply {
 }
 
 impl InlineScene {
-    /// The scene: points grouped by segment id (ascending), labelled, `env` ids as environment.
+    /// The scene: points grouped by segment id (ascending), labelled (repeated labels made
+    /// unique, [`Scene::with_unique_labels`]), `env` ids as environment.
     pub fn to_scene(&self) -> Result<Scene, String> {
         if self.points.len() != self.segments.len() {
             return Err(format!("{} points but {} segment ids", self.points.len(), self.segments.len()));
@@ -122,7 +123,7 @@ impl InlineScene {
                 Segment { id, label, is_env, points, colors: None }
             })
             .collect();
-        Ok(Scene { segments, camera: self.camera.map(|c| Point::new(c[0], c[1], c[2])), warnings: Vec::new() })
+        Ok(Scene { segments, camera: self.camera.map(|c| Point::new(c[0], c[1], c[2])), warnings: Vec::new() }.with_unique_labels())
     }
 }
 
