@@ -22,9 +22,12 @@ pub struct ParseArgs {
 }
 
 /// Prints `{"relations": [...], "fixed": [...]}` after checking that every board level the
-/// goal names exists on the scene's shelf; phrases grounded by similarity are listed on stderr.
+/// goal names exists on the scene's shelf (both in the scene's shelf frame); phrases grounded by similarity are listed on stderr.
 pub fn run(args: &ParseArgs) -> Result<i32, CliError> {
     let scene = read_ply(&args.scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
+    // Grounded like a plan: in the shelf frame, where "the left mug" is the viewer's left.
+    let frame = crate::perception::ShelfFrame::estimate(&scene, &Default::default()).map_err(|e| CliError::input(format!("{}: shelf frame: {e}", args.scene.display())))?;
+    let scene = frame.scene(&scene);
     let grounded = parse_goal_grounded(&scene, &args.goal, &args.sentence_encoder).map_err(CliError::input)?;
     let shelf = perceive(&scene).map_err(|e| CliError::input(format!("{}: {e}", args.scene.display())))?;
     check_levels(&grounded.goal, shelf.env.boards.len()).map_err(CliError::input)?;

@@ -57,7 +57,7 @@ pub struct PlanArgs {
     pub up: Option<[f32; 3]>,
     /// The scene is in the camera's frame, and FILE.json holds the 4x4 (row-major, `[[..],..]`)
     /// from it to a world frame whose z is up.
-    #[arg(long, value_name = "FILE.json")]
+    #[arg(long, value_name = "FILE.json", conflicts_with = "up")]
     pub camera_to_world: Option<PathBuf>,
     /// Ranked plans to report (best first).
     #[arg(long, default_value_t = 1)]

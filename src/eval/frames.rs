@@ -110,12 +110,15 @@ pub fn run_frames(settings: &EvalSettings) -> Result<FramesSummary, EvalError> {
             k.claimed += p.feasible as usize;
             k.joint += (v.goal_met && v.physically_valid) as usize;
         };
-        let Ok(original) = planner.plan(scene, &ep.goal.text) else {
-            kinds[0].plans += 1;
-            kinds[0].errors += 1;
-            continue;
+        let original = match planner.plan(scene, &ep.goal.text) {
+            Ok(p) => p.output,
+            Err(e) => {
+                kinds[0].plans += 1;
+                kinds[0].errors += 1;
+                differing.push(format!("{seed} original: error: {e}"));
+                continue;
+            }
         };
-        let original = original.output;
         let t_original = brought_back(&original, &Iso::identity());
         judged(&original, &t_original, &mut kinds[0]);
         kinds[0].same_plan += 1;
@@ -212,5 +215,23 @@ mod tests {
         plan.objects.push(crate::plan::ObjectOutcome::new(1, "a", true, &moved, &Point::origin()));
         let back = brought_back(&plan, &m);
         assert!((back[0] - t.to_homogeneous()).norm() < 1e-4);
+    }
+
+    #[test]
+    fn the_generators_scenes_and_the_real_builders_map_nearly_to_themselves() {
+        // Both write scenes in the shelf frame, so the estimate must be near the identity: a
+        // wrong up or into shows as a turn of 90° or 180°.
+        let (eps, _) = episodes(7_000_000, 60, false);
+        let mut scenes: Vec<(u64, crate::scene::Scene)> = eps.into_iter().map(|e| (e.scene.seed, e.scene.scene)).collect();
+        scenes.extend((9_000_000..9_000_010u64).filter_map(|s| Some((s, crate::eval::real::build_real_scene(s).ok()?.scene))));
+        assert!(scenes.len() >= 65, "{} scenes", scenes.len());
+        for (seed, scene) in &scenes {
+            let f = crate::perception::ShelfFrame::estimate(scene, &Default::default()).unwrap_or_else(|e| panic!("{seed}: {e}"));
+            assert!(f.rotation_deg() < 0.5, "{seed}: {}°", f.rotation_deg());
+            // The origin is the environment's front, centre and lowest seen point: x and y are the
+            // generator's; z is where the lowest seen point is, not the floor.
+            let t = f.to_shelf.translation.vector;
+            assert!(t.x.abs() < 0.02 && t.y.abs() < 0.02, "{seed}: {t:?}");
+        }
     }
 }

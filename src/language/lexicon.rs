@@ -165,15 +165,21 @@ pub fn colour_name(rgb: [f32; 3]) -> &'static str {
 /// How a size or place word orders objects of one kind ("the bigger box", "the left can").
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LookOrder {
+    /// The largest bounding box.
     Larger,
+    /// The smallest bounding box.
     Smaller,
     /// The viewer's left: larger y.
     Left,
+    /// The viewer's right: smaller y.
     Right,
     /// Nearer the viewer: smaller x.
     Front,
+    /// Farther from the viewer: larger x.
     Back,
+    /// Higher: larger z.
     Higher,
+    /// Lower: smaller z.
     Lower,
 }
 

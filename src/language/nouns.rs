@@ -46,16 +46,14 @@ impl<'a> Grounder<'a> {
     }
 
     /// The one of `cands` that the phrase's colour, size or place words pick out, if any: the
-    /// candidates of a named colour, then the extreme one by the first size or place word
+    /// candidates of a named colour (none when no candidate has it), then the extreme one by
+    /// the first size or place word
     /// ("bigger": largest bounding box; "left": largest y, the viewer's left; "front": smallest
     /// x; "top": largest z).
     fn pick_by_look(&self, np: &[String], cands: &[String]) -> Option<String> {
         let looks: Vec<(&String, &ObjectLook)> = cands.iter().map(|c| Some((c, self.look_of(c)?))).collect::<Option<_>>()?;
         let colours: Vec<&str> = np.iter().filter_map(|w| lexicon::colour_word(w)).collect();
         let mut kept: Vec<(&String, &ObjectLook)> = looks.iter().copied().filter(|(_, l)| colours.is_empty() || l.colour.is_some_and(|c| colours.contains(&c))).collect();
-        if kept.is_empty() {
-            kept = looks;
-        }
         if kept.len() > 1 {
             if let Some(key) = np.iter().find_map(|w| lexicon::look_order(w)) {
                 let score = |l: &ObjectLook| match key {
@@ -68,8 +66,12 @@ impl<'a> Grounder<'a> {
                     lexicon::LookOrder::Higher => l.centroid[2],
                     lexicon::LookOrder::Lower => -l.centroid[2],
                 };
-                let best = kept.iter().copied().max_by(|a, b| score(a.1).total_cmp(&score(b.1)))?;
-                kept = vec![best];
+                kept.sort_by(|a, b| score(b.1).total_cmp(&score(a.1)));
+                // Two equally placed or sized candidates are not told apart.
+                if score(kept[0].1) - score(kept[1].1) <= LOOK_TIE {
+                    return None;
+                }
+                kept.truncate(1);
             }
         }
         (kept.len() == 1).then(|| kept[0].0.clone())
@@ -131,6 +133,9 @@ impl<'a> Grounder<'a> {
         }
     }
 }
+
+/// Scores (m or m³) of a size or place word closer than this do not tell two objects apart.
+const LOOK_TIE: f32 = 1e-6;
 
 /// Stand-in label for "everything (else)" until the goal's other objects are known.
 pub(super) const EVERY_OTHER: &str = "*";

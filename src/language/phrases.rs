@@ -189,9 +189,10 @@ pub(super) fn match_at(toks: &[String], i: usize) -> Option<(usize, Phrase)> {
     None
 }
 
-/// Whether the bare "left"/"right" at `i`, where a noun phrase starts, is an adjective of the
-/// noun after it ("the left can"), not a relation: no preposition before it, and neither "of",
-/// "from", "hand", "side" nor the end of the clause after it.
+/// Whether the "left"/"right" at `i` is an adjective of the noun after it ("the left can"),
+/// not a relation, for a word where a noun phrase starts (the caller checks that): the clause
+/// goes on after it, and not with "of", "from", a side word ("hand", "side", ...) or another
+/// relation word ("next", "behind", ...).
 fn names_a_side_of_the_next_noun(toks: &[String], i: usize) -> bool {
     let side = toks.get(i).is_some_and(|w| matches!(w.as_str(), "left" | "right" | "leftmost" | "rightmost"));
     let next = toks.get(i + 1).map(String::as_str);

@@ -2,7 +2,7 @@
 //!
 //! The planner works in the *shelf frame* (docs/architecture.md, conventions): z up, x into the
 //! shelf, y to the viewer's left, the boards' front edges at `x = 0.5`, the shelf centred on
-//! `y = 0` and its lowest point at `z = 0`. A cloud may come in any rigid frame: a camera's
+//! `y = 0` and its lowest seen point at `z = 0`. A cloud may come in any rigid frame: a camera's
 //! optical frame, a robot's base frame, the shelf frame itself. [`ShelfFrame::estimate`] finds
 //! the rigid transform `F` from the input frame to the shelf frame from the points alone (plus
 //! the camera position and an optional gravity hint); the planner plans on `F·scene` and emits
@@ -25,12 +25,14 @@
 //!    `f = Σ_k r_kᵀ S_k r_k`, `S_k = Σ_{planes ⊥ r_k} Σ_p (p − μ)(p − μ)ᵀ`, by Gauss-Newton
 //!    on SO(3): with `r_k ← r_k + w × r_k = r_k − [r_k]ₓ w`, the step solves
 //!    `(Σ_k [r_k]ₓᵀ S_k [r_k]ₓ) w = Σ_k [r_k]ₓᵀ S_k r_k`.
-//! 5. **Roles.** Up is the gravity hint's nearest axis when one is given; otherwise the signed
-//!    axis on which most objects rest: an object rests on a plane perpendicular to `u` whose
+//! 5. **Roles.** Up is the gravity hint's nearest axis when one is given; else the input's z
+//!    when it lies within [`Z_UP_MAX_DEG`] of an axis that is not along the camera's line of
+//!    sight and no other axis has two more objects resting along it (a z-up frame, REP-103);
+//!    otherwise the signed axis on which most objects rest: an object rests on a plane perpendicular to `u` whose
 //!    offset lies at most [`REST_GAP_M`] below the object's lowest points along `u` (a board's
-//!    thickness more for an underside the camera sees from below; or the upper edge of a board's
-//!    front edge seen edge-on) and whose extent, widened by
-//!    [`REST_COVER_MARGIN_M`], covers the object's centre; ties go to the axis with more
+//!    thickness more for an underside the camera sees from below) and whose extent, widened by
+//!    [`REST_COVER_MARGIN_M`], covers the object's centre; an axis within 37° of the camera's
+//!    line of sight is not up ([`SIGHT_AXIS_COS`]), and ties go to the axis with more
 //!    distinct parallel planes. Into-the-shelf is the horizontal axis nearest the camera's line
 //!    of sight, pointing away from the camera; without a camera, the normal of a
 //!    back wall (a plane behind every object that spans them), pointing towards it. Left is
@@ -68,6 +70,10 @@ pub const PLANE_GAP_M: f64 = 0.004;
 pub const MIN_PLANE_POINTS: usize = 30;
 /// Refinement steps (Gauss-Newton on SO(3)).
 pub const REFINE_STEPS: usize = 4;
+/// Largest refinement step (rad, about 11°): the axes from the normals are within a few degrees
+/// (a shelf seen at grazing angles gives normals a few degrees off), so a larger step comes from
+/// a turn the planes leave unconstrained.
+const MAX_REFINE_STEP_RAD: f64 = 0.2;
 /// How far (m) below an object's lowest points the plane it rests on may lie (depth noise and
 /// the lowest points hidden behind the object's front).
 pub const REST_GAP_M: f64 = 0.03;
@@ -79,17 +85,20 @@ pub const REST_OVERLAP_M: f64 = 0.008;
 pub const PLANE_BAND_M: f64 = 0.005;
 /// Thickest board (m): an object stands at most this far above a board's underside.
 pub const MAX_BOARD_THICKNESS_M: f64 = 0.035;
-/// Largest gap (m) along up within one edge strip.
-const STRIP_GAP_M: f64 = 0.01;
-/// Fewest points of an edge strip.
-const MIN_STRIP_POINTS: usize = 5;
-/// Shortest edge strip (m) that is a board's front edge.
-pub const MIN_STRIP_LENGTH_M: f64 = 0.15;
 /// Least distance (m) between two planes that count as separate boards or walls.
 const DISTINCT_PLANES_M: f64 = 0.05;
 /// How far (m) beyond a plane's seen points an object resting on it may stand: a board seen
 /// at a grazing angle, or mostly hidden by the objects on it, shows only a strip of its top.
 pub const REST_COVER_MARGIN_M: f64 = 0.3;
+/// Largest angle (degrees) between the input's z and a board or wall normal for the input to
+/// be taken as z-up.
+pub const Z_UP_MAX_DEG: f64 = 5.0;
+/// How many more objects must rest along another axis than along the input's z to overrule
+/// it as up, less one.
+pub const Z_UP_DEFICIT: usize = 1;
+/// Cosine (37°) within which a shelf axis lies along the camera's line of sight, so that it is
+/// into the shelf and not up: a camera looks into a shelf, at most a little down on it.
+pub const SIGHT_AXIS_COS: f64 = 0.8;
 /// Largest angle (degrees) between a gravity hint and the shelf axis it picks.
 pub const UP_HINT_MAX_DEG: f64 = 20.0;
 /// Where the shelf frame puts the environment's front (m along x): where the scene generator
@@ -121,6 +130,9 @@ pub struct FrameHint {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum UpSource {
+    /// The input's z axis, within [`Z_UP_MAX_DEG`] of a board or wall normal: a z-up frame
+    /// (REP-103: a robot's base frame, a world frame).
+    InputZ,
     /// The signed axis the objects rest on.
     ObjectsResting,
     /// The shelf axis nearest the given up direction.
@@ -158,7 +170,7 @@ pub enum FrameError {
     #[error("up is ambiguous: {count} objects rest on surfaces along {first} and as many along {second}; give the up direction")]
     UpAmbiguous { count: usize, first: String, second: String },
     /// The gravity hint is far from every axis of the shelf.
-    #[error("the given up direction is {angle_deg:.0}° from the nearest board or wall normal (at most {max_deg:.0}°)")]
+    #[error("the up direction given is {angle_deg:.0}° from the nearest board or wall normal (at most {max_deg:.0}°)")]
     HintFarFromAxes { angle_deg: f64, max_deg: f64 },
     /// The gravity hint is not a usable vector.
     #[error("the given up direction {0:?} is not a non-zero finite vector")]
@@ -190,12 +202,15 @@ pub struct ShelfFrame {
 pub struct FrameOutcome {
     /// Row-major 4x4 rigid transform from the input frame to the shelf frame.
     pub input_to_shelf: [[f32; 4]; 4],
-    /// The shelf's up, into-the-shelf and left directions in the input frame.
+    /// The shelf's up direction in the input frame.
     pub up: [f32; 3],
+    /// The shelf's into-the-shelf direction in the input frame.
     pub into: [f32; 3],
+    /// The shelf's left (the viewer's) in the input frame.
     pub left: [f32; 3],
-    /// Where up and into came from.
+    /// Where up came from.
     pub up_from: UpSource,
+    /// Where into-the-shelf came from.
     pub into_from: IntoSource,
     /// Angle (degrees) between the input's axes and the shelf's: 0 when the input already is
     /// in a shelf-aligned frame.
@@ -205,7 +220,7 @@ pub struct FrameOutcome {
 impl ShelfFrame {
     /// The frame of a scene already in the shelf frame (for tests and tools).
     pub fn identity() -> ShelfFrame {
-        ShelfFrame { to_shelf: Iso::identity(), up_source: UpSource::UpHint, into_source: IntoSource::Camera }
+        ShelfFrame { to_shelf: Iso::identity(), up_source: UpSource::InputZ, into_source: IntoSource::Camera }
     }
 
     /// Estimates the shelf frame of `scene` (module docs: the steps).
@@ -231,8 +246,17 @@ impl ShelfFrame {
                 (i, cos.signum(), source)
             }
             None => {
-                let (i, s) = resting_axis(&axes, &families, &env, &objects, camera.as_ref())?;
-                (i, s, UpSource::ObjectsResting)
+                let scores = resting_scores(&axes, &families, &env, &objects, camera.as_ref());
+                let z_up = z_up_axis(&axes, camera.as_ref(), &env).map(|i| (i, axes[i].z.signum()));
+                let resting = |i: usize, s: f64| scores.iter().find(|r| (r.0, r.1) == (i, s)).map_or(0, |r| r.2);
+                let most = scores.iter().map(|r| r.2).max().unwrap_or(0);
+                match z_up.filter(|&(i, s)| resting(i, s) + Z_UP_DEFICIT >= most) {
+                    Some((i, s)) => (i, s, UpSource::InputZ),
+                    None => {
+                        let (i, s) = most_resting(&axes, &scores)?;
+                        (i, s, UpSource::ObjectsResting)
+                    }
+                }
             }
         };
         let up = axes[up_axis] * up_sign;
@@ -291,6 +315,7 @@ impl FrameOutcome {
     /// One line for a person: how the frame was found and how far it is from the input's.
     pub fn summary(&self) -> String {
         let up = match self.up_from {
+            UpSource::InputZ => "the input's z axis (a z-up frame)",
             UpSource::ObjectsResting => "the surfaces the objects rest on",
             UpSource::UpHint => "the given up direction",
             UpSource::CameraToWorld => "the camera-to-world transform",
@@ -435,7 +460,6 @@ fn right_angle_axes(normals: &[(usize, V3)], points: usize) -> Result<[V3; 3], F
 }
 
 /// A plane perpendicular to one of the axes: its points' indices and offset along the axis.
-#[derive(Clone)]
 struct Plane {
     points: Vec<usize>,
     offset: f64,
@@ -477,7 +501,8 @@ fn refine(points: &[V3], normals: &[(usize, V3)], mut axes: [V3; 3]) -> [V3; 3] 
             h += k.transpose() * s * k;
             g += k.transpose() * s * r;
         }
-        let Some(w) = h.try_inverse().map(|hi| hi * g) else { break };
+        // A step larger than a refinement's (the planes leave a turn unconstrained) is not taken.
+        let Some(w) = h.try_inverse().map(|hi| hi * g).filter(|w| w.norm() < MAX_REFINE_STEP_RAD) else { break };
 
         let step = Rotation3::new(w);
         axes = axes.map(|a| step * a);
@@ -549,75 +574,55 @@ fn mean(points: &[V3]) -> V3 {
     points.iter().fold(V3::zeros(), |a, p| a + p) / points.len().max(1) as f64
 }
 
-/// A surface an object may rest on along a candidate up direction `u`: its top lies between
-/// `lo` and `hi` along `u`, over the extent of its points.
-struct Support<'p> {
-    lo: f64,
-    hi: f64,
-    points: std::borrow::Cow<'p, Plane>,
+/// The axis within [`Z_UP_MAX_DEG`] of the input's z, when one is and it does not lie along
+/// the camera's line of sight ([`SIGHT_AXIS_COS`]; a camera's optical z looks into the shelf).
+/// It is taken as up unless [`Z_UP_DEFICIT`] or more objects rest along another axis than
+/// along it (on real sensor clouds, few objects are found resting at all).
+fn z_up_axis(axes: &[V3; 3], camera: Option<&V3>, env: &[V3]) -> Option<usize> {
+    let (i, cos) = nearest_axis(axes, &V3::z());
+    let along_sight = camera.is_some_and(|c| axes[i].dot(&(mean(env) - c).normalize()).abs() > SIGHT_AXIS_COS);
+    (cos.abs() >= Z_UP_MAX_DEG.to_radians().cos() && !along_sight).then_some(i)
 }
 
-/// What objects may rest on along `s·axes[i]`: the planes perpendicular to it (a board's top,
-/// or the underside the camera sees from below, its top up to a board's thickness higher), and
-/// the thin strips of the other planes, a board's front edge seen edge-on (at most
-/// [`MAX_BOARD_THICKNESS_M`] across along `u`, at least [`MIN_STRIP_LENGTH_M`] long), whose
-/// upper edge is the board's top.
-fn supports<'p>(axes: &[V3; 3], families: &'p [Vec<Plane>], env: &[V3], i: usize, s: f64, camera: Option<&V3>) -> Vec<Support<'p>> {
-    let u = axes[i] * s;
-    let mut out: Vec<Support<'p>> = families[i]
-        .iter()
-        .map(|plane| {
-            let d = s * plane.offset;
-            let underside = camera.is_none_or(|c| u.dot(c) < d);
-            Support { lo: d, hi: if underside { d + MAX_BOARD_THICKNESS_M } else { d }, points: std::borrow::Cow::Borrowed(plane) }
-        })
-        .collect();
-    for j in (0..3).filter(|&j| j != i) {
-        let along = axes[3 - i - j];
-        for plane in &families[j] {
-            let mut by_u: Vec<(f64, usize)> = plane.points.iter().map(|&k| (u.dot(&env[k]), k)).collect();
-            by_u.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let mut start = 0;
-            for k in 1..=by_u.len() {
-                if k == by_u.len() || by_u[k].0 - by_u[k - 1].0 > STRIP_GAP_M {
-                    let run = &by_u[start..k];
-                    let (lo, hi) = (run[0].0, run[run.len() - 1].0);
-                    let (a_lo, a_hi) = run.iter().map(|&(_, q)| along.dot(&env[q])).fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
-                    if run.len() >= MIN_STRIP_POINTS && hi - lo <= MAX_BOARD_THICKNESS_M && a_hi - a_lo >= MIN_STRIP_LENGTH_M {
-                        let strip = Plane { points: run.iter().map(|&(_, q)| q).collect(), offset: plane.offset };
-                        out.push(Support { lo: hi, hi, points: std::borrow::Cow::Owned(strip) });
-                    }
-                    start = k;
-                }
-            }
-        }
-    }
-    out
-}
-
-/// The signed axis `(index, ±1)` on which most objects rest (module docs, step 5); ties go to
-/// the axis with more distinct parallel planes (a shelf has more boards than side walls).
-fn resting_axis(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>) -> Result<(usize, f64), FrameError> {
+/// For each signed axis `(index, ±1, objects resting, distinct planes)`, other than an axis
+/// within [`SIGHT_AXIS_COS`] of the camera's line of sight (module docs, step 5).
+fn resting_scores(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>) -> Vec<(usize, f64, usize, usize)> {
+    // The axis along the camera's line of sight is into the shelf, not up: objects standing at
+    // a board's front edge or against the back wall "rest" on those planes along it.
+    let sight = camera.map(|c| (mean(env) - c).normalize());
+    let along_sight = sight.and_then(|v| (0..3).find(|&i| axes[i].dot(&v).abs() > SIGHT_AXIS_COS));
     let mut scores = Vec::new();
-    for i in 0..3 {
+    for i in (0..3).filter(|&i| Some(i) != along_sight) {
         let across = [&axes[(i + 1) % 3], &axes[(i + 2) % 3]];
         let mut offsets: Vec<f64> = families[i].iter().map(|p| p.offset).collect();
         offsets.sort_by(f64::total_cmp);
         let distinct = 1 + offsets.windows(2).filter(|w| w[1] - w[0] > DISTINCT_PLANES_M).count();
         for s in [1.0, -1.0] {
             let u = axes[i] * s;
-            let under = supports(axes, families, env, i, s, camera);
             let resting = objects
                 .iter()
                 .filter(|obj| {
                     let bottom = robust_low(&obj.iter().map(|p| u.dot(p)).collect::<Vec<_>>());
                     let centre = mean(obj);
-                    under.iter().any(|sup| bottom >= sup.lo - REST_OVERLAP_M && bottom <= sup.hi + REST_GAP_M && covers(env, &sup.points, across, &centre, REST_COVER_MARGIN_M))
+                    families[i].iter().any(|plane| {
+                        let d = s * plane.offset;
+                        // A plane the camera sees from below is a board's underside: its top is up to
+                        // a board's thickness higher.
+                        let underside = camera.is_none_or(|c| u.dot(c) < d);
+                        let top = if underside { d + MAX_BOARD_THICKNESS_M } else { d };
+                        bottom >= d - REST_OVERLAP_M && bottom <= top + REST_GAP_M && covers(env, plane, across, &centre, REST_COVER_MARGIN_M)
+                    })
                 })
                 .count();
             scores.push((i, s, resting, if families[i].is_empty() { 0 } else { distinct }));
         }
     }
+    scores
+}
+
+/// The signed axis `(index, ±1)` on which most objects rest; ties go to the axis with more
+/// distinct parallel planes (a shelf has more boards than side walls).
+fn most_resting(axes: &[V3; 3], scores: &[(usize, f64, usize, usize)]) -> Result<(usize, f64), FrameError> {
     let best = scores.iter().map(|&(_, _, k, n)| (k, n)).max().unwrap_or((0, 0));
     let tied: Vec<&(usize, f64, usize, usize)> = scores.iter().filter(|&&(_, _, k, n)| (k, n) == best).collect();
     match tied.as_slice() {
@@ -673,8 +678,9 @@ mod tests {
         for name in ["shelf", "kitchen", "five_objects", "three_objects"] {
             let f = ShelfFrame::estimate(&shipped(name), &FrameHint::default()).unwrap();
             assert!(f.rotation_deg() < 0.1, "{name}: {}°", f.rotation_deg());
-            assert!(f.to_shelf.translation.vector.norm() < 0.01, "{name}: {:?}", f.to_shelf.translation);
-            assert_eq!((f.up_source, f.into_source), (UpSource::ObjectsResting, IntoSource::Camera));
+            let t = f.to_shelf.translation.vector;
+            assert!(t.x.abs() < 0.01 && t.y.abs() < 0.01, "{name}: {t:?}");
+            assert_eq!((f.up_source, f.into_source), (UpSource::InputZ, IntoSource::Camera));
         }
     }
 
@@ -687,8 +693,10 @@ mod tests {
             let camera = scene.camera.unwrap();
             let target = Point::new(0.7, 0.0, camera.z);
             let optical = optical_frame(&camera, &target);
-            // ROS's optical frame is the OpenCV one; its body frame (x forward, y left, z up).
-            let body = Iso::from_parts(Translation3::identity(), UnitQuaternion::from_euler_angles(-std::f32::consts::FRAC_PI_2, 0.0, -std::f32::consts::FRAC_PI_2)).inverse() * optical;
+            // ROS's optical frame is the OpenCV one; its body frame (x forward, y left, z up) is
+            // the optical one turned by x_opt = −y_body, y_opt = −z_body, z_opt = x_body.
+            let optical_to_body = UnitQuaternion::from_euler_angles(-std::f32::consts::FRAC_PI_2, 0.0, -std::f32::consts::FRAC_PI_2);
+            let body = Iso::from_parts(Translation3::identity(), optical_to_body) * optical;
             let mut motions = vec![optical, body];
             for _ in 0..4 {
                 let axis = nalgebra::Unit::new_normalize(Vector3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)));

@@ -212,8 +212,11 @@ impl PlanOptions {
         if let Some(labels) = &self.move_labels {
             c.move_labels = Some(labels.clone());
         }
-        if self.up.is_some() || self.camera_to_world.is_some() {
-            c.frame = crate::perception::FrameHint { up: self.up, camera_to_world: self.camera_to_world };
+        if let Some(up) = self.up {
+            c.frame.up = Some(up);
+        }
+        if let Some(m) = self.camera_to_world {
+            c.frame.camera_to_world = Some(m);
         }
         Ok(c)
     }

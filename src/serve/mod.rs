@@ -106,6 +106,9 @@ impl InlineScene {
         if let Some(p) = self.points.iter().find(|p| p.iter().any(|v| !v.is_finite())) {
             return Err(format!("a point is not finite: {p:?}"));
         }
+        if let Some(c) = self.camera.filter(|c| c.iter().any(|v| !v.is_finite())) {
+            return Err(format!("the camera position is not finite: {c:?}"));
+        }
         let mut by_id: BTreeMap<u32, Vec<Point>> = BTreeMap::new();
         for (p, &id) in self.points.iter().zip(&self.segments) {
             by_id.entry(id).or_default().push(Point::new(p[0], p[1], p[2]));
