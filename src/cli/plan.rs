@@ -243,7 +243,7 @@ fn print_summary(plan: &Plan, scene: &Scene) {
     for obj in o.objects.iter().filter(|x| x.moved) {
         let q = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(obj.quaternion_xyzw[3], obj.quaternion_xyzw[0], obj.quaternion_xyzw[1], obj.quaternion_xyzw[2]));
         let (roll, pitch, yaw) = q.euler_angles();
-        let from = scene.by_id(obj.segment).map(|s| s.centroid()).unwrap_or_else(nalgebra::Point3::origin);
+        let from = scene.centroid_of(obj.segment);
         let to = crate::geometry::pose::matrix_from_rows(&obj.transform).transform_point(&from);
         println!(
             "  {:<22} centre ({:.3}, {:.3}, {:.3}) -> ({:.3}, {:.3}, {:.3}) m, rotate rpy ({:+.1}, {:+.1}, {:+.1}) deg",

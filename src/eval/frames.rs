@@ -122,7 +122,7 @@ pub fn run_frames(settings: &EvalSettings) -> Result<FramesSummary, EvalError> {
         let t_original = brought_back(&original, &Iso::identity());
         judged(&original, &t_original, &mut kinds[0]);
         kinds[0].same_plan += 1;
-        let centroids: Vec<Point> = original.objects.iter().map(|o| scene.by_id(o.segment).map_or_else(Point::origin, |s| s.centroid())).collect();
+        let centroids: Vec<Point> = original.objects.iter().map(|o| scene.centroid_of(o.segment)).collect();
         let mut rng = crate::sim::rng_for(seed ^ FRAME_SALT);
         let mut motions: Vec<(usize, Iso)> = (0..RANDOM_MOTIONS).map(|_| (1, random_motion(&mut rng))).collect();
         if let Some(camera) = scene.camera {

@@ -341,8 +341,11 @@ pub fn optical_frame(camera: &Point, target: &Point) -> Iso {
     Iso::from_parts(Translation3::from(-(q * camera.coords)), q)
 }
 
+/// The camera position, and the up direction with where it came from, in the input frame.
+type Hints = (Option<V3>, Option<(V3, UpSource)>);
+
 /// The camera position and the gravity hint in the input frame.
-fn hinted(scene: &Scene, hint: &FrameHint) -> Result<(Option<V3>, Option<(V3, UpSource)>), FrameError> {
+fn hinted(scene: &Scene, hint: &FrameHint) -> Result<Hints, FrameError> {
     let camera = scene.camera.map(|c| c.coords.cast::<f64>());
     if let Some(m) = hint.camera_to_world {
         let m = Matrix4::from_fn(|r, c| m[r][c] as f64);

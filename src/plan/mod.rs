@@ -221,10 +221,9 @@ impl Planner {
         let frame = ShelfFrame::estimate(scene, &config.frame)?;
         let frame_ms = start.elapsed().as_secs_f64() * 1e3;
         let mut plan = self.plan_in_shelf_frame(&frame.scene(scene), goal_text, config)?;
-        let centroid = |id: u32| scene.by_id(id).map(|s| s.centroid()).unwrap_or_else(Point::origin);
         let output = &mut plan.output;
         for o in output.objects.iter_mut().chain(output.alternatives.iter_mut().flatten()) {
-            *o = o.in_input_frame(&frame, &centroid(o.segment));
+            *o = o.in_input_frame(&frame, &scene.centroid_of(o.segment));
         }
         output.frame = Some(frame.outcome());
         output.timing_ms.insert("frame".to_string(), frame_ms);

@@ -80,6 +80,12 @@ impl Scene {
         self.segments.iter().find(|s| s.id == id)
     }
 
+    /// The centroid of segment `id` (the origin when there is none): the observed centre a
+    /// plan's transform moves.
+    pub fn centroid_of(&self, id: u32) -> Point {
+        self.by_id(id).map_or_else(Point::origin, Segment::centroid)
+    }
+
     /// The scene with every object label unique: the second and later object segments
     /// sharing a label (in id order) become `<label>_2`, `<label>_3`, ... (the first free
     /// suffix), each with a warning. A goal then names one by that label or by what tells it
