@@ -104,7 +104,7 @@ pub fn run_frames(settings: &EvalSettings) -> Result<FramesSummary, EvalError> {
         let scene = &ep.scene.scene;
         let seed = ep.scene.seed;
         let judged = |p: &PlanOutput, ts: &[Matrix4<f32>], k: &mut FrameKindSummary| {
-            let order: Vec<Matrix4<f32>> = ep.scene.judge.segments.iter().map(|s| p.objects.iter().position(|o| o.segment == *s).map_or_else(Matrix4::identity, |i| ts[i])).collect();
+            let order = ep.scene.judge.transforms_by_segment(p.objects.iter().map(|o| o.segment).zip(ts.iter().copied()));
             let v = judge(&ep.scene.judge, &order, &ep.goal.relations);
             k.plans += 1;
             k.claimed += p.feasible as usize;

@@ -110,10 +110,13 @@ impl TruthScene {
     /// Transforms in truth order from plan-JSON object entries (matched by segment id;
     /// objects without an entry keep the identity).
     pub fn transforms_from_outcomes(&self, objects: &[ObjectOutcome]) -> Vec<Matrix4<f32>> {
-        self.segments
-            .iter()
-            .map(|s| objects.iter().find(|o| o.segment == *s).map(|o| matrix_from_rows(&o.transform)).unwrap_or_else(Matrix4::identity))
-            .collect()
+        self.transforms_by_segment(objects.iter().map(|o| (o.segment, matrix_from_rows(&o.transform))))
+    }
+
+    /// Transforms in truth order from `(segment id, transform)` pairs (segments without a
+    /// pair keep the identity).
+    pub fn transforms_by_segment(&self, pairs: impl Iterator<Item = (u32, Matrix4<f32>)> + Clone) -> Vec<Matrix4<f32>> {
+        self.segments.iter().map(|s| pairs.clone().find(|(id, _)| id == s).map_or_else(Matrix4::identity, |(_, t)| t)).collect()
     }
 
     /// Index (truth order) of a segment id.

@@ -235,6 +235,8 @@ impl ShelfFrame {
         let normals = flat_normals(&env);
         let axes = refine(&env, &normals, right_angle_axes(&normals, env.len())?);
         let families: Vec<Vec<Plane>> = axes.iter().map(|a| planes_along(&env, &normals, a)).collect();
+        // The camera's line of sight: from the camera to the environment's centre (unit).
+        let sight = camera.map(|c| (mean(&env) - c).normalize());
         let objects: Vec<Vec<V3>> = scene.objects().map(|s| finite(s.points.iter())).filter(|p| !p.is_empty()).collect();
         let (up_axis, up_sign, up_source) = match up_hint {
             Some((h, source)) => {
@@ -246,8 +248,8 @@ impl ShelfFrame {
                 (i, cos.signum(), source)
             }
             None => {
-                let scores = resting_scores(&axes, &families, &env, &objects, camera.as_ref());
-                let z_up = z_up_axis(&axes, camera.as_ref(), &env).map(|i| (i, axes[i].z.signum()));
+                let scores = resting_scores(&axes, &families, &env, &objects, camera.as_ref(), sight.as_ref());
+                let z_up = z_up_axis(&axes, sight.as_ref()).map(|i| (i, axes[i].z.signum()));
                 let resting = |i: usize, s: f64| scores.iter().find(|r| (r.0, r.1) == (i, s)).map_or(0, |r| r.2);
                 let most = scores.iter().map(|r| r.2).max().unwrap_or(0);
                 match z_up.filter(|&(i, s)| resting(i, s) + Z_UP_DEFICIT >= most) {
@@ -260,7 +262,7 @@ impl ShelfFrame {
             }
         };
         let up = axes[up_axis] * up_sign;
-        let (into, into_source) = into_axis(&axes, &families, up_axis, &env, &objects, camera.as_ref())?;
+        let (into, into_source) = into_axis(&axes, &families, up_axis, &env, &objects, sight.as_ref())?;
         let left = up.cross(&into);
         let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[into.transpose(), left.transpose(), up.transpose()]));
         let rotated: Vec<V3> = env.iter().map(|p| rotation * p).collect();
@@ -581,19 +583,18 @@ fn mean(points: &[V3]) -> V3 {
 /// the camera's line of sight ([`SIGHT_AXIS_COS`]; a camera's optical z looks into the shelf).
 /// It is taken as up unless [`Z_UP_DEFICIT`] or more objects rest along another axis than
 /// along it (on real sensor clouds, few objects are found resting at all).
-fn z_up_axis(axes: &[V3; 3], camera: Option<&V3>, env: &[V3]) -> Option<usize> {
+fn z_up_axis(axes: &[V3; 3], sight: Option<&V3>) -> Option<usize> {
     let (i, cos) = nearest_axis(axes, &V3::z());
-    let along_sight = camera.is_some_and(|c| axes[i].dot(&(mean(env) - c).normalize()).abs() > SIGHT_AXIS_COS);
+    let along_sight = sight.is_some_and(|v| axes[i].dot(v).abs() > SIGHT_AXIS_COS);
     (cos.abs() >= Z_UP_MAX_DEG.to_radians().cos() && !along_sight).then_some(i)
 }
 
 /// For each signed axis `(index, ±1, objects resting, distinct planes)`, other than an axis
 /// within [`SIGHT_AXIS_COS`] of the camera's line of sight (module docs, step 5).
-fn resting_scores(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>) -> Vec<(usize, f64, usize, usize)> {
+fn resting_scores(axes: &[V3; 3], families: &[Vec<Plane>], env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>, sight: Option<&V3>) -> Vec<(usize, f64, usize, usize)> {
     // The axis along the camera's line of sight is into the shelf, not up: objects standing at
     // a board's front edge or against the back wall "rest" on those planes along it.
-    let sight = camera.map(|c| (mean(env) - c).normalize());
-    let along_sight = sight.and_then(|v| (0..3).find(|&i| axes[i].dot(&v).abs() > SIGHT_AXIS_COS));
+    let along_sight = sight.and_then(|v| (0..3).find(|&i| axes[i].dot(v).abs() > SIGHT_AXIS_COS));
     let mut scores = Vec::new();
     for i in (0..3).filter(|&i| Some(i) != along_sight) {
         let across = [&axes[(i + 1) % 3], &axes[(i + 2) % 3]];
@@ -637,12 +638,11 @@ fn most_resting(axes: &[V3; 3], scores: &[(usize, f64, usize, usize)]) -> Result
 }
 
 /// Into-the-shelf among the axes other than `up_axis` (module docs, step 5).
-fn into_axis(axes: &[V3; 3], families: &[Vec<Plane>], up_axis: usize, env: &[V3], objects: &[Vec<V3>], camera: Option<&V3>) -> Result<(V3, IntoSource), FrameError> {
+fn into_axis(axes: &[V3; 3], families: &[Vec<Plane>], up_axis: usize, env: &[V3], objects: &[Vec<V3>], sight: Option<&V3>) -> Result<(V3, IntoSource), FrameError> {
     let horizontal = [(up_axis + 1) % 3, (up_axis + 2) % 3];
-    if let Some(c) = camera {
-        let sight = mean(env) - c;
-        let j = if axes[horizontal[0]].dot(&sight).abs() >= axes[horizontal[1]].dot(&sight).abs() { horizontal[0] } else { horizontal[1] };
-        return Ok((axes[j] * axes[j].dot(&sight).signum(), IntoSource::Camera));
+    if let Some(sight) = sight {
+        let j = if axes[horizontal[0]].dot(sight).abs() >= axes[horizontal[1]].dot(sight).abs() { horizontal[0] } else { horizontal[1] };
+        return Ok((axes[j] * axes[j].dot(sight).signum(), IntoSource::Camera));
     }
     let centres: Vec<V3> = objects.iter().map(|o| mean(o)).collect();
     let mut best: Option<(V3, usize)> = None;
